@@ -5,6 +5,7 @@
 //! from the Dynamic-Enrich Feature Encoder and the Semantically Aligned Decoder, text encoders,
 //! and import of the reference checkpoints.
 
+pub mod backend;
 pub mod camd;
 pub mod config;
 pub mod denoiser;
@@ -16,6 +17,7 @@ pub mod params;
 pub mod reference;
 pub mod text;
 
+pub use backend::{device, test_device, BackendError, DeviceKind};
 pub use config::{AnyDenoiser, Arch, DenoiserConfig, DenoiserSpec};
 pub use denoiser::{
     check_denoise_inputs, denoise_guided, Denoiser, GuidedPrediction, TextCondition,
