@@ -192,7 +192,9 @@ mod tests {
     fn unknown_name_is_a_typed_error() {
         let err = "cuda".parse::<DeviceKind>().unwrap_err();
         assert_eq!(err, BackendError::Unknown("cuda".into()));
-        assert!(err.to_string().contains("expected cpu, flex, ndarray or wgpu"));
+        assert!(err
+            .to_string()
+            .contains("expected cpu, flex, ndarray or wgpu"));
     }
 
     #[test]
