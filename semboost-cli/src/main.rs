@@ -3,6 +3,7 @@
 //! Each subcommand lives in its own module under `commands/` and only parses arguments,
 //! calls library crates and reports; the math belongs to the libraries (DESIGN.md §CLI).
 
+mod backend;
 mod commands;
 mod render;
 
@@ -12,6 +13,9 @@ use clap::{Parser, Subcommand};
 #[derive(Parser, Debug)]
 #[command(name = "semboost", version, about)]
 struct Cli {
+    /// Tensor backend: cpu (burn's flex, the default), ndarray or wgpu (if compiled in).
+    #[arg(long, global = true, default_value = "cpu", value_name = "cpu|ndarray|wgpu")]
+    device: semboost_model::DeviceKind,
     #[command(subcommand)]
     command: Command,
 }
@@ -50,6 +54,7 @@ enum Command {
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    backend::select(cli.device);
     match commands::run(cli.command) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(err) => {

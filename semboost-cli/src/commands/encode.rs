@@ -62,7 +62,7 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
     if texts.is_empty() {
         bail!("no captions: give --text or --text-file");
     }
-    let device = Device::default();
+    let device = crate::backend::device()?;
     let encoder = load_encoder(&args, &device)?;
     let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
     let encoded = encoder.encode(&refs)?;

@@ -6,7 +6,6 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use burn::tensor::Device;
 use clap::Args;
 use safetensors::{Dtype, View};
 use semboost_model::reference::Fixture;
@@ -48,7 +47,7 @@ impl View for &F32Tensor {
 
 /// Runs the command.
 pub fn run(args: ForwardArgs) -> anyhow::Result<()> {
-    let device = Device::default();
+    let device = crate::backend::device()?;
     let fixture = Fixture::open(&args.fixture)?;
     let model = fixture.load_model(&device)?;
     let outputs = fixture.run(&model, &device)?;

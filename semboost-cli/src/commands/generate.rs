@@ -6,7 +6,6 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use burn::tensor::Device;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use semboost_diffusion::checkpoint::LoadedModel;
@@ -92,7 +91,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(DEFAULT_CHECKPOINT));
     // The error names the checkpoint file that is missing or wrong.
-    let model = LoadedModel::load(&dir, &Device::default())?;
+    let model = LoadedModel::load(&dir, &crate::backend::device()?)?;
     let frames = match (args.length, args.seconds) {
         (Some(n), _) => n,
         (None, Some(s)) => frames_for_seconds(s)?,

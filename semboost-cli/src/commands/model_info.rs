@@ -4,7 +4,6 @@
 
 use std::path::PathBuf;
 
-use burn::tensor::Device;
 use clap::Args;
 use semboost_model::params::{forward_flops, param_report};
 use semboost_model::{DenoiserConfig, DenoiserSpec};
@@ -28,7 +27,7 @@ pub struct ModelInfoArgs {
 pub fn run(args: ModelInfoArgs) -> anyhow::Result<()> {
     let spec = DenoiserSpec::from_toml_file(&args.config)?;
     let config = spec.resolve()?;
-    let model = config.init(&Device::default())?;
+    let model = config.init(&crate::backend::device()?)?;
     let report = param_report(&model);
     let flops = forward_flops(&config, 1, REPORT_FRAMES, REPORT_WORDS);
     if args.json {

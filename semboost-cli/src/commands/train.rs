@@ -59,7 +59,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| base.join(&config.run.out_dir));
     let data_dir = prepare_data(&config.data, &base, &run_dir)?;
     let data = MotionData::load(&data_dir, &config.data)?;
-    let device = Device::default().autodiff();
+    let device = crate::backend::device()?.autodiff();
     let schedule = config.diffusion.build()?;
     let newest = retention::newest_checkpoint(&run_dir)?;
     let (trainer, tokenizer, past_seconds) = match (&newest, args.resume) {
