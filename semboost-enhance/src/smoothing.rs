@@ -24,32 +24,55 @@ pub fn gaussian_filter1d_nearest(signal: &[DVec3], sigma: f64) -> Vec<DVec3> {
 
 /// [`gaussian_filter1d_nearest`] with a precomputed [`gaussian_kernel`].
 pub fn gaussian_filter1d_with_kernel(signal: &[DVec3], kernel: &[f64]) -> Vec<DVec3> {
+    let mut padded = Vec::new();
+    let mut out: [Vec<f64>; 3] = std::array::from_fn(|_| Vec::new());
+    for (c, o) in out.iter_mut().enumerate() {
+        let channel: Vec<f64> = signal.iter().map(|v| v[c]).collect();
+        gaussian_filter1d_channel(&channel, kernel, &mut padded, o);
+    }
+    (0..signal.len())
+        .map(|i| DVec3::new(out[0][i], out[1][i], out[2][i]))
+        .collect()
+}
+
+/// One channel of [`gaussian_filter1d_with_kernel`] into `out` (resized to the signal's
+/// length); `padded` is scratch space. An all-zero channel (the y of a facing direction) is
+/// answered with zeros without the convolution.
+pub fn gaussian_filter1d_channel(
+    signal: &[f64],
+    kernel: &[f64],
+    padded: &mut Vec<f64>,
+    out: &mut Vec<f64>,
+) {
     let n = signal.len();
-    if n == 0 {
-        return Vec::new();
+    out.clear();
+    if n == 0 || signal.iter().all(|&x| x == 0.0) {
+        out.resize(n, 0.0);
+        return;
     }
     let radius = kernel.len() / 2;
-    // Edge-replicated ("nearest") copy per channel, then straight dot products (vectorisable).
-    let padded: [Vec<f64>; 3] = std::array::from_fn(|c| {
-        (0..n + 2 * radius)
-            .map(|i| signal[i.saturating_sub(radius).min(n - 1)][c])
-            .collect()
-    });
-    let mut out: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; n]);
-    for (c, channel) in out.iter_mut().enumerate() {
-        // A facing direction has no y: skip an all-zero channel (its output is zero).
-        if padded[c].iter().all(|&x| x == 0.0) {
-            continue;
-        }
+    // Edge-replicated ("nearest") copy, then straight dot products (vectorisable). The kernel
+    // is symmetric, so each pair of taps at ±j shares one multiplication.
+    padded.clear();
+    padded.extend((0..n + 2 * radius).map(|i| signal[i.saturating_sub(radius).min(n - 1)]));
+    if !kernel.iter().eq(kernel.iter().rev()) {
+        out.resize(n, 0.0);
         for (k, &w) in kernel.iter().enumerate() {
-            for (o, &x) in channel.iter_mut().zip(&padded[c][k..k + n]) {
+            for (o, &x) in out.iter_mut().zip(&padded[k..k + n]) {
                 *o += w * x;
             }
         }
+        return;
     }
-    (0..n)
-        .map(|i| DVec3::new(out[0][i], out[1][i], out[2][i]))
-        .collect()
+    let centre = &padded[radius..radius + n];
+    out.extend(centre.iter().map(|&x| kernel[radius] * x));
+    for j in 1..=radius {
+        let (before, after) = (&padded[radius - j..][..n], &padded[radius + j..][..n]);
+        let w = kernel[radius + j];
+        for ((o, &a), &b) in out.iter_mut().zip(before).zip(after) {
+            *o += w * (a + b);
+        }
+    }
 }
 
 /// Per-channel version for plain scalar signals.
@@ -70,6 +93,13 @@ mod tests {
         let k = gaussian_kernel(20.0);
         assert_eq!(k.len(), 161);
         assert!((k.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn kernel_is_symmetric() {
+        // gaussian_filter1d_channel pairs the taps at ±j.
+        let k = gaussian_kernel(20.0);
+        assert!(k.iter().eq(k.iter().rev()));
     }
 
     #[test]

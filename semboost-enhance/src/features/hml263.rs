@@ -15,13 +15,12 @@
 use glam::{DQuat, DVec3, Vec3};
 
 use super::error::FeatureError;
-use super::layout_263 as layout;
+use super::soa::{self, ClipSoa, RowLayout, Scratch};
 use super::FEATURE_DIM_263;
 use crate::io::npy::Features;
-use crate::quaternion::q64::{qbetween, qinv, qmul, qrot, quat_to_cont6d, quat_to_matrix};
+use crate::quaternion::q64::{qbetween, qinv, qmul, qrot};
 use crate::skeleton::{
-    FACE_JOINTS, FEET_THRESHOLD, JOINTS, KINEMATIC_CHAIN, LEFT_FOOT_JOINTS, LEG_LENGTH_JOINTS,
-    PARENTS, RAW_OFFSETS, RIGHT_FOOT_JOINTS, TARGET_OFFSETS,
+    FACE_JOINTS, FEET_THRESHOLD, JOINTS, KINEMATIC_CHAIN, PARENTS, RAW_OFFSETS, TARGET_OFFSETS,
 };
 use crate::smoothing::{gaussian_filter1d_with_kernel, gaussian_kernel};
 
@@ -29,7 +28,7 @@ use crate::smoothing::{gaussian_filter1d_with_kernel, gaussian_kernel};
 pub type Pose64 = [DVec3; JOINTS];
 
 /// The bones of [`KINEMATIC_CHAIN`] in chain order: (parent, child, first bone of its chain).
-const BONES: [(usize, usize, bool); JOINTS - 1] = bones_in_chain_order();
+pub(super) const BONES: [(usize, usize, bool); JOINTS - 1] = bones_in_chain_order();
 
 const fn bones_in_chain_order() -> [(usize, usize, bool); JOINTS - 1] {
     let mut out = [(0, 0, false); JOINTS - 1];
@@ -75,15 +74,79 @@ pub fn features_263(joints: &[[Vec3; JOINTS]]) -> Result<Features, FeatureError>
     // The output first, the temporaries after it: freeing them then leaves only a small free
     // block at the top of the heap, which the allocator keeps instead of returning it to the
     // OS and faulting the pages in again on the next clip.
-    let features = Features::zeros(joints.len() - 1, FEATURE_DIM_263);
-    let mut global = retarget(joints, |f| f.map(|p| p.as_dvec3()), &TARGET_OFFSETS);
-    canonicalize(&mut global)?;
-    assemble_into(
-        features,
-        &global,
-        &FrameIk::new(&global, true),
-        FEET_THRESHOLD as f64,
-    )
+    let mut features = Features::zeros(joints.len() - 1, FEATURE_DIM_263);
+    soa::with_scratch(joints.len(), |scratch| {
+        soa::retarget(
+            joints,
+            |f, j| f[j].as_dvec3(),
+            &TARGET_OFFSETS,
+            &mut scratch.clip,
+        );
+        soa::canonicalize(&mut scratch.clip)?;
+        assemble_features(&mut features, scratch, FEET_THRESHOLD as f64, HML263_ROW)
+    })?;
+    Ok(features)
+}
+
+/// The non-rotation blocks of the 263 features (root, positions, velocities, contacts) in a
+/// row of width `dim` (the 269 layout: rotations left at zero for the caller).
+pub(super) fn features_without_ik(
+    joints: &[[Vec3; JOINTS]],
+    dim: usize,
+) -> Result<Features, FeatureError> {
+    validate_f32(joints)?;
+    let mut features = Features::zeros(joints.len() - 1, dim);
+    let row = RowLayout {
+        dim,
+        ik_block: false,
+    };
+    soa::with_scratch(joints.len(), |scratch| {
+        soa::retarget(
+            joints,
+            |f, j| f[j].as_dvec3(),
+            &TARGET_OFFSETS,
+            &mut scratch.clip,
+        );
+        soa::canonicalize(&mut scratch.clip)?;
+        assemble_features(&mut features, scratch, FEET_THRESHOLD as f64, row)
+    })?;
+    Ok(features)
+}
+
+/// The 263 layout with HumanML3D's IK block.
+const HML263_ROW: RowLayout = RowLayout {
+    dim: FEATURE_DIM_263,
+    ik_block: true,
+};
+
+/// Every feature block of `global` (canonical positions) into `features`, then the reference's
+/// undefined cases as errors instead of NaN features.
+fn assemble_features(
+    features: &mut Features,
+    scratch: &mut Scratch,
+    feet_thre: f64,
+    row: RowLayout,
+) -> Result<(), FeatureError> {
+    soa::assemble(features, scratch, feet_thre, row)?;
+    // A bone exactly opposite to its rest direction makes qbetween undefined (NaN in the
+    // reference too): report it instead of returning NaN features. Without the IK block the
+    // bones are checked directly.
+    // (A branch-free pass first: it vectorises; the position is searched only on failure.)
+    let all_finite = features.data.iter().fold(true, |ok, v| ok & v.is_finite());
+    let nan_row = (!all_finite)
+        .then(|| features.data.iter().position(|v| !v.is_finite()))
+        .flatten()
+        .map(|i| i / row.dim);
+    let bone_row = (!row.ik_block)
+        .then(|| soa::first_degenerate_bone_row(scratch, features.frames()))
+        .flatten();
+    match nan_row.into_iter().chain(bone_row).min() {
+        Some(frame) => Err(FeatureError::Degenerate {
+            frame,
+            reason: "a bone points exactly opposite to its rest direction",
+        }),
+        None => Ok(()),
+    }
 }
 
 /// Converts f32 joints to f64.
@@ -94,15 +157,14 @@ pub fn to_f64(joints: &[[Vec3; JOINTS]]) -> Vec<Pose64> {
 /// The reference `process_file(positions, feet_thre)`.
 pub fn process_file(positions: &[Pose64], feet_thre: f64) -> Result<ProcessedMotion, FeatureError> {
     validate(positions)?;
-    let uniform_positions = uniform_skeleton(positions, &TARGET_OFFSETS)?;
-    let mut global_positions = uniform_positions.clone();
-    let floor_height = canonicalize(&mut global_positions)?;
+    let mut features = Features::zeros(positions.len() - 1, FEATURE_DIM_263);
+    let mut scratch = Scratch::default();
+    soa::retarget(positions, |f, j| f[j], &TARGET_OFFSETS, &mut scratch.clip);
+    let uniform_positions = scratch.clip.to_poses();
+    let floor_height = soa::canonicalize(&mut scratch.clip)?;
+    let global_positions = scratch.clip.to_poses();
     let ik_quats = inverse_kinematics(&global_positions, true)?;
-    let features = assemble(
-        &global_positions,
-        &FrameIk::new(&global_positions, true),
-        feet_thre,
-    )?;
+    assemble_features(&mut features, &mut scratch, feet_thre, HML263_ROW)?;
     Ok(ProcessedMotion {
         uniform_positions,
         floor_height,
@@ -110,26 +172,6 @@ pub fn process_file(positions: &[Pose64], feet_thre: f64) -> Result<ProcessedMot
         ik_quats,
         features,
     })
-}
-
-/// Puts retargeted joints on the floor, the frame-0 root at the XZ origin and frame 0 facing
-/// +Z, in place; returns the floor height.
-fn canonicalize(positions: &mut [Pose64]) -> Result<f64, FeatureError> {
-    let floor_height = positions
-        .iter()
-        .flat_map(|f| f.iter().map(|p| p.y))
-        .fold(f64::INFINITY, f64::min);
-    let init = positions[0];
-    let root_xz = DVec3::new(init[0].x, 0.0, init[0].z);
-    // One matrix for the whole clip (a unit quaternion's rotation, as qrot applies it).
-    let face_rot = quat_to_matrix(initial_facing_rotation(&init)?);
-    let shift = DVec3::new(0.0, floor_height, 0.0) + root_xz;
-    for frame in positions.iter_mut() {
-        for p in frame.iter_mut() {
-            *p = face_rot * (*p - shift);
-        }
-    }
-    Ok(floor_height)
 }
 
 fn validate(positions: &[Pose64]) -> Result<(), FeatureError> {
@@ -163,7 +205,7 @@ fn validate_f32(joints: &[[Vec3; JOINTS]]) -> Result<(), FeatureError> {
 
 /// Rotation about Y that turns frame 0's facing (process_file's own `across`, hips right−left)
 /// to +Z.
-fn initial_facing_rotation(pose: &Pose64) -> Result<DQuat, FeatureError> {
+pub(super) fn initial_facing_rotation(pose: &Pose64) -> Result<DQuat, FeatureError> {
     let [r_hip, l_hip, sdr_r, sdr_l] = FACE_JOINTS;
     let across = (pose[r_hip] - pose[l_hip]) + (pose[sdr_r] - pose[sdr_l]);
     let forward = facing_from_across(across, 0)?;
@@ -190,58 +232,17 @@ pub fn uniform_skeleton(
     positions: &[Pose64],
     target: &[[f32; 3]; JOINTS],
 ) -> Result<Vec<Pose64>, FeatureError> {
-    Ok(retarget(positions, |p| *p, target))
-}
-
-/// [`uniform_skeleton`] over any stored pose type (`pose` widens a frame to `f64`), so the
-/// fast path can read `f32` joints without a widened copy of the clip.
-fn retarget<P>(
-    positions: &[P],
-    pose: impl Fn(&P) -> Pose64,
-    target: &[[f32; 3]; JOINTS],
-) -> Vec<Pose64> {
-    let src_offsets = offsets_of_pose(&pose(&positions[0]));
-    let tgt_offsets: [DVec3; JOINTS] = target.map(|o| DVec3::from_array(o.map(f64::from)));
-    let leg = |o: &[DVec3; JOINTS]| {
-        let (a, b) = LEG_LENGTH_JOINTS;
-        o[a].abs().max_element() + o[b].abs().max_element()
-    };
-    let scale = leg(&tgt_offsets) / leg(&src_offsets);
-    // Target bones that point along their raw direction (all of TARGET_OFFSETS) have a closed form.
-    let along_raw: [Option<f64>; JOINTS] = std::array::from_fn(|j| {
-        let u = DVec3::from_array(RAW_OFFSETS[j].map(f64::from));
-        let len = tgt_offsets[j].length();
-        (j > 0 && (u * len - tgt_offsets[j]).length() <= 1e-12 * len.max(1.0)).then_some(len)
-    });
-    // IK followed by FK places each bone at `qrot(R, offset)` with the chain's accumulated
-    // rotation R = R_prev · (R_prev⁻¹ · rot_u_v) = rot_u_v, and the root quaternion cancels; so
-    // the bone rotation alone gives the same positions without the quaternion chain.
-    positions
-        .iter()
-        .map(|frame| {
-            let pose = pose(frame);
-            let mut out = [DVec3::ZERO; JOINTS];
-            out[0] = pose[0] * scale;
-            for chain in KINEMATIC_CHAIN {
-                for pair in chain.windows(2) {
-                    let (parent, child) = (pair[0], pair[1]);
-                    let bone = pose[child] - pose[parent];
-                    out[child] = out[parent]
-                        + match along_raw[child] {
-                            // qrot(qbetween(u, v̂), u·len) = v̂·len.
-                            Some(len) => bone * (len / bone.length()),
-                            None => qrot(bone_rotation(child, bone), tgt_offsets[child]),
-                        };
-                }
-            }
-            out
-        })
-        .collect()
+    if positions.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut clip = ClipSoa::default();
+    soa::retarget(positions, |f, j| f[j], target, &mut clip);
+    Ok(clip.to_poses())
 }
 
 /// `qbetween(raw_offset[child], normalize(bone))` for a unit raw offset: the normalisation of
 /// the bone cancels in qbetween's own normalisation, so `[|v| + u·v, u × v]` normalised.
-fn bone_rotation(child: usize, bone: DVec3) -> DQuat {
+pub(super) fn bone_rotation(child: usize, bone: DVec3) -> DQuat {
     let u = DVec3::from_array(RAW_OFFSETS[child].map(f64::from));
     let axis = u.cross(bone);
     let q = DQuat::from_xyzw(axis.x, axis.y, axis.z, bone.length() + u.dot(bone));
@@ -349,99 +350,4 @@ pub fn hml_forward_kinematics(
         }
     }
     pose
-}
-
-/// Builds every feature block from the canonical positions and their (smoothed) IK.
-fn assemble(global: &[Pose64], ik: &FrameIk<'_>, feet_thre: f64) -> Result<Features, FeatureError> {
-    let features = Features::zeros(global.len() - 1, FEATURE_DIM_263);
-    assemble_into(features, global, ik, feet_thre)
-}
-
-/// [`assemble`] into an allocated (T − 1, 263) matrix.
-fn assemble_into(
-    mut features: Features,
-    global: &[Pose64],
-    ik: &FrameIk<'_>,
-    feet_thre: f64,
-) -> Result<Features, FeatureError> {
-    let rows = features.frames();
-    let mut q0 = ik.frame(0)?;
-    for t in 0..rows {
-        let q1 = ik.frame(t + 1)?;
-        assemble_row(
-            features.row_mut(t),
-            &global[t],
-            &global[t + 1],
-            &q0,
-            &q1,
-            feet_thre,
-        );
-        q0 = q1;
-    }
-    // A bone exactly opposite to its rest direction makes qbetween undefined (NaN in the
-    // reference too): report it instead of returning NaN features.
-    // (A branch-free pass first: it vectorises; the position is searched only on failure.)
-    let all_finite = features.data.iter().fold(true, |ok, v| ok & v.is_finite());
-    if let Some(i) = (!all_finite)
-        .then(|| features.data.iter().position(|v| !v.is_finite()))
-        .flatten()
-    {
-        return Err(FeatureError::Degenerate {
-            frame: i / FEATURE_DIM_263,
-            reason: "a bone points exactly opposite to its rest direction",
-        });
-    }
-    Ok(features)
-}
-
-/// Feature row of frames (p0, p1) with IK quaternions (q0, q1).
-fn assemble_row(
-    row: &mut [f32],
-    p0: &Pose64,
-    p1: &Pose64,
-    q0: &[DQuat; JOINTS],
-    q1: &[DQuat; JOINTS],
-    feet_thre: f64,
-) {
-    let (r0, r1) = (q0[0], q1[0]);
-    let m0 = quat_to_matrix(r0);
-    // Fixed-size views of the blocks, so the loops below carry no index arithmetic.
-    let (root, rest) = row.split_at_mut(layout::RIC.start);
-    let (ric, rest) = rest.split_at_mut(layout::RIC.len());
-    let (rot, rest) = rest.split_at_mut(layout::ROT6D.len());
-    let (vel, _contacts) = rest.split_at_mut(layout::LOCAL_VEL.len());
-    // Root: rotation velocity arcsin(y) of r1·r0⁻¹, XZ velocity in the facing frame, height.
-    let r_vel = qmul(r1, qinv(r0));
-    let velocity = qrot(r1, p1[0] - p0[0]);
-    root.copy_from_slice(&[
-        r_vel.y.asin() as f32,
-        velocity.x as f32,
-        velocity.z as f32,
-        p0[0].y as f32,
-    ]);
-    // Rotation-invariant positions: relative to the root in XZ, rotated into the facing frame.
-    let root_xz = DVec3::new(p0[0].x, 0.0, p0[0].z);
-    for (dst, p) in ric.chunks_exact_mut(3).zip(&p0[1..]) {
-        write3(dst, m0 * (*p - root_xz));
-    }
-    for (dst, q) in rot.chunks_exact_mut(6).zip(&q0[1..]) {
-        for (d, v) in dst.iter_mut().zip(quat_to_cont6d(*q)) {
-            *d = v as f32;
-        }
-    }
-    for ((dst, a), b) in vel.chunks_exact_mut(3).zip(p0).zip(p1) {
-        write3(dst, m0 * (*b - *a));
-    }
-    let contact = |j: usize| (p1[j] - p0[j]).length_squared() < feet_thre;
-    let [la, lt] = LEFT_FOOT_JOINTS;
-    let [ra, rt] = RIGHT_FOOT_JOINTS;
-    for (dst, c) in row[layout::FOOT_CONTACT].iter_mut().zip([la, lt, ra, rt]) {
-        *dst = if contact(c) { 1.0 } else { 0.0 };
-    }
-}
-
-fn write3(dst: &mut [f32], v: DVec3) {
-    dst[0] = v.x as f32;
-    dst[1] = v.y as f32;
-    dst[2] = v.z as f32;
 }

@@ -6,6 +6,7 @@ mod error;
 mod hml263;
 mod recover;
 mod rot269;
+mod soa;
 
 pub use error::FeatureError;
 pub use hml263::{

@@ -14,7 +14,7 @@
 use glam::{DMat3, DQuat, DVec3, Quat, Vec3};
 
 use super::error::FeatureError;
-use super::hml263::features_263;
+use super::hml263;
 use super::recover::{recover_from_ric_f64, to_f32};
 use super::{layout_263 as l263, layout_269 as l269, FEATURE_DIM_263, FEATURE_DIM_269};
 use crate::io::npy::Features;
@@ -34,8 +34,13 @@ pub fn features_269(
     rotations: &[[Quat; JOINTS]],
 ) -> Result<Features, FeatureError> {
     check_rotations(rotations, joints.len())?;
-    let f263 = features_263(joints)?;
-    Ok(combine_263_and_rotations(&f263, rotations))
+    // The 263 blocks straight into the 269 layout, without HumanML3D's IK block (which the
+    // rotations replace): the same numbers as `combine_263_and_rotations(features_263(..))`.
+    let mut out = hml263::features_without_ik(joints, FEATURE_DIM_269)?;
+    for (dst, frame) in out.data.chunks_exact_mut(FEATURE_DIM_269).zip(rotations) {
+        write_rotations(dst, frame);
+    }
+    Ok(out)
 }
 
 /// Replaces the IK block of 263 features with the 22 rows-6D joint rotations of the same
@@ -47,16 +52,21 @@ pub fn combine_263_and_rotations(f263: &Features, rotations: &[[Quat; JOINTS]]) 
         let src = f263.row(t);
         let dst = out.row_mut(t);
         dst[..l263::ROT6D.start].copy_from_slice(&src[..l263::ROT6D.start]);
-        for (j, q) in frame.iter().enumerate() {
-            let d6 = quat_to_rot6d(q.as_dquat().normalize());
-            for (slot, v) in dst[l269::ROT6D.start + 6 * j..][..6].iter_mut().zip(d6) {
-                *slot = v as f32;
-            }
-        }
+        write_rotations(dst, frame);
         dst[l269::LOCAL_VEL].copy_from_slice(&src[l263::LOCAL_VEL]);
         dst[l269::FOOT_CONTACT].copy_from_slice(&src[l263::FOOT_CONTACT]);
     }
     out
+}
+
+/// The rows-6D block of one 269 row from a frame's joint rotations. The rotation matrix of a
+/// quaternion is scale-free (`quat_to_matrix` divides by `|q|²`), so no normalisation first.
+fn write_rotations(row: &mut [f32], frame: &[Quat; JOINTS]) {
+    for (dst, q) in row[l269::ROT6D].chunks_exact_mut(6).zip(frame) {
+        for (slot, v) in dst.iter_mut().zip(quat_to_rot6d(q.as_dquat())) {
+            *slot = v as f32;
+        }
+    }
 }
 
 fn check_rotations(rotations: &[[Quat; JOINTS]], frames: usize) -> Result<(), FeatureError> {
@@ -71,9 +81,12 @@ fn check_rotations(rotations: &[[Quat; JOINTS]], frames: usize) -> Result<(), Fe
         if !f.iter().all(|q| q.is_finite()) {
             return Err(FeatureError::NonFinite { frame: t });
         }
-        if f.iter()
-            .any(|q| (q.length() - 1.0).abs() > MAX_QUAT_NORM_ERROR)
-        {
+        // |q| outside 1 ± tolerance, compared as squares (no square root per quaternion).
+        let (lo, hi) = (
+            (1.0 - MAX_QUAT_NORM_ERROR) * (1.0 - MAX_QUAT_NORM_ERROR),
+            (1.0 + MAX_QUAT_NORM_ERROR) * (1.0 + MAX_QUAT_NORM_ERROR),
+        );
+        if f.iter().any(|q| !(lo..=hi).contains(&q.length_squared())) {
             return Err(FeatureError::Degenerate {
                 frame: t,
                 reason: "rotation is not a unit quaternion",

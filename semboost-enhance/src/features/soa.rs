@@ -1,0 +1,477 @@
+//! The `process_file` pipeline of [`super::hml263`] (retargeting, canonicalisation, smoothed
+//! facing, IK and the feature blocks) on a clip stored by coordinate: every joint coordinate is
+//! one contiguous run of frames, so each step is a loop over frames with loop-invariant bone
+//! constants, which the compiler vectorises. The per-frame formulas are the reference's
+//! (HumanML3D `motion_representation.ipynb`, `common/skeleton.py`); where this file takes a
+//! shortcut, the comment says why it gives the same rotation.
+
+use glam::{DQuat, DVec3};
+
+use super::error::FeatureError;
+use super::hml263::{
+    bone_rotation, initial_facing_rotation, offsets_of_pose, Pose64, BONES, FORWARD_SMOOTHING_SIGMA,
+};
+use super::layout_263 as layout;
+use crate::io::npy::Features;
+use crate::quaternion::q64::{qbetween, qinv, qmul, qrot, quat_to_cont6d, quat_to_matrix};
+use crate::skeleton::{
+    FACE_JOINTS, JOINTS, LEFT_FOOT_JOINTS, LEG_LENGTH_JOINTS, RAW_OFFSETS, RIGHT_FOOT_JOINTS,
+};
+use crate::smoothing::{gaussian_filter1d_channel, gaussian_kernel};
+
+/// Joint positions of a clip by coordinate: `coords[c][joint * frames + t]`.
+#[derive(Default)]
+pub(super) struct ClipSoa {
+    frames: usize,
+    coords: [Vec<f64>; 3],
+}
+
+/// Longest clip (frames) whose buffers a thread keeps for the next clip (100 s at 20 fps, a
+/// few MB); longer clips get buffers of their own.
+const MAX_KEPT_FRAMES: usize = 2000;
+
+/// Buffers reused from clip to clip on one thread, so that a clip costs no allocations (and
+/// no page faults) beyond its output.
+#[derive(Default)]
+pub(super) struct Scratch {
+    /// The clip being converted (retargeted, then canonical).
+    pub clip: ClipSoa,
+    work: Work,
+}
+
+/// Everything in [`Scratch`] except the clip.
+#[derive(Default)]
+struct Work {
+    forward: [Vec<f64>; 3],
+    smooth: [Vec<f64>; 3],
+    padded: Vec<f64>,
+    roots: Vec<DQuat>,
+    yaw: YawMatrices,
+    root_runs: QuatRuns,
+    prev: QuatRuns,
+    cont6d: [Vec<f64>; 6],
+}
+
+/// Runs `f` with this thread's [`Scratch`] (a fresh one for very long clips or re-entry).
+pub(super) fn with_scratch<R>(frames: usize, f: impl FnOnce(&mut Scratch) -> R) -> R {
+    thread_local! {
+        static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
+    }
+    if frames > MAX_KEPT_FRAMES {
+        return f(&mut Scratch::default());
+    }
+    SCRATCH.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut scratch) => f(&mut scratch),
+        Err(_) => f(&mut Scratch::default()),
+    })
+}
+
+impl ClipSoa {
+    /// Sized for `frames` frames; the contents are left for the caller to overwrite.
+    fn reset(&mut self, frames: usize) {
+        self.frames = frames;
+        for coord in &mut self.coords {
+            coord.resize(JOINTS * frames, 0.0);
+        }
+    }
+
+    /// Coordinate `c` of joint `j` over all frames.
+    fn run(&self, c: usize, j: usize) -> &[f64] {
+        &self.coords[c][j * self.frames..(j + 1) * self.frames]
+    }
+
+    fn at(&self, t: usize, j: usize) -> DVec3 {
+        let i = j * self.frames + t;
+        DVec3::new(self.coords[0][i], self.coords[1][i], self.coords[2][i])
+    }
+
+    pub(super) fn pose(&self, t: usize) -> Pose64 {
+        std::array::from_fn(|j| self.at(t, j))
+    }
+
+    pub(super) fn to_poses(&self) -> Vec<Pose64> {
+        (0..self.frames).map(|t| self.pose(t)).collect()
+    }
+}
+
+/// Coordinate runs of joints `read` and `write` (different joints) of one coordinate array.
+fn read_write(coord: &mut [f64], frames: usize, read: usize, write: usize) -> (&[f64], &mut [f64]) {
+    if read < write {
+        let (lo, hi) = coord.split_at_mut(write * frames);
+        (&lo[read * frames..][..frames], &mut hi[..frames])
+    } else {
+        let (lo, hi) = coord.split_at_mut(read * frames);
+        (&hi[..frames], &mut lo[write * frames..][..frames])
+    }
+}
+
+/// Reference `uniform_skeleton`: IK on the source, FK with the target offsets, root scaled by
+/// the ratio of the leg lengths. `joint(frame, j)` reads the source (of any stored type).
+pub(super) fn retarget<P>(
+    positions: &[P],
+    joint: impl Fn(&P, usize) -> DVec3,
+    target: &[[f32; 3]; JOINTS],
+    out: &mut ClipSoa,
+) {
+    let frames = positions.len();
+    let src0: Pose64 = std::array::from_fn(|j| joint(&positions[0], j));
+    let src_offsets = offsets_of_pose(&src0);
+    let tgt_offsets: [DVec3; JOINTS] = target.map(|o| DVec3::from_array(o.map(f64::from)));
+    let leg = |o: &[DVec3; JOINTS]| {
+        let (a, b) = LEG_LENGTH_JOINTS;
+        o[a].abs().max_element() + o[b].abs().max_element()
+    };
+    let scale = leg(&tgt_offsets) / leg(&src_offsets);
+    // Target bones that point along their raw direction (all of TARGET_OFFSETS) have a closed form.
+    let along_raw: [Option<f64>; JOINTS] = std::array::from_fn(|j| {
+        let u = DVec3::from_array(RAW_OFFSETS[j].map(f64::from));
+        let len = tgt_offsets[j].length();
+        (j > 0 && (u * len - tgt_offsets[j]).length() <= 1e-12 * len.max(1.0)).then_some(len)
+    });
+    out.reset(frames);
+    for (c, coord) in out.coords.iter_mut().enumerate() {
+        for (o, frame) in coord[..frames].iter_mut().zip(positions) {
+            *o = joint(frame, 0)[c] * scale;
+        }
+    }
+    // IK followed by FK places each bone at `qrot(R, offset)` with the chain's accumulated
+    // rotation R = R_prev · (R_prev⁻¹ · rot_u_v) = rot_u_v, and the root quaternion cancels; so
+    // the bone rotation alone gives the same positions without the quaternion chain.
+    for &(parent, child, _) in &BONES {
+        let [xs, ys, zs] = &mut out.coords;
+        let (px, cx) = read_write(xs, frames, parent, child);
+        let (py, cy) = read_write(ys, frames, parent, child);
+        let (pz, cz) = read_write(zs, frames, parent, child);
+        for (t, frame) in positions.iter().enumerate() {
+            let bone = joint(frame, child) - joint(frame, parent);
+            let placed = match along_raw[child] {
+                // qrot(qbetween(u, v̂), u·len) = v̂·len.
+                Some(len) => bone * (len / bone.length()),
+                None => qrot(bone_rotation(child, bone), tgt_offsets[child]),
+            };
+            cx[t] = px[t] + placed.x;
+            cy[t] = py[t] + placed.y;
+            cz[t] = pz[t] + placed.z;
+        }
+    }
+}
+
+/// Puts the clip on the floor, the frame-0 root at the XZ origin and frame 0 facing +Z, in
+/// place; returns the floor height.
+pub(super) fn canonicalize(clip: &mut ClipSoa) -> Result<f64, FeatureError> {
+    let floor_height = clip.coords[1].iter().copied().fold(f64::INFINITY, f64::min);
+    let init = clip.pose(0);
+    let root_xz = DVec3::new(init[0].x, 0.0, init[0].z);
+    let m = quat_to_matrix(initial_facing_rotation(&init)?);
+    let shift = DVec3::new(0.0, floor_height, 0.0) + root_xz;
+    let [xs, ys, zs] = &mut clip.coords;
+    for ((x, y), z) in xs.iter_mut().zip(ys.iter_mut()).zip(zs.iter_mut()) {
+        let p = m * (DVec3::new(*x, *y, *z) - shift);
+        (*x, *y, *z) = (p.x, p.y, p.z);
+    }
+    Ok(floor_height)
+}
+
+/// Per-frame root rotations of the IK with the smoothed forward (frame 0: identity, a quirk of
+/// the reference), i.e. world → facing +Z, into `work.roots`.
+fn root_rotations(global: &ClipSoa, work: &mut Work) -> Result<(), FeatureError> {
+    // The reference unpacks face_joint_indx [r_hip, l_hip, r_sdr, l_sdr] as l_hip, r_hip, ...:
+    let [l_hip, r_hip, sdr_r, sdr_l] = FACE_JOINTS;
+    let frames = global.frames;
+    for channel in &mut work.forward {
+        channel.clear();
+    }
+    for t in 0..frames {
+        let p = |j| global.at(t, j);
+        let across = (p(r_hip) - p(l_hip)) + (p(sdr_r) - p(sdr_l));
+        let f = DVec3::Y.cross(across / across.length());
+        for (c, channel) in work.forward.iter_mut().enumerate() {
+            channel.push(f[c]);
+        }
+    }
+    thread_local! {
+        static KERNEL: Vec<f64> = gaussian_kernel(FORWARD_SMOOTHING_SIGMA);
+    }
+    KERNEL.with(|k| {
+        for (s, f) in work.smooth.iter_mut().zip(&work.forward) {
+            gaussian_filter1d_channel(f, k, &mut work.padded, s);
+        }
+    });
+    work.roots.clear();
+    for t in 0..frames {
+        let f = DVec3::new(work.smooth[0][t], work.smooth[1][t], work.smooth[2][t]);
+        let fwd = f / f.length();
+        if !fwd.is_finite() {
+            return Err(FeatureError::Degenerate {
+                frame: t,
+                reason: "no facing direction",
+            });
+        }
+        work.roots.push(if t == 0 {
+            DQuat::IDENTITY
+        } else {
+            qbetween(fwd, DVec3::Z)
+        });
+    }
+    Ok(())
+}
+
+/// The rotation about Y of each root quaternion as the four matrix entries that act on X and Z
+/// (`x' = xx·x + zx·z`, `z' = xz·x + zz·z`, `y' = y`). The roots turn a horizontal facing onto
+/// +Z, so their x and z parts are exactly zero and the other matrix entries exactly 0 or 1:
+/// these four give the same numbers as the full matrix product.
+#[derive(Default)]
+struct YawMatrices {
+    xx: Vec<f64>,
+    zx: Vec<f64>,
+    xz: Vec<f64>,
+    zz: Vec<f64>,
+}
+
+impl YawMatrices {
+    fn set(&mut self, roots: &[DQuat]) {
+        for v in [&mut self.xx, &mut self.zx, &mut self.xz, &mut self.zz] {
+            v.clear();
+        }
+        for m in roots.iter().map(|&q| quat_to_matrix(q)) {
+            self.xx.push(m.x_axis.x);
+            self.zx.push(m.z_axis.x);
+            self.xz.push(m.x_axis.z);
+            self.zz.push(m.z_axis.z);
+        }
+    }
+}
+
+/// Where the blocks of one feature row go.
+#[derive(Clone, Copy)]
+pub(super) struct RowLayout {
+    /// Row width (263 or 269).
+    pub dim: usize,
+    /// Whether to write HumanML3D's IK 6D block (`layout_263::ROT6D`).
+    pub ik_block: bool,
+}
+
+impl RowLayout {
+    /// Start of the local velocities: the last 66 + 4 values of every layout.
+    fn vel_start(self) -> usize {
+        self.dim - layout::LOCAL_VEL.len() - layout::FOOT_CONTACT.len()
+    }
+
+    fn contacts_start(self) -> usize {
+        self.dim - layout::FOOT_CONTACT.len()
+    }
+}
+
+/// Writes every block except the rotations of a 269 layout into `out` ((T − 1) rows of
+/// `row.dim`), from the canonical positions in `scratch.clip`.
+pub(super) fn assemble(
+    out: &mut Features,
+    scratch: &mut Scratch,
+    feet_thre: f64,
+    row: RowLayout,
+) -> Result<(), FeatureError> {
+    let (global, work) = (&scratch.clip, &mut scratch.work);
+    let rows = global.frames - 1;
+    debug_assert_eq!(out.data.len(), rows * row.dim);
+    root_rotations(global, work)?;
+    work.yaw.set(&work.roots[..rows]);
+    root_and_contacts(out, global, &work.roots, feet_thre, row);
+    positions_block(out, global, &work.yaw, row.dim);
+    velocity_block(out, global, &work.yaw, row);
+    if row.ik_block {
+        ik_block(out, global, work, row.dim);
+    }
+    Ok(())
+}
+
+/// Rotation velocity, XZ velocity in the facing frame, root height and the foot contacts.
+fn root_and_contacts(
+    out: &mut Features,
+    global: &ClipSoa,
+    roots: &[DQuat],
+    feet_thre: f64,
+    row: RowLayout,
+) {
+    let [la, lt] = LEFT_FOOT_JOINTS;
+    let [ra, rt] = RIGHT_FOOT_JOINTS;
+    for (t, dst) in out.data.chunks_exact_mut(row.dim).enumerate() {
+        let (r0, r1) = (roots[t], roots[t + 1]);
+        let r_vel = qmul(r1, qinv(r0));
+        let (root0, root1) = (global.at(t, 0), global.at(t + 1, 0));
+        let velocity = qrot(r1, root1 - root0);
+        dst[..layout::RIC.start].copy_from_slice(&[
+            r_vel.y.asin() as f32,
+            velocity.x as f32,
+            velocity.z as f32,
+            root0.y as f32,
+        ]);
+        let contact =
+            |j: usize| (global.at(t + 1, j) - global.at(t, j)).length_squared() < feet_thre;
+        for (d, j) in dst[row.contacts_start()..].iter_mut().zip([la, lt, ra, rt]) {
+            *d = if contact(j) { 1.0 } else { 0.0 };
+        }
+    }
+}
+
+/// Root-relative positions of joints 1..21 in the facing frame of their row's first frame.
+fn positions_block(out: &mut Features, global: &ClipSoa, yaw: &YawMatrices, dim: usize) {
+    let rows = global.frames - 1;
+    let (rx, rz) = (&global.run(0, 0)[..rows], &global.run(2, 0)[..rows]);
+    for j in 1..JOINTS {
+        let (x, y, z) = (
+            &global.run(0, j)[..rows],
+            &global.run(1, j)[..rows],
+            &global.run(2, j)[..rows],
+        );
+        let start = layout::RIC.start + 3 * (j - 1);
+        for (t, dst) in out.data.chunks_exact_mut(dim).enumerate() {
+            let (dx, dz) = (x[t] - rx[t], z[t] - rz[t]);
+            let dst = &mut dst[start..start + 3];
+            dst[0] = (yaw.xx[t] * dx + yaw.zx[t] * dz) as f32;
+            dst[1] = y[t] as f32;
+            dst[2] = (yaw.xz[t] * dx + yaw.zz[t] * dz) as f32;
+        }
+    }
+}
+
+/// Per-joint displacement from frame t to t + 1 in the facing frame of frame t.
+fn velocity_block(out: &mut Features, global: &ClipSoa, yaw: &YawMatrices, row: RowLayout) {
+    let rows = global.frames - 1;
+    for j in 0..JOINTS {
+        let (x, y, z) = (global.run(0, j), global.run(1, j), global.run(2, j));
+        let start = row.vel_start() + 3 * j;
+        for (t, dst) in out.data.chunks_exact_mut(row.dim).enumerate().take(rows) {
+            let (dx, dy, dz) = (x[t + 1] - x[t], y[t + 1] - y[t], z[t + 1] - z[t]);
+            let dst = &mut dst[start..start + 3];
+            dst[0] = (yaw.xx[t] * dx + yaw.zx[t] * dz) as f32;
+            dst[1] = dy as f32;
+            dst[2] = (yaw.xz[t] * dx + yaw.zz[t] * dz) as f32;
+        }
+    }
+}
+
+/// A quaternion per frame, by component.
+#[derive(Default)]
+struct QuatRuns {
+    w: Vec<f64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+impl QuatRuns {
+    fn set(&mut self, q: &[DQuat]) {
+        for v in [&mut self.w, &mut self.x, &mut self.y, &mut self.z] {
+            v.clear();
+        }
+        self.w.extend(q.iter().map(|q| q.w));
+        self.x.extend(q.iter().map(|q| q.x));
+        self.y.extend(q.iter().map(|q| q.y));
+        self.z.extend(q.iter().map(|q| q.z));
+    }
+
+    fn copy_from(&mut self, other: &Self) {
+        for (dst, src) in [
+            (&mut self.w, &other.w),
+            (&mut self.x, &other.x),
+            (&mut self.y, &other.y),
+            (&mut self.z, &other.z),
+        ] {
+            dst.clear();
+            dst.extend_from_slice(src);
+        }
+    }
+}
+
+/// HumanML3D's IK rotations of joints 1..21 as `cont6d`. Per bone the reference computes
+/// `rot_u_v = normalize([|v| + u·v, u × v])` (`qbetween(raw offset, bone)`) and the joint
+/// quaternion `R⁻¹ · rot_u_v`, where R is the previous bone's `rot_u_v` (the root at a chain
+/// start). `cont6d` of a quaternion is scale-free (`quat_to_matrix` divides by `|q|²`), so the
+/// unnormalised product gives the same rotation without the two normalisations.
+fn ik_block(out: &mut Features, global: &ClipSoa, work: &mut Work, dim: usize) {
+    let rows = global.frames - 1;
+    let Work {
+        roots,
+        root_runs,
+        prev,
+        cont6d,
+        ..
+    } = work;
+    root_runs.set(&roots[..rows]);
+    for c in cont6d.iter_mut() {
+        c.resize(rows, 0.0);
+    }
+    for &(parent, child, chain_start) in &BONES {
+        if chain_start {
+            prev.copy_from(root_runs);
+        }
+        let u = DVec3::from_array(RAW_OFFSETS[child].map(f64::from));
+        bone_cont6d(u, global, parent, child, prev, cont6d);
+        // Rows are 263 apart: the strided stores come after the vectorised arithmetic.
+        let start = layout::ROT6D.start + 6 * (child - 1);
+        for (t, dst) in out.data.chunks_exact_mut(dim).enumerate() {
+            for (d, c) in dst[start..start + 6].iter_mut().zip(cont6d.iter()) {
+                *d = c[t] as f32;
+            }
+        }
+    }
+}
+
+/// `cont6d(prev⁻¹ · rot_u_v)` of the bone `parent → child` for every frame of `prev`, into
+/// `cont6d` (one run per component); `prev` becomes the bone's unnormalised `rot_u_v`.
+fn bone_cont6d(
+    u: DVec3,
+    global: &ClipSoa,
+    parent: usize,
+    child: usize,
+    prev: &mut QuatRuns,
+    cont6d: &mut [Vec<f64>; 6],
+) {
+    let rows = prev.w.len();
+    let runs = |j: usize| {
+        (
+            &global.run(0, j)[..rows],
+            &global.run(1, j)[..rows],
+            &global.run(2, j)[..rows],
+        )
+    };
+    let ((px, py, pz), (cx, cy, cz)) = (runs(parent), runs(child));
+    let (pw, pqx, pqy, pqz) = (
+        &mut prev.w[..rows],
+        &mut prev.x[..rows],
+        &mut prev.y[..rows],
+        &mut prev.z[..rows],
+    );
+    let [c0, c1, c2, c3, c4, c5] = cont6d;
+    let (c0, c1, c2) = (&mut c0[..rows], &mut c1[..rows], &mut c2[..rows]);
+    let (c3, c4, c5) = (&mut c3[..rows], &mut c4[..rows], &mut c5[..rows]);
+    for t in 0..rows {
+        let v = DVec3::new(cx[t] - px[t], cy[t] - py[t], cz[t] - pz[t]);
+        let axis = u.cross(v);
+        let b = DQuat::from_xyzw(axis.x, axis.y, axis.z, v.length() + u.dot(v));
+        let r = DQuat::from_xyzw(pqx[t], pqy[t], pqz[t], pw[t]);
+        let [a0, a1, a2, a3, a4, a5] = quat_to_cont6d(qmul(qinv(r), b));
+        (c0[t], c1[t], c2[t], c3[t], c4[t], c5[t]) = (a0, a1, a2, a3, a4, a5);
+        (pw[t], pqx[t], pqy[t], pqz[t]) = (b.w, b.x, b.y, b.z);
+    }
+}
+
+/// First row (of `rows`) whose IK would be undefined: a bone of length zero or exactly
+/// opposite to its rest direction (`qbetween` of opposite vectors is 0/0 in the reference).
+/// Used where the IK block itself is not computed.
+pub(super) fn first_degenerate_bone_row(scratch: &Scratch, rows: usize) -> Option<usize> {
+    let global = &scratch.clip;
+    let mut first: Option<usize> = None;
+    for &(parent, child, _) in &BONES {
+        let u = DVec3::from_array(RAW_OFFSETS[child].map(f64::from));
+        let limit = first.unwrap_or(rows);
+        for t in 0..limit {
+            let v = global.at(t, child) - global.at(t, parent);
+            if u.cross(v) == DVec3::ZERO && v.length() + u.dot(v) == 0.0 || !v.is_finite() {
+                first = Some(t);
+                break;
+            }
+        }
+    }
+    first
+}
