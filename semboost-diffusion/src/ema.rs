@@ -173,7 +173,6 @@ impl ModuleMapper for Blend {
 mod tests {
     use super::*;
     use burn::nn::{Linear, LinearConfig};
-    use burn::tensor::Device;
 
     /// f32 round-off of one blend.
     const F32_TOLERANCE: f32 = 1e-6;
@@ -184,7 +183,7 @@ mod tests {
 
     #[test]
     fn update_blends_towards_the_live_weights() {
-        let device = Device::default();
+        let device = semboost_model::test_device();
         let start = LinearConfig::new(3, 2).init(&device);
         let target = LinearConfig::new(3, 2).init(&device);
         let mut ema = Ema::new(
@@ -205,7 +204,7 @@ mod tests {
 
     #[test]
     fn warmup_ramps_the_decay() {
-        let device = Device::default();
+        let device = semboost_model::test_device();
         let model = LinearConfig::new(2, 2).init(&device);
         let mut ema = Ema::new(
             &model,

@@ -78,7 +78,7 @@ mod tests {
 
     #[test]
     fn q_sample_has_the_forward_process_statistics() {
-        let device = Device::default();
+        let device = semboost_model::test_device();
         let schedule = NoiseSchedule::new(BetaSchedule::Cosine, 1000).unwrap();
         let mut rng = SeededRng::new(11);
         let shape = [2, 100, 200];
@@ -102,7 +102,7 @@ mod tests {
 
     #[test]
     fn eps_from_x0_inverts_q_sample() {
-        let device = Device::default();
+        let device = semboost_model::test_device();
         let schedule = NoiseSchedule::new(BetaSchedule::Cosine, 100).unwrap();
         let mut rng = SeededRng::new(5);
         let x0 = rng.normal([1, 4, 3], &device);

@@ -108,14 +108,14 @@ pub fn diffusion_loss<M: Denoiser + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use burn::tensor::{Device, TensorData};
+    use burn::tensor::TensorData;
 
     /// f32 round-off on sums of a few dozen terms.
     const F32_TOLERANCE: f32 = 1e-5;
 
     #[test]
     fn masked_l2_averages_over_valid_frames_and_features() {
-        let device = Device::default();
+        let device = semboost_model::test_device();
         // B=2, N=3, F=2; sample 0 valid frames 0..2, sample 1 only frame 0.
         let a = Tensor::<3>::from_data(
             TensorData::new(
@@ -143,7 +143,7 @@ mod tests {
 
     #[test]
     fn masked_l2_of_an_empty_mask_is_zero() {
-        let device = Device::default();
+        let device = semboost_model::test_device();
         let a = Tensor::<3>::ones([1, 2, 3], &device);
         let b = Tensor::<3>::zeros([1, 2, 3], &device);
         let mask =

@@ -4,7 +4,7 @@ mod common;
 
 use std::ops::ControlFlow;
 
-use burn::tensor::{Device, Tensor};
+use burn::tensor::Tensor;
 use common::{max_abs_diff, text_condition, to_vec, OracleDenoiser, ToyDenoiserConfig};
 use semboost_diffusion::{
     BetaSchedule, DiffusionError, GuidedDenoiser, NoiseSchedule, Respacing, Sampler, SamplerConfig,
@@ -44,7 +44,7 @@ fn sampler(
 
 #[test]
 fn ddim_eta_zero_is_deterministic_given_x_t() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let model = ToyDenoiserConfig::new(5).init(&device);
     let text = text_condition(2, &device);
     let s = sampler(SamplerKind::Ddim, 0.0, Respacing::Steps(20), Some(2.5), 0);
@@ -75,7 +75,7 @@ fn ddim_eta_zero_is_deterministic_given_x_t() {
 
 #[test]
 fn stochastic_samplers_depend_on_the_noise_stream() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let model = ToyDenoiserConfig::new(5).init(&device);
     let text = text_condition(1, &device);
     let x_end = SeededRng::new(9).normal([1, 4, 5], &device);
@@ -105,7 +105,7 @@ fn stochastic_samplers_depend_on_the_noise_stream() {
 
 #[test]
 fn same_seed_gives_identical_samples() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let model = ToyDenoiserConfig::new(7).init(&device);
     let text = text_condition(2, &device);
     let s = sampler(SamplerKind::Ddpm, 0.0, Respacing::Steps(50), Some(2.5), 42);
@@ -121,7 +121,7 @@ fn same_seed_gives_identical_samples() {
 
 #[test]
 fn guidance_at_one_equals_the_conditional_and_at_zero_the_unconditional() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let model = ToyDenoiserConfig::new(5).init(&device);
     let text = text_condition(3, &device);
     let x = SeededRng::new(4).normal([3, 6, 5], &device);
@@ -152,7 +152,7 @@ fn guidance_at_one_equals_the_conditional_and_at_zero_the_unconditional() {
 
 #[test]
 fn guided_full_sampling_at_scale_one_matches_unguided() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let model = ToyDenoiserConfig::new(5).init(&device);
     let text = text_condition(2, &device);
     let unguided = sampler(SamplerKind::Ddpm, 0.0, Respacing::Steps(20), None, 3);
@@ -170,7 +170,7 @@ fn guided_full_sampling_at_scale_one_matches_unguided() {
 fn an_exact_x0_oracle_is_recovered_by_every_sampler() {
     // With the true x0 the reverse process ends exactly at x0 (posterior coef1 = 1, coef2 = 0 at
     // t = 0; DDIM's ᾱ_{−1} = 1).
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let x0 = SeededRng::new(8).normal([2, 5, 3], &device);
     let oracle = OracleDenoiser { x0: x0.clone() };
     let text = text_condition(2, &device);
@@ -188,7 +188,7 @@ fn an_exact_x0_oracle_is_recovered_by_every_sampler() {
 
 #[test]
 fn one_ddpm_step_is_the_posterior_mean_plus_scaled_noise() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let x0 = SeededRng::new(8).normal([1, 4, 3], &device);
     let x_t = SeededRng::new(9).normal([1, 4, 3], &device);
     let oracle = OracleDenoiser { x0: x0.clone() };
@@ -208,7 +208,7 @@ fn one_ddpm_step_is_the_posterior_mean_plus_scaled_noise() {
 
 #[test]
 fn one_ddim_step_matches_its_closed_form() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let x0 = SeededRng::new(8).normal([1, 4, 3], &device);
     let eps = SeededRng::new(9).normal([1, 4, 3], &device);
     let s = sampler(SamplerKind::Ddim, 0.0, Respacing::Steps(20), None, 0);
@@ -230,7 +230,7 @@ fn one_ddim_step_matches_its_closed_form() {
 
 #[test]
 fn respaced_sampling_runs_at_every_step_count_and_reports_progress() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let model = ToyDenoiserConfig::new(4).init(&device);
     let text = text_condition(1, &device);
     for steps in [1000, 100, 50, 20, 10] {
@@ -258,7 +258,7 @@ fn respaced_sampling_runs_at_every_step_count_and_reports_progress() {
 
 #[test]
 fn progress_can_cancel() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let model = ToyDenoiserConfig::new(4).init(&device);
     let text = text_condition(1, &device);
     let s = sampler(SamplerKind::Ddim, 0.0, Respacing::Steps(10), None, 0);
@@ -276,7 +276,7 @@ fn progress_can_cancel() {
 
 #[test]
 fn rejects_bad_inputs() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let model = ToyDenoiserConfig::new(4).with_max_frames(8).init(&device);
     let text = text_condition(2, &device);
     let s = sampler(SamplerKind::Ddpm, 0.0, Respacing::Steps(10), None, 0);

@@ -116,7 +116,7 @@ fn toy_model() -> ToyDenoiser {
     ToyDenoiserConfig::new(FEATURES)
         .with_max_frames(FRAMES)
         .with_steps(100)
-        .init(&Device::default().autodiff())
+        .init(&semboost_model::test_device().autodiff())
 }
 
 fn trainer(max_steps: u64, ema: bool) -> Trainer<ToyDenoiser> {
@@ -124,7 +124,7 @@ fn trainer(max_steps: u64, ema: bool) -> Trainer<ToyDenoiser> {
 }
 
 fn trainer_from(model: ToyDenoiser, max_steps: u64, ema: bool) -> Trainer<ToyDenoiser> {
-    let device = Device::default().autodiff();
+    let device = semboost_model::test_device().autodiff();
     let schedule = NoiseSchedule::new(BetaSchedule::Cosine, 100).unwrap();
     Trainer::new(model, schedule, config(max_steps, ema), CLIPS, device).unwrap()
 }
@@ -163,7 +163,7 @@ fn resumed_run_repeats_the_uninterrupted_losses() {
     assert!(ckpt.join(STATE_FILE).exists());
 
     // A fresh model with other initial weights: everything must come from the checkpoint.
-    let device = Device::default().autodiff();
+    let device = semboost_model::test_device().autodiff();
     let model = toy_model();
     let schedule = NoiseSchedule::new(BetaSchedule::Cosine, 100).unwrap();
     let mut resumed = Trainer::resume(model, schedule, config(12, true), device, &ckpt).unwrap();
@@ -203,7 +203,7 @@ fn bad_configs_and_checkpoints_are_rejected() {
     };
     assert!(bad_lr.validate().is_err());
 
-    let device = Device::default().autodiff();
+    let device = semboost_model::test_device().autodiff();
     let model = ToyDenoiserConfig::new(FEATURES).init(&device);
     let schedule = NoiseSchedule::new(BetaSchedule::Cosine, 100).unwrap();
     let missing = tempfile::tempdir().unwrap();

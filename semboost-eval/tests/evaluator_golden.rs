@@ -78,7 +78,7 @@ fn evaluator(doc: &Value, device: &Device) -> T2mEvaluator {
 #[test]
 fn config_matches_the_fixture() {
     let doc = load();
-    let ev = evaluator(&doc, &Device::default());
+    let ev = evaluator(&doc, &semboost_model::test_device());
     let c = &doc["config"];
     assert_eq!(
         ev.pose_dim() - 4,
@@ -95,7 +95,7 @@ fn config_matches_the_fixture() {
 #[test]
 fn text_embedding_matches_reference() {
     let doc = load();
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let ev = evaluator(&doc, &device);
     let inputs = &doc["text_inputs"];
     let emb = ev
@@ -115,7 +115,7 @@ fn text_embedding_matches_reference() {
 #[test]
 fn motion_embedding_matches_reference_in_sorted_order() {
     let doc = load();
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let ev = evaluator(&doc, &device);
     let inputs = &doc["motion_inputs"];
     let expected = &doc["motion_expected"];
@@ -137,7 +137,7 @@ fn motion_embedding_matches_reference_in_sorted_order() {
 #[test]
 fn unknown_or_incomplete_layouts_are_rejected() {
     let doc = load();
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let w = &doc["weights"];
     let mut text = w["text_encoder"].clone();
     text.as_object_mut().unwrap().remove("hidden");

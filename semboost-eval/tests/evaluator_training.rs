@@ -55,7 +55,7 @@ fn tiny_batch(config: &EvaluatorTrainingConfig, device: &Device) -> EvaluatorBat
 
 #[test]
 fn contrastive_loss_matches_its_definition() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let a = Tensor::<2>::from_floats([[0.0, 0.0], [1.0, 1.0]], &device);
     let b = Tensor::<2>::from_floats([[3.0, 4.0], [1.0, 1.0]], &device);
     let pos: f32 = contrastive_loss(a.clone(), b.clone(), false, 10.0).into_scalar();
@@ -66,7 +66,7 @@ fn contrastive_loss_matches_its_definition() {
 
 #[test]
 fn training_lowers_the_loss_on_a_fixed_batch() {
-    let device = Device::default().autodiff();
+    let device = semboost_model::test_device().autodiff();
     device.seed(7);
     let config = tiny_config();
     let batch = tiny_batch(&config, &device);
@@ -82,7 +82,7 @@ fn training_lowers_the_loss_on_a_fixed_batch() {
 
 #[test]
 fn saved_evaluator_loads_back() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let config = tiny_config();
     let evaluator = config.init_evaluator(&device);
     let dir = tempfile::tempdir().unwrap();

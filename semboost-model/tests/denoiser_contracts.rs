@@ -63,7 +63,7 @@ fn values(t: Tensor<3>) -> Vec<f32> {
 
 #[test]
 fn every_arch_maps_b_n_f_to_b_n_f() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     for arch in ALL_ARCHS {
         let model = tiny(arch).init(&device).unwrap();
         assert_eq!(model.feature_dim(), FEATS, "{arch:?}");
@@ -78,7 +78,7 @@ fn every_arch_maps_b_n_f_to_b_n_f() {
 
 #[test]
 fn dropped_condition_ignores_the_text() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     for arch in ALL_ARCHS {
         let model = tiny(arch).init(&device).unwrap();
         let x: Tensor<3> = Tensor::random([2, 9, FEATS], Distribution::Normal(0.0, 1.0), &device);
@@ -92,7 +92,7 @@ fn dropped_condition_ignores_the_text() {
 
 #[test]
 fn burn_record_round_trip_gives_identical_outputs() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let dir = tempfile::tempdir().unwrap();
     for arch in ALL_ARCHS {
         let config = tiny(arch);
@@ -122,7 +122,7 @@ fn fixture_dir(name: &str) -> PathBuf {
 
 #[test]
 fn checkpoint_of_other_size_names_first_mismatching_tensor_and_both_shapes() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let fixture = Fixture::open(&fixture_dir("camd")).unwrap();
     let DenoiserConfig::Camd(c) = fixture.config.clone() else {
         panic!("camd fixture is CAMD-family")
@@ -152,7 +152,7 @@ fn checkpoint_of_other_size_names_first_mismatching_tensor_and_both_shapes() {
 
 #[test]
 fn checkpoint_of_other_variant_lists_missing_and_unknown_names() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let fixture = Fixture::open(&fixture_dir("camd")).unwrap();
     let DenoiserConfig::Camd(c) = fixture.config.clone() else {
         panic!("camd fixture is CAMD-family")
@@ -227,7 +227,7 @@ const ROPE_TABLES: usize = L * 392 * 64 * 2;
 
 fn paper_counts(arch: Arch) -> (usize, usize) {
     let config = DenoiserSpec::preset(arch).resolve().unwrap();
-    let report = param_report(&config.init(&Device::default()).unwrap());
+    let report = param_report(&config.init(&semboost_model::test_device()).unwrap());
     (report.trainable, report.fixed)
 }
 
@@ -256,7 +256,7 @@ fn paper_size_parameter_counts_match_hand_computation() {
 #[test]
 fn bad_input_shapes_are_errors_not_panics() {
     use semboost_model::check_denoise_inputs;
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let model = tiny(Arch::Camd).init(&device).unwrap();
     let text = text(2, &device);
     let t = Tensor::<1, Int>::from_data(TensorData::new(vec![1i64, 2], [2]), &device);

@@ -5,7 +5,6 @@
 
 use std::path::{Path, PathBuf};
 
-use burn::tensor::Device;
 use semboost_model::reference::{read_outputs, Fixture};
 
 /// Max-abs tolerance recommended by the fixture README (reference float32 spread is ≤ 3.3e-6;
@@ -31,7 +30,7 @@ fn fixture_dirs() -> Vec<PathBuf> {
 }
 
 fn check_fixture(dir: &Path) -> Vec<String> {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let fixture = Fixture::open(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
     let model = fixture
         .load_model(&device)

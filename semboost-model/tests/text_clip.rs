@@ -4,7 +4,6 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use burn::tensor::Device;
 use safetensors::tensor::{Dtype, TensorView};
 use semboost_model::text::{
     ClipEncoder, ClipTextConfig, ClipTokenizer, TextEncoder, TextError, TextWarning,
@@ -268,7 +267,7 @@ const CAPTIONS: [&str; 3] = [
 
 #[test]
 fn tiny_random_tower_loads_from_both_layouts_and_agrees() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let config = tiny_config();
     let hf = hugging_face_weights(&config, 7);
     let dir = tempfile::tempdir().unwrap();
@@ -318,7 +317,7 @@ fn tiny_random_tower_loads_from_both_layouts_and_agrees() {
 
 #[test]
 fn tower_is_causal_and_pools_at_end_of_text() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let config = tiny_config();
     let dir = tempfile::tempdir().unwrap();
     write_safetensors(
@@ -357,7 +356,7 @@ fn tower_is_causal_and_pools_at_end_of_text() {
 
 #[test]
 fn full_size_vit_b_32_shape_contract() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let config = ClipTextConfig::vit_b_32();
     let encoder = ClipEncoder::new(config.init(&device), config, &device).unwrap();
     assert_eq!(
@@ -379,7 +378,7 @@ fn full_size_vit_b_32_shape_contract() {
 
 #[test]
 fn ten_thousand_character_caption_is_truncated_with_a_warning() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let config = tiny_config();
     let encoder = ClipEncoder::new(config.init(&device), config, &device).unwrap();
     let long = "walk ".repeat(2000);
@@ -399,7 +398,7 @@ fn ten_thousand_character_caption_is_truncated_with_a_warning() {
 
 #[test]
 fn bad_input_and_bad_weights_give_clear_errors() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let config = tiny_config();
     let encoder = ClipEncoder::new(config.init(&device), config.clone(), &device).unwrap();
     assert!(matches!(

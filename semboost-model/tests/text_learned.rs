@@ -4,7 +4,7 @@
 use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
 use burn::optim::{AdamConfig, GradientsParams};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Tensor, TensorData};
 use semboost_model::text::{
     CaptionTokenizer, CaptionTokenizerConfig, LearnedEncoder, LearnedTextConfig, LearnedTextModel,
     TextEncoder, TextError, TextWarning,
@@ -45,7 +45,7 @@ struct Probe {
 
 #[test]
 fn encoder_trains_jointly_with_a_head() {
-    let device = Device::default().autodiff();
+    let device = semboost_model::test_device().autodiff();
     let encoder =
         LearnedEncoder::new(tokenizer(), tiny_config().with_dropout(0.0), &device).unwrap();
     let batch = encoder.tokenize(&CAPTIONS).unwrap();
@@ -74,7 +74,7 @@ fn encoder_trains_jointly_with_a_head() {
 
 #[test]
 fn outputs_follow_the_shape_contract_and_long_captions_truncate() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let encoder = LearnedEncoder::new(tokenizer(), tiny_config(), &device).unwrap();
     let long = "a person walks forward ".repeat(435);
     assert!(long.len() >= 10_000);
@@ -108,7 +108,7 @@ fn outputs_follow_the_shape_contract_and_long_captions_truncate() {
 
 #[test]
 fn checkpoint_round_trips_and_mismatches_are_rejected() {
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let encoder = LearnedEncoder::new(tokenizer(), tiny_config(), &device).unwrap();
     let dir = tempfile::tempdir().unwrap();
     encoder.save(dir.path()).unwrap();

@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use burn::tensor::{Device, Tensor};
+use burn::tensor::Tensor;
 use semboost_model::text::{
     MiniLmEncoder, TextEncoder, TextError, TextWarning, MINILM_DEFAULT_TOKENS,
 };
@@ -90,7 +90,8 @@ fn rows(t: Tensor<2>) -> Vec<Vec<f32>> {
 #[test]
 fn cosines_match_sentence_transformers() {
     let Some(dir) = minilm_dir() else { return };
-    let encoder = MiniLmEncoder::load(&dir, MINILM_DEFAULT_TOKENS, &Device::default()).unwrap();
+    let encoder =
+        MiniLmEncoder::load(&dir, MINILM_DEFAULT_TOKENS, &semboost_model::test_device()).unwrap();
     let texts = [
         "The weather is lovely today.",
         "It's so sunny outside!",
@@ -116,7 +117,8 @@ fn cosines_match_sentence_transformers() {
 #[test]
 fn token_ids_match_the_python_tokenizer() {
     let Some(dir) = minilm_dir() else { return };
-    let encoder = MiniLmEncoder::load(&dir, MINILM_DEFAULT_TOKENS, &Device::default()).unwrap();
+    let encoder =
+        MiniLmEncoder::load(&dir, MINILM_DEFAULT_TOKENS, &semboost_model::test_device()).unwrap();
     let texts: Vec<&str> = REFERENCE_IDS.iter().map(|(t, _)| *t).collect();
     let batch = encoder.tokenize(&texts).unwrap();
     for ((row, mask), (text, expected)) in batch
@@ -137,7 +139,7 @@ fn token_ids_match_the_python_tokenizer() {
 #[test]
 fn padding_length_does_not_change_the_embedding() {
     let Some(dir) = minilm_dir() else { return };
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let long = MiniLmEncoder::load(&dir, MINILM_DEFAULT_TOKENS, &device).unwrap();
     let short = MiniLmEncoder::load(&dir, 16, &device).unwrap();
     let texts = ["a person walks forward and then turns left.", "jump"];
@@ -155,7 +157,7 @@ fn padding_length_does_not_change_the_embedding() {
 #[test]
 fn long_captions_truncate_and_bad_input_is_rejected() {
     let Some(dir) = minilm_dir() else { return };
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let encoder = MiniLmEncoder::load(&dir, MINILM_DEFAULT_TOKENS, &device).unwrap();
     let long = "walk ".repeat(2000);
     let out = encoder.encode(&[long.as_str()]).unwrap();
@@ -187,7 +189,7 @@ fn long_captions_truncate_and_bad_input_is_rejected() {
 #[test]
 fn mismatched_config_or_missing_files_are_named() {
     let Some(dir) = minilm_dir() else { return };
-    let device = Device::default();
+    let device = semboost_model::test_device();
     let scratch = tempfile::tempdir().unwrap();
     let link =
         |name: &str| std::os::unix::fs::symlink(dir.join(name), scratch.path().join(name)).unwrap();

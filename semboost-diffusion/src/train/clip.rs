@@ -63,13 +63,13 @@ impl ModuleVisitor for Scale<'_> {
 mod tests {
     use super::*;
     use burn::nn::{Linear, LinearConfig};
-    use burn::tensor::{Device, Distribution};
+    use burn::tensor::Distribution;
 
     /// f32 round-off of a norm over a few dozen terms.
     const F32_TOLERANCE: f32 = 1e-4;
 
     fn grads() -> (Linear, GradientsParams) {
-        let device = Device::default().autodiff();
+        let device = semboost_model::test_device().autodiff();
         let model = LinearConfig::new(4, 3).init(&device);
         let x = Tensor::<2>::random([5, 4], Distribution::Default, &device);
         let loss = model.forward(x).square().sum().mul_scalar(10.0);

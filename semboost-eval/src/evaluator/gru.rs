@@ -221,7 +221,7 @@ mod tests {
 
     #[test]
     fn padding_does_not_change_final_states() {
-        let device = Device::default();
+        let device = semboost_model::test_device();
         let gru = PackedBiGruConfig::new(3, 4).init(&device);
         let seq: Vec<f32> = (0..9).map(|i| (i as f32 * 0.37).sin()).collect();
         let short = Tensor::<3>::from_data(TensorData::new(seq.clone(), [1, 3, 3]), &device);
@@ -237,7 +237,7 @@ mod tests {
 
     #[test]
     fn rejects_bad_lengths() {
-        let device = Device::default();
+        let device = semboost_model::test_device();
         let gru = PackedBiGruConfig::new(2, 2).init(&device);
         let x = Tensor::<3>::zeros([2, 3, 2], &device);
         let h0 = Tensor::<3>::zeros([2, 2, 2], &device);

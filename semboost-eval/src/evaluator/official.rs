@@ -188,7 +188,7 @@ mod tests {
         assert!(err.to_string().contains("finest.tar"), "{err}");
         let err = T2mEvaluator::load_official_checkpoint(
             &dir.path().join("finest.tar"),
-            &Device::default(),
+            &semboost_model::test_device(),
         )
         .unwrap_err();
         assert!(err.to_string().contains("not found"), "{err}");
@@ -199,6 +199,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("finest.tar");
         std::fs::write(&path, b"not a pickle at all").unwrap();
-        assert!(T2mEvaluator::load_official_checkpoint(&path, &Device::default()).is_err());
+        assert!(
+            T2mEvaluator::load_official_checkpoint(&path, &semboost_model::test_device()).is_err()
+        );
     }
 }

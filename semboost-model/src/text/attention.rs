@@ -112,7 +112,7 @@ mod tests {
 
     #[test]
     fn padding_keys_do_not_change_real_outputs() {
-        let device = Device::default();
+        let device = crate::test_device();
         let attention = SelfAttentionConfig::new(8, 2).init(&device);
         let x = Tensor::<3>::random([1, 4, 8], Distribution::Normal(0.0, 1.0), &device);
         let mask = Tensor::<2, Bool>::from_data(
@@ -134,7 +134,7 @@ mod tests {
 
     #[test]
     fn causal_bias_hides_the_future() {
-        let bias = causal_bias(3, &Device::default())
+        let bias = causal_bias(3, &crate::test_device())
             .into_data()
             .try_into_vec::<f32>()
             .unwrap();

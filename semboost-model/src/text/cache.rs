@@ -208,7 +208,7 @@ mod tests {
             2
         }
         fn device(&self) -> Device {
-            Device::default()
+            crate::test_device()
         }
         fn encode(&self, texts: &[&str]) -> Result<EncodedText, TextError> {
             self.calls.fetch_add(texts.len(), Ordering::SeqCst);

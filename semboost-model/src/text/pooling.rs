@@ -39,11 +39,10 @@ pub fn take_positions(states: Tensor<3>, positions: &[usize]) -> Tensor<2> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use burn::tensor::Device;
 
     #[test]
     fn mean_skips_padding_and_take_picks_rows() {
-        let device = Device::default();
+        let device = crate::test_device();
         let states = Tensor::<3>::from_data(
             TensorData::new(vec![1.0f32, 2.0, 3.0, 4.0, 100.0, 100.0], [1, 3, 2]),
             &device,
