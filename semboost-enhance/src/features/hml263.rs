@@ -15,7 +15,7 @@
 use glam::{DQuat, DVec3, Vec3};
 
 use super::error::FeatureError;
-use super::soa::{self, ClipSoa, RowLayout, Scratch};
+use super::soa::{self, ClipSoa, Scratch};
 use super::FEATURE_DIM_263;
 use crate::io::npy::Features;
 use crate::quaternion::q64::{qbetween, qinv, qmul, qrot};
@@ -83,61 +83,45 @@ pub fn features_263(joints: &[[Vec3; JOINTS]]) -> Result<Features, FeatureError>
             &mut scratch.clip,
         );
         soa::canonicalize(&mut scratch.clip)?;
-        assemble_features(&mut features, scratch, FEET_THRESHOLD as f64, HML263_ROW)
+        assemble_features::<FEATURE_DIM_263>(&mut features, scratch, FEET_THRESHOLD as f64, true)
     })?;
     Ok(features)
 }
 
-/// The non-rotation blocks of the 263 features (root, positions, velocities, contacts) in a
-/// row of width `dim` (the 269 layout: rotations left at zero for the caller).
-pub(super) fn features_without_ik(
+/// The non-rotation blocks of the 263 features (root, positions, velocities, contacts) in
+/// rows of width `DIM` (the 269 layout: rotations left at zero for the caller).
+pub(super) fn features_without_ik<const DIM: usize>(
     joints: &[[Vec3; JOINTS]],
-    dim: usize,
 ) -> Result<Features, FeatureError> {
     validate_f32(joints)?;
-    let mut features = Features::zeros(joints.len() - 1, dim);
-    let row = RowLayout {
-        dim,
-        ik_block: false,
-    };
+    let mut features = Features::zeros(joints.len() - 1, DIM);
     soa::with_scratch(joints.len(), |scratch| {
-        soa::retarget(
-            joints,
-            |f, j| f[j].as_dvec3(),
-            &TARGET_OFFSETS,
-            &mut scratch.clip,
-        );
+        let joint = |f: &[Vec3; JOINTS], j: usize| f[j].as_dvec3();
+        soa::retarget(joints, joint, &TARGET_OFFSETS, &mut scratch.clip);
         soa::canonicalize(&mut scratch.clip)?;
-        assemble_features(&mut features, scratch, FEET_THRESHOLD as f64, row)
+        assemble_features::<DIM>(&mut features, scratch, FEET_THRESHOLD as f64, false)
     })?;
     Ok(features)
 }
-
-/// The 263 layout with HumanML3D's IK block.
-const HML263_ROW: RowLayout = RowLayout {
-    dim: FEATURE_DIM_263,
-    ik_block: true,
-};
 
 /// Every feature block of `global` (canonical positions) into `features`, then the reference's
 /// undefined cases as errors instead of NaN features.
-fn assemble_features(
+fn assemble_features<const DIM: usize>(
     features: &mut Features,
     scratch: &mut Scratch,
     feet_thre: f64,
-    row: RowLayout,
+    ik_block: bool,
 ) -> Result<(), FeatureError> {
-    soa::assemble(features, scratch, feet_thre, row)?;
+    soa::assemble::<DIM>(features, scratch, feet_thre, ik_block)?;
     // A bone exactly opposite to its rest direction makes qbetween undefined (NaN in the
     // reference too): report it instead of returning NaN features. Without the IK block the
     // bones are checked directly.
     // (A branch-free pass first: it vectorises; the position is searched only on failure.)
-    let all_finite = features.data.iter().fold(true, |ok, v| ok & v.is_finite());
-    let nan_row = (!all_finite)
+    let nan_row = (!all_finite(features.data.iter().copied()))
         .then(|| features.data.iter().position(|v| !v.is_finite()))
         .flatten()
-        .map(|i| i / row.dim);
-    let bone_row = (!row.ik_block)
+        .map(|i| i / DIM);
+    let bone_row = (!ik_block)
         .then(|| soa::first_degenerate_bone_row(scratch, features.frames()))
         .flatten();
     match nan_row.into_iter().chain(bone_row).min() {
@@ -164,7 +148,7 @@ pub fn process_file(positions: &[Pose64], feet_thre: f64) -> Result<ProcessedMot
     let floor_height = soa::canonicalize(&mut scratch.clip)?;
     let global_positions = scratch.clip.to_poses();
     let ik_quats = inverse_kinematics(&global_positions, true)?;
-    assemble_features(&mut features, &mut scratch, feet_thre, HML263_ROW)?;
+    assemble_features::<FEATURE_DIM_263>(&mut features, &mut scratch, feet_thre, true)?;
     Ok(ProcessedMotion {
         uniform_positions,
         floor_height,
@@ -190,6 +174,17 @@ fn validate(positions: &[Pose64]) -> Result<(), FeatureError> {
     Ok(())
 }
 
+/// Whether no value is NaN or infinite. Branch-free and on the bit patterns, so it vectorises:
+/// an all-ones exponent (Inf, NaN) plus one exponent step carries into the (cleared) sign bit.
+fn all_finite(values: impl IntoIterator<Item = f32>) -> bool {
+    const EXPONENT: u32 = 0x7f80_0000;
+    const EXPONENT_STEP: u32 = 0x0080_0000;
+    let carry = values.into_iter().fold(0u32, |acc, v| {
+        acc | ((v.to_bits() & EXPONENT) + EXPONENT_STEP)
+    });
+    carry & 0x8000_0000 == 0
+}
+
 fn validate_f32(joints: &[[Vec3; JOINTS]]) -> Result<(), FeatureError> {
     if joints.len() < MIN_FRAMES {
         return Err(FeatureError::TooFewFrames {
@@ -197,7 +192,10 @@ fn validate_f32(joints: &[[Vec3; JOINTS]]) -> Result<(), FeatureError> {
             min: MIN_FRAMES,
         });
     }
-    if let Some(frame) = joints.iter().position(|f| !f.iter().all(|p| p.is_finite())) {
+    if let Some(frame) = joints
+        .iter()
+        .position(|f| !all_finite(f.iter().flat_map(|p| p.to_array())))
+    {
         return Err(FeatureError::NonFinite { frame });
     }
     Ok(())

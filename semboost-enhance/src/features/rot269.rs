@@ -36,7 +36,7 @@ pub fn features_269(
     check_rotations(rotations, joints.len())?;
     // The 263 blocks straight into the 269 layout, without HumanML3D's IK block (which the
     // rotations replace): the same numbers as `combine_263_and_rotations(features_263(..))`.
-    let mut out = hml263::features_without_ik(joints, FEATURE_DIM_269)?;
+    let mut out = hml263::features_without_ik::<FEATURE_DIM_269>(joints)?;
     for (dst, frame) in out.data.chunks_exact_mut(FEATURE_DIM_269).zip(rotations) {
         write_rotations(dst, frame);
     }

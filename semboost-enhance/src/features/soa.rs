@@ -165,9 +165,23 @@ pub(super) fn canonicalize(clip: &mut ClipSoa) -> Result<f64, FeatureError> {
     let m = quat_to_matrix(initial_facing_rotation(&init)?);
     let shift = DVec3::new(0.0, floor_height, 0.0) + root_xz;
     let [xs, ys, zs] = &mut clip.coords;
-    for ((x, y), z) in xs.iter_mut().zip(ys.iter_mut()).zip(zs.iter_mut()) {
-        let p = m * (DVec3::new(*x, *y, *z) - shift);
-        (*x, *y, *z) = (p.x, p.y, p.z);
+    // A rotation about Y (a horizontal facing turned onto +Z) leaves y alone and mixes x and z:
+    // the zero entries contribute nothing, so only four products per joint.
+    let about_y = m.y_axis == DVec3::Y && m.x_axis.y == 0.0 && m.z_axis.y == 0.0;
+    if about_y {
+        let (xx, zx, xz, zz) = (m.x_axis.x, m.z_axis.x, m.x_axis.z, m.z_axis.z);
+        for (x, z) in xs.iter_mut().zip(zs.iter_mut()) {
+            let (dx, dz) = (*x - shift.x, *z - shift.z);
+            (*x, *z) = (xx * dx + zx * dz, xz * dx + zz * dz);
+        }
+        for y in ys.iter_mut() {
+            *y -= shift.y;
+        }
+    } else {
+        for ((x, y), z) in xs.iter_mut().zip(ys.iter_mut()).zip(zs.iter_mut()) {
+            let p = m * (DVec3::new(*x, *y, *z) - shift);
+            (*x, *y, *z) = (p.x, p.y, p.z);
+        }
     }
     Ok(floor_height)
 }
@@ -242,59 +256,45 @@ impl YawMatrices {
     }
 }
 
-/// Where the blocks of one feature row go.
-#[derive(Clone, Copy)]
-pub(super) struct RowLayout {
-    /// Row width (263 or 269).
-    pub dim: usize,
-    /// Whether to write HumanML3D's IK 6D block (`layout_263::ROT6D`).
-    pub ik_block: bool,
+/// Start of the local velocities in a row of width `DIM` (263 or 269): the last 66 + 4 values.
+const fn vel_start(dim: usize) -> usize {
+    let (vel, contacts) = (layout::LOCAL_VEL, layout::FOOT_CONTACT);
+    dim - (vel.end - vel.start) - (contacts.end - contacts.start)
 }
 
-impl RowLayout {
-    /// Start of the local velocities: the last 66 + 4 values of every layout.
-    fn vel_start(self) -> usize {
-        self.dim - layout::LOCAL_VEL.len() - layout::FOOT_CONTACT.len()
-    }
-
-    fn contacts_start(self) -> usize {
-        self.dim - layout::FOOT_CONTACT.len()
-    }
-}
-
-/// Writes every block except the rotations of a 269 layout into `out` ((T − 1) rows of
-/// `row.dim`), from the canonical positions in `scratch.clip`.
-pub(super) fn assemble(
+/// Writes every block of `DIM`-wide rows ((T − 1) of them) from the canonical positions in
+/// `scratch.clip`, HumanML3D's IK block only with `ik_block` (the 269 rotations are the
+/// caller's).
+pub(super) fn assemble<const DIM: usize>(
     out: &mut Features,
     scratch: &mut Scratch,
     feet_thre: f64,
-    row: RowLayout,
+    ik_block: bool,
 ) -> Result<(), FeatureError> {
     let (global, work) = (&scratch.clip, &mut scratch.work);
     let rows = global.frames - 1;
-    debug_assert_eq!(out.data.len(), rows * row.dim);
+    let (out, rest) = out.data.as_chunks_mut::<DIM>();
+    debug_assert!(rest.is_empty() && out.len() == rows);
     root_rotations(global, work)?;
     work.yaw.set(&work.roots[..rows]);
-    root_and_contacts(out, global, &work.roots, feet_thre, row);
-    positions_block(out, global, &work.yaw, row.dim);
-    velocity_block(out, global, &work.yaw, row);
-    if row.ik_block {
-        ik_block(out, global, work, row.dim);
+    root_and_contacts(out, global, &work.roots, feet_thre);
+    joint_blocks(out, global, &work.yaw);
+    if ik_block {
+        self::ik_block(out, global, work);
     }
     Ok(())
 }
 
 /// Rotation velocity, XZ velocity in the facing frame, root height and the foot contacts.
-fn root_and_contacts(
-    out: &mut Features,
+fn root_and_contacts<const DIM: usize>(
+    out: &mut [[f32; DIM]],
     global: &ClipSoa,
     roots: &[DQuat],
     feet_thre: f64,
-    row: RowLayout,
 ) {
     let [la, lt] = LEFT_FOOT_JOINTS;
     let [ra, rt] = RIGHT_FOOT_JOINTS;
-    for (t, dst) in out.data.chunks_exact_mut(row.dim).enumerate() {
+    for (t, dst) in out.iter_mut().enumerate() {
         let (r0, r1) = (roots[t], roots[t + 1]);
         let r_vel = qmul(r1, qinv(r0));
         let (root0, root1) = (global.at(t, 0), global.at(t + 1, 0));
@@ -307,45 +307,39 @@ fn root_and_contacts(
         ]);
         let contact =
             |j: usize| (global.at(t + 1, j) - global.at(t, j)).length_squared() < feet_thre;
-        for (d, j) in dst[row.contacts_start()..].iter_mut().zip([la, lt, ra, rt]) {
+        for (d, j) in dst[DIM - 4..].iter_mut().zip([la, lt, ra, rt]) {
             *d = if contact(j) { 1.0 } else { 0.0 };
         }
     }
 }
 
-/// Root-relative positions of joints 1..21 in the facing frame of their row's first frame.
-fn positions_block(out: &mut Features, global: &ClipSoa, yaw: &YawMatrices, dim: usize) {
-    let rows = global.frames - 1;
+/// Per joint: the root-relative position (joints 1..21) and the displacement to the next frame
+/// (joints 0..21), both in the facing frame of the row's first frame.
+fn joint_blocks<const DIM: usize>(out: &mut [[f32; DIM]], global: &ClipSoa, yaw: &YawMatrices) {
+    let rows = out.len();
     let (rx, rz) = (&global.run(0, 0)[..rows], &global.run(2, 0)[..rows]);
-    for j in 1..JOINTS {
-        let (x, y, z) = (
-            &global.run(0, j)[..rows],
-            &global.run(1, j)[..rows],
-            &global.run(2, j)[..rows],
-        );
-        let start = layout::RIC.start + 3 * (j - 1);
-        for (t, dst) in out.data.chunks_exact_mut(dim).enumerate() {
-            let (dx, dz) = (x[t] - rx[t], z[t] - rz[t]);
-            let dst = &mut dst[start..start + 3];
-            dst[0] = (yaw.xx[t] * dx + yaw.zx[t] * dz) as f32;
-            dst[1] = y[t] as f32;
-            dst[2] = (yaw.xz[t] * dx + yaw.zz[t] * dz) as f32;
-        }
-    }
-}
-
-/// Per-joint displacement from frame t to t + 1 in the facing frame of frame t.
-fn velocity_block(out: &mut Features, global: &ClipSoa, yaw: &YawMatrices, row: RowLayout) {
-    let rows = global.frames - 1;
+    let (xx, zx) = (&yaw.xx[..rows], &yaw.zx[..rows]);
+    let (xz, zz) = (&yaw.xz[..rows], &yaw.zz[..rows]);
     for j in 0..JOINTS {
         let (x, y, z) = (global.run(0, j), global.run(1, j), global.run(2, j));
-        let start = row.vel_start() + 3 * j;
-        for (t, dst) in out.data.chunks_exact_mut(row.dim).enumerate().take(rows) {
-            let (dx, dy, dz) = (x[t + 1] - x[t], y[t + 1] - y[t], z[t + 1] - z[t]);
-            let dst = &mut dst[start..start + 3];
-            dst[0] = (yaw.xx[t] * dx + yaw.zx[t] * dz) as f32;
-            dst[1] = dy as f32;
-            dst[2] = (yaw.xz[t] * dx + yaw.zz[t] * dz) as f32;
+        let (x0, y0, z0) = (&x[..rows], &y[..rows], &z[..rows]);
+        let (x1, y1, z1) = (&x[1..=rows], &y[1..=rows], &z[1..=rows]);
+        let vel = vel_start(DIM) + 3 * j;
+        for (t, dst) in out.iter_mut().enumerate() {
+            let (dx, dy, dz) = (x1[t] - x0[t], y1[t] - y0[t], z1[t] - z0[t]);
+            dst[vel] = (xx[t] * dx + zx[t] * dz) as f32;
+            dst[vel + 1] = dy as f32;
+            dst[vel + 2] = (xz[t] * dx + zz[t] * dz) as f32;
+        }
+        if j == 0 {
+            continue;
+        }
+        let ric = layout::RIC.start + 3 * (j - 1);
+        for (t, dst) in out.iter_mut().enumerate() {
+            let (dx, dz) = (x0[t] - rx[t], z0[t] - rz[t]);
+            dst[ric] = (xx[t] * dx + zx[t] * dz) as f32;
+            dst[ric + 1] = y0[t] as f32;
+            dst[ric + 2] = (xz[t] * dx + zz[t] * dz) as f32;
         }
     }
 }
@@ -388,7 +382,7 @@ impl QuatRuns {
 /// quaternion `R⁻¹ · rot_u_v`, where R is the previous bone's `rot_u_v` (the root at a chain
 /// start). `cont6d` of a quaternion is scale-free (`quat_to_matrix` divides by `|q|²`), so the
 /// unnormalised product gives the same rotation without the two normalisations.
-fn ik_block(out: &mut Features, global: &ClipSoa, work: &mut Work, dim: usize) {
+fn ik_block<const DIM: usize>(out: &mut [[f32; DIM]], global: &ClipSoa, work: &mut Work) {
     let rows = global.frames - 1;
     let Work {
         roots,
@@ -409,7 +403,7 @@ fn ik_block(out: &mut Features, global: &ClipSoa, work: &mut Work, dim: usize) {
         bone_cont6d(u, global, parent, child, prev, cont6d);
         // Rows are 263 apart: the strided stores come after the vectorised arithmetic.
         let start = layout::ROT6D.start + 6 * (child - 1);
-        for (t, dst) in out.data.chunks_exact_mut(dim).enumerate() {
+        for (t, dst) in out.iter_mut().enumerate() {
             for (d, c) in dst[start..start + 6].iter_mut().zip(cont6d.iter()) {
                 *d = c[t] as f32;
             }
