@@ -18,7 +18,7 @@ use super::hml263;
 use super::recover::{recover_from_ric_f64, to_f32};
 use super::{layout_263 as l263, layout_269 as l269, FEATURE_DIM_263, FEATURE_DIM_269};
 use crate::io::npy::Features;
-use crate::quaternion::q64::{matrix_to_quat, quat_to_rot6d, rot6d_to_matrix};
+use crate::quaternion::q64::{matrix_to_quat, rot6d_to_matrix};
 use crate::skeleton::{joint, JOINTS};
 
 /// Smallest horizontal length of a direction that still defines a heading.
@@ -59,11 +59,33 @@ pub fn combine_263_and_rotations(f263: &Features, rotations: &[[Quat; JOINTS]]) 
     out
 }
 
-/// The rows-6D block of one 269 row from a frame's joint rotations. The rotation matrix of a
-/// quaternion is scale-free (`quat_to_matrix` divides by `|q|²`), so no normalisation first.
+/// The rows-6D block of one 269 row from a frame's joint rotations: the first two rows of
+/// `quat_to_matrix(q)` (pytorch3d's formula, which divides by `|q|²`, so no normalisation
+/// first). Component arrays per frame, so the divisions and products vectorise.
 fn write_rotations(row: &mut [f32], frame: &[Quat; JOINTS]) {
-    for (dst, q) in row[l269::ROT6D].chunks_exact_mut(6).zip(frame) {
-        for (slot, v) in dst.iter_mut().zip(quat_to_rot6d(q.as_dquat())) {
+    let q: [DQuat; JOINTS] = frame.map(|q| q.as_dquat());
+    let (r, i, j, k) = (
+        q.map(|q| q.w),
+        q.map(|q| q.x),
+        q.map(|q| q.y),
+        q.map(|q| q.z),
+    );
+    let mut two_s = [0.0; JOINTS];
+    for n in 0..JOINTS {
+        two_s[n] = 2.0 / (r[n] * r[n] + i[n] * i[n] + j[n] * j[n] + k[n] * k[n]);
+    }
+    let dst = &mut row[l269::ROT6D];
+    for n in 0..JOINTS {
+        let (r, i, j, k, s) = (r[n], i[n], j[n], k[n], two_s[n]);
+        let d6 = [
+            1.0 - s * (j * j + k * k),
+            s * (i * j - k * r),
+            s * (i * k + j * r),
+            s * (i * j + k * r),
+            1.0 - s * (i * i + k * k),
+            s * (j * k - i * r),
+        ];
+        for (slot, v) in dst[6 * n..6 * n + 6].iter_mut().zip(d6) {
             *slot = v as f32;
         }
     }
@@ -203,12 +225,36 @@ fn yaw_between(from: DVec3, to: DVec3) -> DQuat {
 
 #[cfg(test)]
 mod tests {
+    use super::super::features_263;
     use super::*;
 
     #[test]
     fn yaw_between_maps_directions() {
         let q = yaw_between(DVec3::Z, DVec3::X);
         assert!((q * DVec3::Z - DVec3::X).length() < 1e-12);
+    }
+
+    /// 269 features skip HumanML3D's IK, so they check its undefined case (a bone exactly
+    /// opposite to its rest direction) directly: same error and frame as the 263 path.
+    #[test]
+    fn opposite_bone_is_the_same_error_as_in_263() {
+        use crate::kinematics::forward_kinematics;
+        use crate::skeleton::TARGET_OFFSETS;
+        let frames = 10;
+        let rots = vec![[Quat::IDENTITY; JOINTS]; frames];
+        let roots: Vec<Vec3> = (0..frames)
+            .map(|t| Vec3::new(0.0, 0.95, 0.03 * t as f32))
+            .collect();
+        let mut joints = forward_kinematics(&rots, &roots, &TARGET_OFFSETS);
+        assert!(features_269(&joints, &rots).is_ok());
+        // Knee straight above the hip: the rest direction of the shin's parent bone is −Y.
+        joints[3][joint::LEFT_KNEE] = joints[3][joint::LEFT_HIP] + Vec3::new(0.0, 0.4, 0.0);
+        let frame_of = |r: Result<Features, FeatureError>| match r {
+            Err(FeatureError::Degenerate { frame, .. }) => Some(frame),
+            _ => None,
+        };
+        assert_eq!(frame_of(features_263(&joints)), Some(3));
+        assert_eq!(frame_of(features_269(&joints, &rots)), Some(3));
     }
 
     #[test]

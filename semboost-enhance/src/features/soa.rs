@@ -459,12 +459,24 @@ pub(super) fn first_degenerate_bone_row(scratch: &Scratch, rows: usize) -> Optio
     for &(parent, child, _) in &BONES {
         let u = DVec3::from_array(RAW_OFFSETS[child].map(f64::from));
         let limit = first.unwrap_or(rows);
-        for t in 0..limit {
-            let v = global.at(t, child) - global.at(t, parent);
-            if u.cross(v) == DVec3::ZERO && v.length() + u.dot(v) == 0.0 || !v.is_finite() {
-                first = Some(t);
-                break;
-            }
+        let (p, c) = (
+            [0, 1, 2].map(|k| &global.run(k, parent)[..limit]),
+            [0, 1, 2].map(|k| &global.run(k, child)[..limit]),
+        );
+        let bone = |t: usize| DVec3::new(c[0][t] - p[0][t], c[1][t] - p[1][t], c[2][t] - p[2][t]);
+        // Branch-free pass (vectorises): a bone along its rest axis, or not finite.
+        let suspect = (0..limit).fold(false, |any, t| {
+            let v = bone(t);
+            any | (u.cross(v) == DVec3::ZERO) | !v.is_finite()
+        });
+        if !suspect {
+            continue;
+        }
+        if let Some(t) = (0..limit).find(|&t| {
+            let v = bone(t);
+            u.cross(v) == DVec3::ZERO && v.length() + u.dot(v) == 0.0 || !v.is_finite()
+        }) {
+            first = Some(t);
         }
     }
     first
