@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use super::error::DatasetError;
 use super::layout::{DatasetLayout, FeatureSet, Split};
 use super::reader::{parse_id_list, read_captions};
-use crate::io::npy::{self, NpyArray};
+use crate::io::npy::{self, NpyArray, NpyReader};
 use crate::skeleton::{FPS, JOINTS};
 
 /// One problem found in a dataset directory.
@@ -98,8 +98,8 @@ pub fn check_dataset_with_progress(
     let ids: Vec<&String> = ids.iter().collect();
     let done = AtomicUsize::new(0);
     let total = ids.len();
-    let outcomes = parallel_map(&ids, |id| {
-        let outcome = check_clip(&layout, id, report.has_rotations, report.has_269);
+    let outcomes = parallel_map(&ids, ClipBuffers::default, |buffers, id| {
+        let outcome = check_clip(&layout, id, report.has_rotations, report.has_269, buffers);
         progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
         outcome
     });
@@ -222,6 +222,16 @@ fn collect_ids(
     Ok(ids)
 }
 
+/// One worker's reusable buffers: clips are checked without allocating per file.
+#[derive(Default)]
+struct ClipBuffers {
+    reader: NpyReader,
+    joints: NpyArray,
+    features: NpyArray,
+    /// Rotations, then the 269 features.
+    other: NpyArray,
+}
+
 #[derive(Default)]
 struct ClipOutcome {
     captions: usize,
@@ -229,23 +239,39 @@ struct ClipOutcome {
     problems: Vec<Problem>,
 }
 
-fn check_clip(layout: &DatasetLayout, id: &str, rotations: bool, has_269: bool) -> ClipOutcome {
+fn check_clip(
+    layout: &DatasetLayout,
+    id: &str,
+    rotations: bool,
+    has_269: bool,
+    buffers: &mut ClipBuffers,
+) -> ClipOutcome {
     let mut out = ClipOutcome::default();
+    let ClipBuffers {
+        reader,
+        joints: joints_array,
+        features: features_array,
+        other,
+    } = buffers;
     let joints = check_npy(
         &layout.joints(id),
+        reader,
+        joints_array,
         &mut out.problems,
         |s| (s.len() == 3 && s[1] == JOINTS && s[2] == 3).then_some(s[0]),
         "(T, 22, 3)",
     );
     let features = check_npy(
         &layout.features(FeatureSet::Hml263, id),
+        reader,
+        features_array,
         &mut out.problems,
         |s| (s.len() == 2 && s[1] == FeatureSet::Hml263.dim()).then_some(s[0]),
         "(T, 263)",
     );
-    if let (Some((jt, _)), Some((ft, _))) = (&joints, &features) {
+    if let (Some(jt), Some(ft)) = (joints, features) {
         // HumanML3D stores joints recovered from the features (same count); raw joints have one more.
-        if *jt != *ft && *jt != *ft + 1 {
+        if jt != ft && jt != ft + 1 {
             let message = format!("{jt} joint frames but {ft} feature rows");
             out.problems.push(Problem {
                 path: layout.joints(id),
@@ -253,39 +279,40 @@ fn check_clip(layout: &DatasetLayout, id: &str, rotations: bool, has_269: bool) 
             });
         }
     }
-    if let Some((jt, a)) = &joints {
-        if let Some(v) = a.data.iter().find(|v| v.abs() > MAX_ABS_COORD_M) {
-            let message = format!("implausible coordinate {v} m");
-            out.problems.push(Problem {
-                path: layout.joints(id),
-                message,
-            });
+    if let Some(jt) = joints {
+        // Branch-free maximum first (vectorises); the value is searched only when one is off.
+        let largest = joints_array.data.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        if largest > MAX_ABS_COORD_M {
+            if let Some(v) = joints_array.data.iter().find(|v| v.abs() > MAX_ABS_COORD_M) {
+                let message = format!("implausible coordinate {v} m");
+                out.problems.push(Problem {
+                    path: layout.joints(id),
+                    message,
+                });
+            }
         }
-        if *jt < 2 {
+        if jt < 2 {
             out.problems.push(Problem {
                 path: layout.joints(id),
                 message: format!("only {jt} frames"),
             });
         }
     }
-    out.frames = joints.as_ref().or(features.as_ref()).map_or(0, |(t, _)| *t);
+    out.frames = joints.or(features).unwrap_or(0);
     if rotations {
-        check_rotations(
-            layout,
-            id,
-            joints.as_ref().map(|(t, _)| *t),
-            &mut out.problems,
-        );
+        check_rotations(layout, id, joints, reader, other, &mut out.problems);
     }
     if has_269 {
         let path = layout.features(FeatureSet::Rot269, id);
         let f269 = check_npy(
             &path,
+            reader,
+            other,
             &mut out.problems,
             |s| (s.len() == 2 && s[1] == FeatureSet::Rot269.dim()).then_some(s[0]),
             "(T, 269)",
         );
-        if let (Some((a, _)), Some((b, _))) = (&f269, &features) {
+        if let (Some(a), Some(b)) = (f269, features) {
             if a != b {
                 let message = format!("{a} rows but new_joint_vecs has {b}");
                 out.problems.push(Problem { path, message });
@@ -300,11 +327,15 @@ fn check_rotations(
     layout: &DatasetLayout,
     id: &str,
     joint_frames: Option<usize>,
+    reader: &mut NpyReader,
+    a: &mut NpyArray,
     problems: &mut Vec<Problem>,
 ) {
     let path = layout.rotations(id);
-    let Some((t, a)) = check_npy(
+    let Some(t) = check_npy(
         &path,
+        reader,
+        a,
         problems,
         |s| (s.len() == 3 && s[1] == JOINTS && s[2] == 4).then_some(s[0]),
         "(T, 22, 4)",
@@ -380,32 +411,31 @@ fn check_texts(layout: &DatasetLayout, id: &str, frames: usize, out: &mut ClipOu
     }
 }
 
-/// Reads `path`, records a problem if it is missing, unreadable or the wrong shape, and returns
-/// the leading dimension with the array.
+/// Reads `path` into `array`, records a problem if it is missing, unreadable or the wrong
+/// shape, and returns the leading dimension.
 fn check_npy(
     path: &Path,
+    reader: &mut NpyReader,
+    array: &mut NpyArray,
     problems: &mut Vec<Problem>,
     leading: impl Fn(&[usize]) -> Option<usize>,
     expected: &str,
-) -> Option<(usize, NpyArray)> {
-    let array = match npy::read_array(path) {
-        Ok(a) => a,
-        Err(e) => {
-            let message = match &e.problem {
-                npy::NpyProblem::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
-                    "missing".to_string()
-                }
-                p => p.to_string(),
-            };
-            problems.push(Problem {
-                path: path.to_path_buf(),
-                message,
-            });
-            return None;
-        }
-    };
+) -> Option<usize> {
+    if let Err(e) = reader.read_into(path, array) {
+        let message = match &e.problem {
+            npy::NpyProblem::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
+                "missing".to_string()
+            }
+            p => p.to_string(),
+        };
+        problems.push(Problem {
+            path: path.to_path_buf(),
+            message,
+        });
+        return None;
+    }
     match leading(&array.shape) {
-        Some(t) if t > 0 => Some((t, array)),
+        Some(t) if t > 0 => Some(t),
         _ => {
             let message = format!("shape {:?}, expected {expected} with T ≥ 1", array.shape);
             problems.push(Problem {
@@ -425,16 +455,27 @@ fn strip_path(message: &str, path: &Path) -> String {
         .unwrap_or_else(|| message.into())
 }
 
-/// Maps `f` over `items` on all cores, keeping the order.
-fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+/// Maps `f` over `items` on all cores, keeping the order; each worker thread gets its own
+/// state from `init` (reusable buffers).
+fn parallel_map<T: Sync, S, R: Send>(
+    items: &[T],
+    init: impl Fn() -> S + Sync,
+    f: impl Fn(&mut S, &T) -> R + Sync,
+) -> Vec<R> {
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(items.len().max(1));
     let chunk = items.len().div_ceil(threads).max(1);
+    let (init, f) = (&init, &f);
     std::thread::scope(|scope| {
         let handles: Vec<_> = items
             .chunks(chunk)
-            .map(|c| scope.spawn(|| c.iter().map(&f).collect::<Vec<R>>()))
+            .map(|c| {
+                scope.spawn(move || {
+                    let mut state = init();
+                    c.iter().map(|item| f(&mut state, item)).collect::<Vec<R>>()
+                })
+            })
             .collect();
         handles
             .into_iter()

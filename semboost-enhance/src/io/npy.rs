@@ -75,7 +75,7 @@ impl NpyError {
 }
 
 /// A dense C-order array of `f32` with its shape.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct NpyArray {
     pub shape: Vec<usize>,
     pub data: Vec<f32>,
@@ -148,6 +148,47 @@ pub fn read_array_from_bytes(bytes: &[u8], name: &str) -> Result<NpyArray, NpyEr
     parse_array(bytes).map_err(|p| NpyError::new(name, p))
 }
 
+/// Reads many `.npy` files through one reusable buffer: after the first few files, a read costs
+/// no allocation (for directory checks over thousands of clips).
+#[derive(Debug, Default)]
+pub struct NpyReader {
+    /// File bytes; only the first `filled` of them (see [`NpyReader::read_into`]) are current.
+    bytes: Vec<u8>,
+}
+
+/// Growth step of [`NpyReader`]'s buffer.
+const READ_CHUNK: usize = 64 * 1024;
+
+impl NpyReader {
+    /// [`read_array`] into `out` (its buffers are reused; on error its contents are
+    /// unspecified).
+    pub fn read_into(&mut self, path: &Path, out: &mut NpyArray) -> Result<(), NpyError> {
+        let filled = self
+            .fill_from(path)
+            .map_err(|e| NpyError::new(path, e.into()))?;
+        parse_array_into(&self.bytes[..filled], out).map_err(|p| NpyError::new(path, p))
+    }
+
+    /// Reads the whole file into the buffer (which only grows, so it is zeroed only once);
+    /// returns the file's length.
+    fn fill_from(&mut self, path: &Path) -> std::io::Result<usize> {
+        use std::io::Read;
+        let mut file = std::fs::File::open(path)?;
+        let mut filled = 0;
+        loop {
+            if filled == self.bytes.len() {
+                self.bytes.resize(filled + READ_CHUNK, 0);
+            }
+            match file.read(&mut self.bytes[filled..]) {
+                Ok(0) => return Ok(filled),
+                Ok(n) => filled += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
+    }
+}
+
 /// Reads only the header: the shape of the array in `path` (for cheap directory checks).
 pub fn read_shape(path: &Path) -> Result<Vec<usize>, NpyError> {
     let file = std::fs::File::open(path).map_err(|e| NpyError::new(path, e.into()))?;
@@ -176,6 +217,13 @@ struct Header {
 }
 
 fn parse_array(bytes: &[u8]) -> Result<NpyArray, NpyProblem> {
+    let mut array = NpyArray::default();
+    parse_array_into(bytes, &mut array)?;
+    Ok(array)
+}
+
+/// [`parse_array`] into `out`, reusing its buffers.
+fn parse_array_into(bytes: &[u8], out: &mut NpyArray) -> Result<(), NpyProblem> {
     // numpy's own headers are parsed directly; anything unusual goes through npyz, which
     // also gives the precise error for malformed headers and unsupported dtypes.
     let header = match fast_header(bytes) {
@@ -204,27 +252,39 @@ fn parse_array(bytes: &[u8]) -> Result<NpyArray, NpyProblem> {
             extra: rest.len() - expected,
         });
     }
-    let data = decode(rest, dtype, &shape)?;
-    check_finite(&data, &shape)?;
-    Ok(NpyArray { shape, data })
+    decode_into(rest, dtype, &shape, &mut out.data)?;
+    check_finite(&out.data, &shape)?;
+    out.shape = shape;
+    Ok(())
 }
 
-/// Bulk conversion of the data bytes (vectorises; no per-element reader).
-fn decode(raw: &[u8], dtype: FloatType, shape: &[usize]) -> Result<Vec<f32>, NpyProblem> {
-    Ok(match (dtype.size, dtype.big_endian) {
-        (4, false) => raw
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect(),
-        (4, true) => raw
-            .chunks_exact(4)
-            .map(|c| f32::from_be_bytes([c[0], c[1], c[2], c[3]]))
-            .collect(),
+/// Bulk conversion of the data bytes into `out` (vectorises; no per-element reader).
+fn decode_into(
+    raw: &[u8],
+    dtype: FloatType,
+    shape: &[usize],
+    out: &mut Vec<f32>,
+) -> Result<(), NpyProblem> {
+    out.clear();
+    match (dtype.size, dtype.big_endian) {
+        (4, false) => out.extend(
+            raw.as_chunks::<4>()
+                .0
+                .iter()
+                .map(|&c| f32::from_le_bytes(c)),
+        ),
+        (4, true) => out.extend(
+            raw.as_chunks::<4>()
+                .0
+                .iter()
+                .map(|&c| f32::from_be_bytes(c)),
+        ),
         _ => {
             let wide: Vec<f64> = raw
-                .chunks_exact(8)
-                .map(|c| {
-                    let b: [u8; 8] = std::array::from_fn(|i| c[i]);
+                .as_chunks::<8>()
+                .0
+                .iter()
+                .map(|&b| {
                     if dtype.big_endian {
                         f64::from_be_bytes(b)
                     } else {
@@ -233,9 +293,10 @@ fn decode(raw: &[u8], dtype: FloatType, shape: &[usize]) -> Result<Vec<f32>, Npy
                 })
                 .collect();
             check_finite_f64(&wide, shape)?;
-            wide.into_iter().map(|v| v as f32).collect()
+            out.extend(wide.into_iter().map(|v| v as f32));
         }
-    })
+    }
+    Ok(())
 }
 
 /// Header through npyz (general, with npyz's error messages).
@@ -355,8 +416,15 @@ fn unravel(mut flat: usize, shape: &[usize]) -> Vec<usize> {
 }
 
 fn check_finite(data: &[f32], shape: &[usize]) -> Result<(), NpyProblem> {
-    // Branch-free pass first (vectorises); locate the value only when there is one.
-    if data.iter().fold(true, |ok, v| ok & v.is_finite()) {
+    // Branch-free pass on the bit patterns first (vectorises); locate the value only when
+    // there is one. An all-ones exponent (Inf, NaN) plus one exponent step carries into the
+    // cleared sign bit.
+    const EXPONENT: u32 = 0x7f80_0000;
+    const EXPONENT_STEP: u32 = 0x0080_0000;
+    let carry = data.iter().fold(0u32, |acc, v| {
+        acc | ((v.to_bits() & EXPONENT) + EXPONENT_STEP)
+    });
+    if carry & 0x8000_0000 == 0 {
         return Ok(());
     }
     match data.iter().position(|v| !v.is_finite()) {
