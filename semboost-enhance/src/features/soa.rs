@@ -402,11 +402,17 @@ fn ik_block<const DIM: usize>(out: &mut [[f32; DIM]], global: &ClipSoa, work: &m
         let u = DVec3::from_array(RAW_OFFSETS[child].map(f64::from));
         bone_cont6d(u, global, parent, child, prev, cont6d);
         // Rows are 263 apart: the strided stores come after the vectorised arithmetic.
-        let start = layout::ROT6D.start + 6 * (child - 1);
+        // (`min` is a no-op that bounds `start` for the compiler: no checks in the loop.)
+        let start = (layout::ROT6D.start + 6 * (child - 1)).min(DIM - 6);
+        let [c0, c1, c2, c3, c4, c5] = cont6d.each_ref().map(|c| &c[..out.len()]);
         for (t, dst) in out.iter_mut().enumerate() {
-            for (d, c) in dst[start..start + 6].iter_mut().zip(cont6d.iter()) {
-                *d = c[t] as f32;
-            }
+            let dst = &mut dst[start..start + 6];
+            dst[0] = c0[t] as f32;
+            dst[1] = c1[t] as f32;
+            dst[2] = c2[t] as f32;
+            dst[3] = c3[t] as f32;
+            dst[4] = c4[t] as f32;
+            dst[5] = c5[t] as f32;
         }
     }
 }
