@@ -102,6 +102,33 @@ mod tests {
         assert!(k.iter().eq(k.iter().rev()));
     }
 
+    /// The paired-tap convolution equals the plain one (any kernel, edges replicated).
+    #[test]
+    fn paired_taps_match_direct_convolution() {
+        let signal: Vec<f64> = (0..57)
+            .map(|i| (i as f64 * 0.37).sin() + 0.01 * i as f64)
+            .collect();
+        for sigma in [0.7, 3.0, 20.0] {
+            let kernel = gaussian_kernel(sigma);
+            let r = kernel.len() / 2;
+            let direct: Vec<f64> = (0..signal.len())
+                .map(|i| {
+                    (0..kernel.len())
+                        .map(|k| {
+                            let j = (i + k).saturating_sub(r).min(signal.len() - 1);
+                            kernel[k] * signal[j]
+                        })
+                        .sum()
+                })
+                .collect();
+            let (mut padded, mut out) = (Vec::new(), Vec::new());
+            gaussian_filter1d_channel(&signal, &kernel, &mut padded, &mut out);
+            for (a, b) in out.iter().zip(&direct) {
+                assert!((a - b).abs() < 1e-12, "sigma {sigma}: {a} vs {b}");
+            }
+        }
+    }
+
     #[test]
     fn constant_signal_is_unchanged() {
         let s = vec![DVec3::new(1.0, 2.0, 3.0); 7];

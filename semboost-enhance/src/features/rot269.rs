@@ -257,6 +257,29 @@ mod tests {
         assert_eq!(frame_of(features_269(&joints, &rots)), Some(3));
     }
 
+    /// `features_269` builds the 269 rows directly; they are the 263 rows with the rotations
+    /// spliced in, bit for bit.
+    #[test]
+    fn direct_269_equals_combined_263() {
+        use crate::kinematics::forward_kinematics;
+        use crate::skeleton::TARGET_OFFSETS;
+        let frames = 30;
+        let rots: Vec<[Quat; JOINTS]> = (0..frames)
+            .map(|t| {
+                std::array::from_fn(|j| {
+                    let a = 0.1 * t as f32 + 0.3 * j as f32;
+                    Quat::from_euler(glam::EulerRot::YXZ, a.sin(), 0.2 * a.cos(), 0.1)
+                })
+            })
+            .collect();
+        let roots: Vec<Vec3> = (0..frames)
+            .map(|t| Vec3::new(0.01 * t as f32, 0.95, 0.04 * t as f32))
+            .collect();
+        let joints = forward_kinematics(&rots, &roots, &TARGET_OFFSETS);
+        let combined = combine_263_and_rotations(&features_263(&joints).unwrap(), &rots);
+        assert_eq!(features_269(&joints, &rots).unwrap(), combined);
+    }
+
     #[test]
     fn wrong_width_is_an_error() {
         let f = Features::zeros(3, FEATURE_DIM_263);

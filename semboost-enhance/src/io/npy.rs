@@ -613,6 +613,42 @@ pub fn write_features(path: &Path, features: &Features) -> Result<(), NpyError> 
 mod tests {
     use super::*;
 
+    /// One reader over files of different sizes and kinds gives what `read_array` gives,
+    /// errors included (the buffer only grows; stale bytes never leak into a later file).
+    #[test]
+    fn reader_reuse_matches_read_array() {
+        let dir = tempfile::tempdir().unwrap();
+        let big = dir.path().join("big.npy");
+        let small = dir.path().join("small.npy");
+        let wide = dir.path().join("wide.npy");
+        let truncated = dir.path().join("truncated.npy");
+        let nan = dir.path().join("nan.npy");
+        let big_data: Vec<f32> = (0..40_000).map(|i| i as f32 * 0.5).collect();
+        write_f32(&big, &[200, 200], &big_data).unwrap();
+        write_f32(&small, &[2, 3], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]).unwrap();
+        write_f64(&wide, &[3], &[0.25, -1.5, 3.0]).unwrap();
+        let bytes = std::fs::read(&small).unwrap();
+        std::fs::write(&truncated, &bytes[..bytes.len() - 2]).unwrap();
+        let mut nan_bytes = bytes.clone();
+        let n = nan_bytes.len();
+        nan_bytes[n - 4..].copy_from_slice(&f32::NAN.to_le_bytes());
+        std::fs::write(&nan, &nan_bytes).unwrap();
+        let missing = dir.path().join("missing.npy");
+
+        let mut reader = NpyReader::default();
+        let mut out = NpyArray::default();
+        for path in [
+            &big, &small, &truncated, &wide, &nan, &missing, &big, &small,
+        ] {
+            let got = reader.read_into(path, &mut out).map(|()| out.clone());
+            match (got, read_array(path)) {
+                (Ok(a), Ok(b)) => assert_eq!(a, b, "{}", path.display()),
+                (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+                (a, b) => panic!("{}: {a:?} vs {b:?}", path.display()),
+            }
+        }
+    }
+
     #[test]
     fn joints_round_trip() {
         let dir = tempfile::tempdir().unwrap();
