@@ -399,8 +399,15 @@ fn ik_block<const DIM: usize>(out: &mut [[f32; DIM]], global: &ClipSoa, work: &m
         if chain_start {
             prev.copy_from(root_runs);
         }
-        let u = DVec3::from_array(RAW_OFFSETS[child].map(f64::from));
-        bone_cont6d(u, global, parent, child, prev, cont6d);
+        let rows = prev.w.len();
+        let runs = |j: usize| -> Runs<'_> {
+            (
+                &global.run(0, j)[..rows],
+                &global.run(1, j)[..rows],
+                &global.run(2, j)[..rows],
+            )
+        };
+        bone_cont6d(child, runs(parent), runs(child), prev, cont6d);
         // Rows are 263 apart: the strided stores come after the vectorised arithmetic.
         // (`min` is a no-op that bounds `start` for the compiler: no checks in the loop.)
         let start = (layout::ROT6D.start + 6 * (child - 1)).min(DIM - 6);
@@ -417,25 +424,117 @@ fn ik_block<const DIM: usize>(out: &mut [[f32; DIM]], global: &ClipSoa, work: &m
     }
 }
 
-/// `cont6d(prev⁻¹ · rot_u_v)` of the bone `parent → child` for every frame of `prev`, into
-/// `cont6d` (one run per component); `prev` becomes the bone's unnormalised `rot_u_v`.
+/// The raw offset of `child` as `(axis, sign)` when it is a signed unit axis (all of
+/// HumanML3D's raw offsets are).
+fn rest_axis(child: usize) -> Option<(usize, f64)> {
+    let u = RAW_OFFSETS[child];
+    let axis = u.iter().position(|&c| c != 0.0)?;
+    let others_zero = u.iter().enumerate().all(|(k, &c)| k == axis || c == 0.0);
+    (others_zero && u[axis].abs() == 1.0).then_some((axis, f64::from(u[axis])))
+}
+
+/// `[|v| + u·v, u × v]` (unnormalised `qbetween(u, v)`) for `u = sign · e_A`: the products
+/// with `u` are component picks, and component A of the axis is zero.
+#[inline(always)]
+fn axis_rot_u_v<const A: usize>(sign: f64, v: DVec3) -> DQuat {
+    let len = v.length();
+    match A {
+        0 => DQuat::from_xyzw(0.0, -sign * v.z, sign * v.y, len + sign * v.x),
+        1 => DQuat::from_xyzw(sign * v.z, 0.0, -sign * v.x, len + sign * v.y),
+        _ => DQuat::from_xyzw(-sign * v.y, sign * v.x, 0.0, len + sign * v.z),
+    }
+}
+
+/// `qmul(qinv(r), b)` for a `b` whose component A is zero: [`qmul`]'s sums in the same order
+/// without the four products that are exactly zero.
+#[inline(always)]
+fn conj_mul_axis<const A: usize>(r: DQuat, b: DQuat) -> DQuat {
+    let (w0, x0, y0, z0) = (r.w, -r.x, -r.y, -r.z);
+    let (w1, x1, y1, z1) = (b.w, b.x, b.y, b.z);
+    match A {
+        0 => DQuat::from_xyzw(
+            x0 * w1 + y0 * z1 - z0 * y1,
+            w0 * y1 - x0 * z1 + y0 * w1,
+            w0 * z1 + x0 * y1 + z0 * w1,
+            w0 * w1 - y0 * y1 - z0 * z1,
+        ),
+        1 => DQuat::from_xyzw(
+            w0 * x1 + x0 * w1 + y0 * z1,
+            -(x0 * z1) + y0 * w1 + z0 * x1,
+            w0 * z1 - y0 * x1 + z0 * w1,
+            w0 * w1 - x0 * x1 - z0 * z1,
+        ),
+        _ => DQuat::from_xyzw(
+            w0 * x1 + x0 * w1 - z0 * y1,
+            w0 * y1 + y0 * w1 + z0 * x1,
+            x0 * y1 - y0 * x1 + z0 * w1,
+            w0 * w1 - x0 * x1 - y0 * y1,
+        ),
+    }
+}
+
+/// [`bone_cont6d_with`] for the bone ending at `child`, specialised to its rest axis.
 fn bone_cont6d(
-    u: DVec3,
-    global: &ClipSoa,
-    parent: usize,
     child: usize,
+    parent_runs: Runs<'_>,
+    child_runs: Runs<'_>,
+    prev: &mut QuatRuns,
+    cont6d: &mut [Vec<f64>; 6],
+) {
+    let (p, c) = (parent_runs, child_runs);
+    match rest_axis(child) {
+        Some((0, s)) => bone_cont6d_with(
+            |v| axis_rot_u_v::<0>(s, v),
+            conj_mul_axis::<0>,
+            p,
+            c,
+            prev,
+            cont6d,
+        ),
+        Some((1, s)) => bone_cont6d_with(
+            |v| axis_rot_u_v::<1>(s, v),
+            conj_mul_axis::<1>,
+            p,
+            c,
+            prev,
+            cont6d,
+        ),
+        Some((_, s)) => bone_cont6d_with(
+            |v| axis_rot_u_v::<2>(s, v),
+            conj_mul_axis::<2>,
+            p,
+            c,
+            prev,
+            cont6d,
+        ),
+        None => {
+            let u = DVec3::from_array(RAW_OFFSETS[child].map(f64::from));
+            let rot_u_v = |v: DVec3| {
+                let axis = u.cross(v);
+                DQuat::from_xyzw(axis.x, axis.y, axis.z, v.length() + u.dot(v))
+            };
+            bone_cont6d_with(rot_u_v, |r, b| qmul(qinv(r), b), p, c, prev, cont6d)
+        }
+    }
+}
+
+/// Coordinate runs (x, y, z) of one joint over the rows.
+type Runs<'a> = (&'a [f64], &'a [f64], &'a [f64]);
+
+/// `cont6d(prev⁻¹ · rot_u_v)` of one bone for every frame of `prev`, into `cont6d` (one run
+/// per component); `prev` becomes the bone's unnormalised `rot_u_v`.
+#[inline(always)]
+fn bone_cont6d_with(
+    rot_u_v: impl Fn(DVec3) -> DQuat,
+    conj_mul: impl Fn(DQuat, DQuat) -> DQuat,
+    (px, py, pz): Runs<'_>,
+    (cx, cy, cz): Runs<'_>,
     prev: &mut QuatRuns,
     cont6d: &mut [Vec<f64>; 6],
 ) {
     let rows = prev.w.len();
-    let runs = |j: usize| {
-        (
-            &global.run(0, j)[..rows],
-            &global.run(1, j)[..rows],
-            &global.run(2, j)[..rows],
-        )
-    };
-    let ((px, py, pz), (cx, cy, cz)) = (runs(parent), runs(child));
+    let (px, py, pz) = (&px[..rows], &py[..rows], &pz[..rows]);
+    let (cx, cy, cz) = (&cx[..rows], &cy[..rows], &cz[..rows]);
     let (pw, pqx, pqy, pqz) = (
         &mut prev.w[..rows],
         &mut prev.x[..rows],
@@ -447,10 +546,9 @@ fn bone_cont6d(
     let (c3, c4, c5) = (&mut c3[..rows], &mut c4[..rows], &mut c5[..rows]);
     for t in 0..rows {
         let v = DVec3::new(cx[t] - px[t], cy[t] - py[t], cz[t] - pz[t]);
-        let axis = u.cross(v);
-        let b = DQuat::from_xyzw(axis.x, axis.y, axis.z, v.length() + u.dot(v));
+        let b = rot_u_v(v);
         let r = DQuat::from_xyzw(pqx[t], pqy[t], pqz[t], pw[t]);
-        let [a0, a1, a2, a3, a4, a5] = quat_to_cont6d(qmul(qinv(r), b));
+        let [a0, a1, a2, a3, a4, a5] = quat_to_cont6d(conj_mul(r, b));
         (c0[t], c1[t], c2[t], c3[t], c4[t], c5[t]) = (a0, a1, a2, a3, a4, a5);
         (pw[t], pqx[t], pqy[t], pqz[t]) = (b.w, b.x, b.y, b.z);
     }
