@@ -465,7 +465,7 @@ pub fn natural_frames(action: &Action, rng: &mut impl Rng) -> usize {
 }
 
 /// Fewest frames an action can be squeezed into without breaking what its caption says.
-fn min_frames(action: &Action) -> usize {
+pub(crate) fn min_frames(action: &Action) -> usize {
     let seconds = match action {
         Action::Travel { .. } | Action::Sidestep { .. } | Action::WalkBackwards { .. } => 1.6,
         Action::Turn { degrees, .. } => 0.8 + degrees / 250.0,

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use rand::seq::SliceRandom;
 use serde::Serialize;
 
-use super::{generate_clip, pos, SynthClip};
+use super::{generate_clip_in, pos, Mix, SynthClip};
 use crate::dataset::{Caption, DatasetError, DatasetWriter, FeatureSet, FeatureStats, Split};
 use crate::features::{combine_263_and_rotations, features_263, FeatureError};
 use crate::io::atomic::atomic_write_bytes;
@@ -90,17 +90,29 @@ struct ClipSummary {
     words: BTreeSet<String>,
 }
 
-/// Generates `config.clips` clips into `root`. `progress` is called with the number of clips
-/// finished; setting `cancel` stops the workers after their current clip.
+/// Generates `config.clips` clips of the full mix into `root`. `progress` is called with the
+/// number of clips finished; setting `cancel` stops the workers after their current clip.
 pub fn write_dataset(
     root: &Path,
     config: &SynthConfig,
     progress: &(dyn Fn(usize) + Sync),
     cancel: &AtomicBool,
 ) -> Result<SynthStats, SynthError> {
+    write_dataset_mix(root, config, Mix::Full, progress, cancel)
+}
+
+/// [`write_dataset`] drawing programs from `mix` (e.g. [`Mix::Demo`] for the demo model).
+pub fn write_dataset_mix(
+    root: &Path,
+    config: &SynthConfig,
+    mix: Mix,
+    progress: &(dyn Fn(usize) + Sync),
+    cancel: &AtomicBool,
+) -> Result<SynthStats, SynthError> {
     if config.clips == 0 {
         return Err(SynthError::Config("--clips must be at least 1".into()));
     }
+    mix.check().map_err(SynthError::Config)?;
     let writer = DatasetWriter::create(root)?;
     let threads = match config.threads {
         // Writing is bound by the per-file fsync of the atomic writes, not by the CPU:
@@ -121,7 +133,7 @@ pub fn write_dataset(
                         if cancel.load(Ordering::Relaxed) {
                             break;
                         }
-                        out.push((i, write_clip(writer, config.seed, i)?));
+                        out.push((i, write_clip(writer, mix, config.seed, i)?));
                         progress(done.fetch_add(1, Ordering::Relaxed) + 1);
                     }
                     Ok(out)
@@ -172,8 +184,13 @@ pub fn write_dataset(
 }
 
 /// Generates clip `i`, writes its files and keeps what the summary needs.
-fn write_clip(writer: &DatasetWriter, seed: u64, i: usize) -> Result<ClipSummary, SynthError> {
-    let clip = generate_clip(seed, i as u64);
+fn write_clip(
+    writer: &DatasetWriter,
+    mix: Mix,
+    seed: u64,
+    i: usize,
+) -> Result<ClipSummary, SynthError> {
+    let clip = generate_clip_in(mix, seed, i as u64);
     let id = clip_id(i);
     let features = features_263(&clip.joints).map_err(|source| SynthError::Features {
         id: id.clone(),

@@ -22,6 +22,7 @@ pub mod action;
 pub mod body;
 pub mod caption;
 pub mod dataset;
+pub mod demo;
 pub mod gait;
 pub mod pos;
 pub mod rig;
@@ -36,7 +37,8 @@ use crate::skeleton::{JOINTS, TARGET_OFFSETS};
 use action::{sample_program, ActionKind, Program};
 use gait::{foot_target, plan_steps, FootTarget, ANKLE_HEIGHT};
 
-pub use dataset::{write_dataset, SynthConfig, SynthError, SynthStats};
+pub use dataset::{write_dataset, write_dataset_mix, SynthConfig, SynthError, SynthStats};
+pub use demo::Mix;
 
 /// Number of paraphrases written per clip.
 pub const CAPTIONS_PER_CLIP: usize = 3;
@@ -77,6 +79,14 @@ pub fn clip_rng(seed: u64, index: u64) -> ChaCha8Rng {
 pub fn generate_clip(seed: u64, index: u64) -> SynthClip {
     let mut rng = clip_rng(seed, index);
     let program = sample_program(&mut rng);
+    generate_program(program, &mut rng)
+}
+
+/// Generates clip `index` of dataset `seed` from the program distribution `mix`
+/// ([`Mix::Full`] gives exactly [`generate_clip`]).
+pub fn generate_clip_in(mix: Mix, seed: u64, index: u64) -> SynthClip {
+    let mut rng = clip_rng(seed, index);
+    let program = mix.sample(&mut rng);
     generate_program(program, &mut rng)
 }
 
