@@ -144,3 +144,77 @@ pub fn forward_flops(config: &DenoiserConfig, batch: usize, frames: usize, words
     };
     batch as f64 * per_sample
 }
+
+/// FLOPs of one `(m, k) × (k, n)` matmul.
+pub fn matmul_flops(m: usize, k: usize, n: usize) -> f64 {
+    2.0 * m as f64 * k as f64 * n as f64
+}
+
+/// Backward ≈ twice the forward (gradients of inputs and of weights): the usual 3× rule.
+pub const TRAIN_STEP_FORWARD_MULTIPLE: f64 = 3.0;
+
+/// Analytic FLOPs of one training step (forward + backward) on `batch` clips; the optimiser's
+/// element-wise update is not counted.
+pub fn train_step_flops(config: &DenoiserConfig, batch: usize, frames: usize, words: usize) -> f64 {
+    TRAIN_STEP_FORWARD_MULTIPLE * forward_flops(config, batch, frames, words)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::DenoiserSpec;
+    use crate::Arch;
+
+    fn paper(arch: Arch) -> DenoiserConfig {
+        DenoiserSpec::preset(arch).resolve().expect("preset")
+    }
+
+    #[test]
+    fn matmul_counts_two_flops_per_multiply_add() {
+        assert_eq!(matmul_flops(2, 3, 4), 48.0);
+    }
+
+    /// Paper-size camd (D 512, 8 layers, ff 1024 → SwiGLU 768, F 269, 196 frames, 77 words),
+    /// counted by hand layer by layer, per clip.
+    #[test]
+    fn camd_forward_flops_match_hand_count() {
+        let (d, f, n, k, h) = (512.0, 269.0, 196.0, 77.0, 768.0);
+        let s = n + 1.0;
+        // poseEmbedding on 196 frames, poseFinal on 196 frames, time MLP.
+        let io = 2.0 * n * f * d * 2.0 + 2.0 * 2.0 * d * d;
+        // Conv stack 196→98 (F→D, k3), then 6 × [k3 s2, k3, k1] at 49, 25, 13, 7, 4, 2.
+        let conv = 2.0 * 98.0 * f * 3.0 * d
+            + [49.0, 25.0, 13.0, 7.0, 4.0, 2.0]
+                .iter()
+                .map(|l| 2.0 * l * d * d * 7.0)
+                .sum::<f64>();
+        // 2D-wide fusion layer: 4 projections, scores + values, SwiGLU; then 2D → D.
+        let w = 2.0 * d;
+        let fusion = 8.0 * n * w * w + 4.0 * n * n * w + 6.0 * n * w * h + 2.0 * n * w * d;
+        // embed_text on 78 rows.
+        let text = 2.0 * 78.0 * 512.0 * d;
+        // One SAD layer: self-attention, cross-attention (q, o on 197 rows; k, v on 77), SwiGLU.
+        let sad = 8.0 * s * d * d
+            + 4.0 * s * s * d
+            + 4.0 * s * d * d
+            + 4.0 * k * d * d
+            + 4.0 * s * k * d
+            + 6.0 * s * d * h;
+        let hand = io + conv + fusion + text + 8.0 * sad;
+        let ours = forward_flops(&paper(Arch::Camd), 1, 196, 77);
+        assert!((ours - hand).abs() < 1e-6 * hand, "{ours} vs {hand}");
+        assert_eq!(forward_flops(&paper(Arch::Camd), 2, 196, 77), 2.0 * ours);
+        assert_eq!(train_step_flops(&paper(Arch::Camd), 2, 196, 77), 6.0 * ours);
+    }
+
+    /// Paper-size MDM (post-norm, packed qkv, GELU MLP ff 1024, F 263), per clip.
+    #[test]
+    fn mdm_forward_flops_match_hand_count() {
+        let (d, f, n, ff) = (512.0, 263.0, 196.0, 1024.0);
+        let s = n + 1.0;
+        let layer = 6.0 * s * d * d + 4.0 * s * s * d + 2.0 * s * d * d + 4.0 * s * d * ff;
+        let hand = 4.0 * n * f * d + 2.0 * 512.0 * d + 4.0 * d * d + 8.0 * layer;
+        let ours = forward_flops(&paper(Arch::Mdm), 1, 196, 77);
+        assert!((ours - hand).abs() < 1e-6 * hand, "{ours} vs {hand}");
+    }
+}
