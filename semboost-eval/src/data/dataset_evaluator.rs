@@ -1,0 +1,284 @@
+//! An evaluator trained on a dataset of our own, with everything needed to use it: the
+//! networks ([`T2mEvaluator`] + [`EvaluatorTrainingConfig`]), the dataset's Mean/Std the motions
+//! are normalised with (the reference uses the evaluator's own `meta/mean.npy`), and the word
+//! features of its text side ([`WordFeatureSpec`]).
+//!
+//! On disk: a directory with `evaluator.json`, `evaluator.bpk`, `mean.npy`, `std.npy`,
+//! `word_features.json`, written into a temporary sibling and renamed into place, so a reader
+//! never sees half an evaluator.
+
+use std::path::{Path, PathBuf};
+
+use burn::module::Module;
+use burn::tensor::{Device, Tensor, TensorData};
+use semboost_enhance::dataset::FeatureStats;
+use semboost_enhance::io::npy::{self, Features};
+
+use super::word_features::{HashedWordVectors, WordFeatureSpec};
+use crate::error::EvalError;
+use crate::evaluator::{
+    load_evaluator, save_evaluator, CaptionFeaturizer, EvaluatorError, EvaluatorTrainingConfig,
+    T2mEvaluator, POS_TAGS, UNIT_LENGTH,
+};
+use crate::metrics::Embeddings;
+
+/// Mean file of a saved dataset evaluator.
+pub const EVALUATOR_MEAN_FILE: &str = "mean.npy";
+/// Std file of a saved dataset evaluator.
+pub const EVALUATOR_STD_FILE: &str = "std.npy";
+/// Clips per evaluator forward when embedding (the protocol's batch size).
+pub const EMBED_BATCH: usize = 32;
+/// A std at or below this would blow a feature up on normalisation.
+pub const MIN_STD: f32 = 1e-8;
+
+/// Checks Mean/Std: `dim` wide, finite, std > [`MIN_STD`].
+pub fn check_stats(stats: &FeatureStats, dim: usize, origin: &str) -> Result<(), EvalError> {
+    for (name, values) in [("Mean", &stats.mean), ("Std", &stats.std)] {
+        if values.len() != dim {
+            return Err(EvalError::DimMismatch {
+                what: format!("{origin} {name}"),
+                got: values.len(),
+                expected: dim,
+                why: "the evaluator's pose features".into(),
+            });
+        }
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(EvalError::Config(format!(
+                "{origin} {name}[{i}] is not finite"
+            )));
+        }
+    }
+    if let Some(i) = stats.std.iter().position(|&s| s <= MIN_STD) {
+        return Err(EvalError::Config(format!(
+            "{origin} Std[{i}] = {} would divide by ~0",
+            stats.std[i]
+        )));
+    }
+    Ok(())
+}
+
+/// `(x − mean) / std` of every row.
+pub fn normalized(features: &Features, stats: &FeatureStats) -> Vec<f32> {
+    let mut out = features.clone();
+    stats.normalize(&mut out);
+    out.data
+}
+
+/// An evaluator trained on a dataset, ready to embed motions and captions.
+#[derive(Clone, Debug)]
+pub struct DatasetEvaluator {
+    /// The networks (inference device).
+    pub evaluator: T2mEvaluator,
+    /// Their sizes.
+    pub config: EvaluatorTrainingConfig,
+    /// Mean/Std motions are normalised with.
+    pub stats: FeatureStats,
+    /// Word features of the text side.
+    pub words: WordFeatureSpec,
+}
+
+fn missing(path: PathBuf, what: &'static str) -> EvalError {
+    EvalError::Evaluator(EvaluatorError::Missing { path, what })
+}
+
+impl DatasetEvaluator {
+    /// Pose features the evaluator reads (263).
+    pub fn pose_dim(&self) -> usize {
+        self.config.pose_dim
+    }
+
+    /// Co-embedding width.
+    pub fn embedding_dim(&self) -> usize {
+        self.config.coemb
+    }
+
+    /// Writes the evaluator directory `dir` (atomically: temp sibling + rename; an existing
+    /// evaluator there is replaced).
+    pub fn save(&self, dir: &Path) -> Result<(), EvalError> {
+        let parent = dir
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        std::fs::create_dir_all(parent).map_err(|e| EvalError::io(parent, e))?;
+        let name = dir
+            .file_name()
+            .ok_or_else(|| EvalError::Config(format!("{}: not a directory name", dir.display())))?
+            .to_string_lossy()
+            .into_owned();
+        let staging = parent.join(format!(".{name}.tmp-{}", std::process::id()));
+        if staging.exists() {
+            std::fs::remove_dir_all(&staging).map_err(|e| EvalError::io(&staging, e))?;
+        }
+        self.write_files(&staging)?;
+        let old = parent.join(format!(".{name}.old-{}", std::process::id()));
+        if dir.exists() {
+            std::fs::rename(dir, &old).map_err(|e| EvalError::io(dir, e))?;
+        }
+        std::fs::rename(&staging, dir).map_err(|e| EvalError::io(dir, e))?;
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(|e| EvalError::io(&old, e))?;
+        }
+        Ok(())
+    }
+
+    fn write_files(&self, dir: &Path) -> Result<(), EvalError> {
+        save_evaluator(dir, &self.evaluator, &self.config)?;
+        let dim = self.stats.mean.len();
+        for (file, values) in [
+            (EVALUATOR_MEAN_FILE, &self.stats.mean),
+            (EVALUATOR_STD_FILE, &self.stats.std),
+        ] {
+            let path = dir.join(file);
+            npy::write_f32(&path, &[dim], values)
+                .map_err(|e| EvalError::Config(format!("{}: cannot write: {e}", path.display())))?;
+        }
+        self.words.save(dir)?;
+        Ok(())
+    }
+
+    /// Loads a directory written by [`DatasetEvaluator::save`] onto `device`.
+    pub fn load(dir: &Path, device: &Device) -> Result<Self, EvalError> {
+        if !dir.is_dir() {
+            return Err(missing(
+                dir.to_path_buf(),
+                "the evaluator directory (`semboost evaluator train --out DIR`)",
+            ));
+        }
+        let (evaluator, config) = load_evaluator(dir, device)?;
+        let read = |file: &str| -> Result<Vec<f32>, EvalError> {
+            let path = dir.join(file);
+            if !path.is_file() {
+                return Err(missing(path, "the evaluator's feature statistics"));
+            }
+            let array = npy::read_array(&path)
+                .map_err(|e| EvalError::Config(format!("{}: {e}", path.display())))?;
+            Ok(array.data)
+        };
+        let stats = FeatureStats {
+            mean: read(EVALUATOR_MEAN_FILE)?,
+            std: read(EVALUATOR_STD_FILE)?,
+        };
+        check_stats(&stats, config.pose_dim, &dir.display().to_string())?;
+        let words = WordFeatureSpec::load(dir)?;
+        if words.dim() != config.d_word {
+            return Err(EvalError::DimMismatch {
+                what: format!("{} word features", dir.display()),
+                got: words.dim(),
+                expected: config.d_word,
+                why: "evaluator.json's d_word".into(),
+            });
+        }
+        Ok(Self {
+            evaluator,
+            config,
+            stats,
+            words,
+        })
+    }
+
+    /// The word featurizer of the text side.
+    pub fn featurizer(&self) -> HashedWordVectors {
+        self.words.featurizer()
+    }
+
+    /// Motion embeddings of raw (denormalised) feature clips, in input order. Each clip is cut
+    /// to a multiple of the unit length (4 frames), as the reference crops.
+    ///
+    /// # Shapes
+    /// - `clips`: N clips of `(T_i, pose_dim)`, T_i ≥ 4 → `(N, coemb)`
+    pub fn embed_motions(&self, clips: &[&Features], name: &str) -> Result<Embeddings, EvalError> {
+        let dim = self.pose_dim();
+        let coemb = self.embedding_dim();
+        let mut out = vec![0.0f32; clips.len() * coemb];
+        for (chunk_index, chunk) in clips.chunks(EMBED_BATCH).enumerate() {
+            let mut lens = Vec::with_capacity(chunk.len());
+            for (i, clip) in chunk.iter().enumerate() {
+                let index = chunk_index * EMBED_BATCH + i;
+                if clip.dim != dim {
+                    return Err(EvalError::DimMismatch {
+                        what: format!("{name} clip {index}"),
+                        got: clip.dim,
+                        expected: dim,
+                        why: "the evaluator's pose features".into(),
+                    });
+                }
+                let len = clip.frames() / UNIT_LENGTH * UNIT_LENGTH;
+                if len == 0 {
+                    return Err(EvalError::Config(format!(
+                        "{name} clip {index}: {} frames, fewer than one {UNIT_LENGTH}-frame unit",
+                        clip.frames()
+                    )));
+                }
+                lens.push(len);
+            }
+            let max_len = lens.iter().copied().max().unwrap_or(UNIT_LENGTH);
+            let mut padded = vec![0.0f32; chunk.len() * max_len * dim];
+            for (b, (clip, &len)) in chunk.iter().zip(&lens).enumerate() {
+                let rows = normalized(clip, &self.stats);
+                padded[b * max_len * dim..][..len * dim].copy_from_slice(&rows[..len * dim]);
+            }
+            let device = self.device();
+            let motions = Tensor::<3>::from_data(
+                TensorData::new(padded, [chunk.len(), max_len, dim]),
+                &device,
+            );
+            let sorted = self.evaluator.motion_embeddings(motions, &lens)?;
+            let rows = tensor_rows(sorted.embeddings)?;
+            for (sorted_row, &input_index) in sorted.order.iter().enumerate() {
+                let dst = (chunk_index * EMBED_BATCH + input_index) * coemb;
+                out[dst..dst + coemb].copy_from_slice(&rows[sorted_row * coemb..][..coemb]);
+            }
+        }
+        Ok(Embeddings::new(name, clips.len(), coemb, out)?)
+    }
+
+    /// Text embeddings of captions (`(text, word/POS tokens)`), in input order.
+    ///
+    /// # Shapes
+    /// - `captions`: N → `(N, coemb)`
+    pub fn embed_texts(
+        &self,
+        captions: &[(&str, &[String])],
+        name: &str,
+    ) -> Result<Embeddings, EvalError> {
+        let featurizer = self.featurizer();
+        let mut out = Vec::with_capacity(captions.len() * self.embedding_dim());
+        let device = self.device();
+        for chunk in captions.chunks(EMBED_BATCH) {
+            let f = featurizer.featurize(chunk)?;
+            let (b, k) = (chunk.len(), f.max_tokens);
+            let words = Tensor::<3>::from_data(
+                TensorData::new(f.word_embs, [b, k, featurizer.d_word()]),
+                &device,
+            );
+            let pos = Tensor::<3>::from_data(
+                TensorData::new(f.pos_onehot, [b, k, POS_TAGS.len()]),
+                &device,
+            );
+            let emb = self.evaluator.text_embeddings(words, pos, &f.cap_lens)?;
+            out.extend(tensor_rows(emb)?);
+        }
+        Ok(Embeddings::new(
+            name,
+            captions.len(),
+            self.embedding_dim(),
+            out,
+        )?)
+    }
+
+    fn device(&self) -> Device {
+        self.evaluator
+            .text_encoder
+            .devices()
+            .into_iter()
+            .next()
+            .unwrap_or_default()
+    }
+}
+
+fn tensor_rows(t: Tensor<2>) -> Result<Vec<f32>, EvalError> {
+    t.into_data()
+        .convert::<f32>()
+        .try_into_vec::<f32>()
+        .map_err(|e| EvalError::Evaluator(EvaluatorError::BadInput(format!("read-back: {e:?}"))))
+}
