@@ -350,7 +350,7 @@ fn tower_is_causal_and_pools_at_end_of_text() {
         after > 1e-3,
         "different tokens at position 4 must give different states"
     );
-    let mask = out.word_mask.into_data().try_into_vec::<bool>().unwrap();
+    let mask = out.word_mask.into_data().try_into_vec_as::<bool>().unwrap();
     assert_eq!(mask[..8], [true, true, true, true, true, true, true, false]);
 }
 

@@ -85,7 +85,7 @@ fn outputs_follow_the_shape_contract_and_long_captions_truncate() {
         .condition
         .word_mask
         .into_data()
-        .try_into_vec::<bool>()
+        .try_into_vec_as::<bool>()
         .unwrap();
     assert_eq!(
         mask[..8],

@@ -96,7 +96,7 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         let mask = condition
             .word_mask
             .into_data()
-            .try_into_vec::<bool>()
+            .try_into_vec_as::<bool>()
             .map_err(data_error)?;
         let mask: Vec<f32> = mask
             .into_iter()

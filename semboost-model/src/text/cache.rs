@@ -86,7 +86,7 @@ impl<E: TextEncoder> CachedEncoder<E> {
             .condition
             .word_mask
             .into_data()
-            .try_into_vec::<bool>()
+            .try_into_vec_as::<bool>()
             .map_err(data_error)?;
         let mut rows = self.lock();
         for (i, text) in missing.iter().enumerate() {
