@@ -46,6 +46,10 @@ enum Command {
     ModelInfo(commands::model_info::ModelInfoArgs),
     /// Train a denoiser + learned text encoder from a TOML config (resumable).
     Train(commands::train::TrainArgs),
+    /// Our own T2M evaluator: `evaluator train --dataset DIR --out DIR`.
+    Evaluator(commands::evaluator::EvaluatorArgs),
+    /// Evaluate checkpoints on a dataset split: paper Table 1 (+ TS/HOS/LFS) as Markdown + JSON.
+    Eval(commands::eval::EvalArgs),
     /// Generate motions from text with a checkpoint (the shipped demo model by default).
     Generate(commands::generate::GenerateArgs),
     /// T2M metrics (FID, R-precision, MM-Dist, Diversity, MultiModality) from embeddings.

@@ -4,6 +4,8 @@ pub mod bvh;
 pub mod dataset;
 pub mod encode;
 pub mod enhance;
+pub mod eval;
+pub mod evaluator;
 pub mod features;
 pub mod forward;
 pub mod generate;
@@ -31,6 +33,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Forward(args) => forward::run(args),
         Command::ModelInfo(args) => model_info::run(args),
         Command::Train(args) => train::run(args),
+        Command::Evaluator(args) => evaluator::run(args),
+        Command::Eval(args) => eval::run(args),
         Command::Generate(args) => generate::run(args),
         Command::Metrics(args) => metrics::run(args),
     }
