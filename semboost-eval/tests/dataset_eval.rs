@@ -118,7 +118,7 @@ fn tiny_evaluator(dir: &Path) -> DatasetEvaluator {
         sizes,
         WordFeatureSpec::Hashed { dim: 8, seed: 0 },
         &options,
-        &device.autodiff(),
+        &device.clone().autodiff(),
         &mut |s| {
             seen.push(s.step);
             ControlFlow::Continue(())

@@ -48,7 +48,7 @@ pub struct EvalClip {
 }
 
 /// Which samples [`EvalSet::load`] keeps.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct EvalSetOptions {
     /// The reference's length rule (40 ≤ frames < 200).
     pub filter: TrainFilter,
@@ -56,16 +56,6 @@ pub struct EvalSetOptions {
     pub include_rotated: bool,
     /// Keep only the first N samples (after the length sort) — for quick runs.
     pub max_clips: Option<usize>,
-}
-
-impl Default for EvalSetOptions {
-    fn default() -> Self {
-        Self {
-            filter: TrainFilter::default(),
-            include_rotated: false,
-            max_clips: None,
-        }
-    }
 }
 
 /// The samples of one split.
