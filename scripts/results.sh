@@ -115,10 +115,31 @@ sed -n '/^| Method/,/^$/p' "$out/report.md"
 sed -n '/^Mean ±/,$p' "$out/report.md"
 cat <<FOOTER
 
+## How to read this
+
+The claim checks above are computed from the table by \`semboost eval\` (a difference is
+*clear* when the two 95% intervals are disjoint); they are the honest answer of *this*
+miniature, whichever way it goes. Caveats that bound what it can show:
+
+- Every model saw 300 batches of 16 (≈ 8 passes over the ~600 training samples); the paper trains for ~600k
+  steps at D = 512. At this size the architectures differ more in how fast they optimise than
+  in what they can represent, so "CAMD vs MDM" here is a statement about 300-step models.
+- The evaluator is small, trained briefly, and reads hashed word vectors; the real row's
+  R-precision is its ceiling, and FID/MM-Dist are in its own units (not comparable with the
+  paper's numbers, which use the official GloVe-based evaluator on HumanML3D).
+- TS/HOS/LFS compare status histograms (trajectory direction, head orientation, left-forearm
+  direction, from the same classifiers that write the enhanced captions) of each generated
+  motion with its real crop. The enhanced captions spell these statuses out, so they are where
+  Semantic Enhancement should show first; with few replications and $(wc -l < "$data/enhanced/test.txt") test clips the
+  intervals are wide.
+- The procedural dataset has a vocabulary of about a hundred words and 13 actions; HumanML3D has ~5k words.
+
+FOOTER
+cat <<FOOTER2
 ## Timings of this run (seconds)
 
 $(sed 's/^/- /' "$log")
-FOOTER
+FOOTER2
 } > docs/results.md.tmp
 mv docs/results.md.tmp docs/results.md
 echo "wrote docs/results.md"
