@@ -215,6 +215,23 @@ mod tests {
     }
 
     #[test]
+    fn test_device_is_the_backend_the_environment_names() {
+        let kind = test_device_kind();
+        let device = test_device();
+        let name = format!("{device:?}");
+        eprintln!("{TEST_DEVICE_ENV}: {kind} -> {name}");
+        let is_flex = name.contains("Flex");
+        let is_ndarray = name.contains("NdArray");
+        match kind {
+            DeviceKind::Cpu => assert!(is_flex, "{name}"),
+            DeviceKind::Ndarray => assert!(is_ndarray, "{name}"),
+            DeviceKind::Wgpu => assert!(!is_flex && !is_ndarray, "{name}"),
+        }
+        let t = burn::tensor::Tensor::<1>::from_floats([1.0, 2.0, 3.0], &device);
+        assert_eq!(t.sum().into_scalar::<f32>(), 6.0);
+    }
+
+    #[test]
     fn cpu_device_runs_a_tensor_op() {
         if !DeviceKind::Cpu.is_compiled() {
             return;
