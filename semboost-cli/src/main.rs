@@ -54,6 +54,8 @@ enum Command {
     Generate(commands::generate::GenerateArgs),
     /// T2M metrics (FID, R-precision, MM-Dist, Diversity, MultiModality) from embeddings.
     Metrics(commands::metrics::MetricsArgs),
+    /// Headline timings (denoiser forwards, sampler, generation, training step, GEMM) vs PyTorch.
+    Bench(commands::bench::BenchArgs),
 }
 
 fn main() -> std::process::ExitCode {

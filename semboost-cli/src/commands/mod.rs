@@ -1,5 +1,6 @@
 //! Subcommand implementations, one module each.
 
+pub mod bench;
 pub mod bvh;
 pub mod dataset;
 pub mod encode;
@@ -37,5 +38,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Eval(args) => eval::run(args),
         Command::Generate(args) => generate::run(args),
         Command::Metrics(args) => metrics::run(args),
+        Command::Bench(args) => bench::run(args),
     }
 }

@@ -1,0 +1,354 @@
+//! `semboost bench`: the headline timings of issue #9 in under a minute — denoiser forwards at
+//! the paper's size, one guided sampler step, whole 20- and 50-step generations, a training step
+//! and the backend's matmul rate — as a table or as JSON
+//! (`{"backend", "threads", "results": [{"name", "ms", "gflops"}]}`, `ms` = median), on the
+//! global `--device`.
+//!
+//! Sizes: D = 512, 8 layers, 4 heads, ff 1024, batch 2 (one classifier-free-guidance pair),
+//! 196 frames, 77 word tokens, 512-wide text embeddings. FLOPs are the analytic counts of
+//! `semboost_model::params` (2 × multiply-adds of every matmul/conv), so GFLOP/s compares
+//! directly with `benches/reference/denoisers_torch.py`, which times the same networks in
+//! PyTorch.
+
+use std::ops::ControlFlow;
+use std::time::Instant;
+
+use anyhow::Context;
+use burn::optim::{AdamWConfig, GradientsParams};
+use burn::tensor::{Bool, Device, Distribution, Int, Tensor, TensorData};
+use clap::Args;
+use semboost_diffusion::{
+    BetaSchedule, GuidedDenoiser, NoiseSchedule, Respacing, Sampler, SamplerConfig, SamplerKind,
+    SeededRng,
+};
+use semboost_model::params::{forward_flops, matmul_flops, train_step_flops};
+use semboost_model::{
+    AnyDenoiser, Arch, Denoiser, DenoiserConfig, DenoiserSpec, DeviceKind, TextCondition,
+};
+use serde::Serialize;
+
+/// Clips per forward: one conditional and one unconditional sample (a CFG pair).
+const BATCH: usize = 2;
+/// Frames per clip (HumanML3D's 196-frame window, CAMD's internal length).
+const FRAMES: usize = 196;
+/// Word tokens of the text condition (CLIP's context).
+const WORDS: usize = 77;
+/// Width of the sentence and word embeddings (CLIP ViT-B/32).
+const TEXT_DIM: usize = 512;
+/// Training steps of the noise schedule the sampler benches respace.
+const SCHEDULE_STEPS: usize = 1000;
+/// Guidance scale of the sampler benches (SemanticBoost's default).
+const GUIDANCE: f32 = 2.5;
+/// Matmuls timed back to back per GEMM sample, so one read-back is amortised.
+const GEMM_CALLS: usize = 20;
+
+/// Arguments of `semboost bench`.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Timed repetitions of each forward/step (the 50-step generation runs once).
+    #[arg(long, default_value_t = 5)]
+    pub reps: usize,
+}
+
+/// One timing.
+#[derive(Debug, Serialize)]
+struct BenchResult {
+    name: String,
+    /// Median wall time in milliseconds.
+    ms: f64,
+    /// Analytic FLOPs / median time, when the work has a FLOP count.
+    gflops: Option<f64>,
+}
+
+/// The whole report.
+#[derive(Debug, Serialize)]
+struct BenchReport {
+    backend: String,
+    threads: usize,
+    /// 1-minute load average when the run started (other processes skew timings).
+    load_average: Option<f64>,
+    results: Vec<BenchResult>,
+}
+
+/// Runs `semboost bench`.
+pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(args.reps > 0, "--reps must be at least 1");
+    let threads = configure_threads(args.threads)?;
+    let device = crate::backend::device()?;
+    let backend = match crate::backend::kind() {
+        DeviceKind::Cpu => "flex".to_string(),
+        other => other.name().to_string(),
+    };
+    let load_average = load_average();
+    let mut results = Vec::new();
+    let camd = paper_config(Arch::Camd)?;
+    let mdm = paper_config(Arch::Mdm)?;
+    let camd_model = camd.init(&device)?;
+    let mdm_model = mdm.init(&device)?;
+    let text = text_condition(BATCH, &device);
+
+    let flops = forward_flops(&camd, BATCH, FRAMES, WORDS);
+    let ms = time_forward(&camd_model, &text, args.reps, &device);
+    results.push(BenchResult::new("camd_forward", ms, Some(flops)));
+    let mdm_flops = forward_flops(&mdm, BATCH, FRAMES, WORDS);
+    let ms = time_forward(&mdm_model, &text, args.reps, &device);
+    results.push(BenchResult::new("mdm_forward", ms, Some(mdm_flops)));
+
+    results.push(time_sampler_step(&camd_model, args.reps, &device)?.with_flops(flops));
+    for (steps, reps) in [(20, args.reps.min(3)), (50, 1)] {
+        let ms = time_generate(&camd_model, steps, reps, &device)?;
+        let name = format!("generate_{steps}");
+        results.push(BenchResult::new(&name, ms, Some(steps as f64 * flops)));
+    }
+    let ms = time_train_step(&camd, args.reps.min(3), &device)?;
+    results.push(BenchResult::new(
+        "train_step",
+        ms,
+        Some(train_step_flops(&camd, BATCH, FRAMES, WORDS)),
+    ));
+    results.extend(time_gemms(args.reps, &device));
+
+    let report = BenchReport {
+        backend,
+        threads,
+        load_average,
+        results,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_table(&report);
+    }
+    Ok(())
+}
+
+impl BenchResult {
+    fn new(name: &str, ms: f64, flops: Option<f64>) -> Self {
+        Self {
+            name: name.to_string(),
+            ms,
+            gflops: flops.map(|f| f / (ms * 1e-3) / 1e9),
+        }
+    }
+
+    fn with_flops(self, flops: f64) -> Self {
+        Self::new(&self.name, self.ms, Some(flops))
+    }
+}
+
+fn print_table(report: &BenchReport) {
+    println!(
+        "backend {}, {} threads, load average {}",
+        report.backend,
+        report.threads,
+        report
+            .load_average
+            .map_or("unknown".to_string(), |l| format!("{l:.2}"))
+    );
+    println!("{:<24} {:>12} {:>10}", "name", "ms", "GFLOP/s");
+    for r in &report.results {
+        let gflops = r.gflops.map_or("-".to_string(), |g| format!("{g:.1}"));
+        println!("{:<24} {:>12.2} {:>10}", r.name, r.ms, gflops);
+    }
+}
+
+/// Sizes the global worker pool; returns the thread count in use.
+fn configure_threads(threads: Option<usize>) -> anyhow::Result<usize> {
+    if let Some(n) = threads {
+        anyhow::ensure!(n > 0, "--threads must be at least 1");
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("configuring the worker threads")?;
+    }
+    Ok(rayon::current_num_threads())
+}
+
+fn load_average() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
+    text.split_whitespace().next()?.parse().ok()
+}
+
+fn paper_config(arch: Arch) -> anyhow::Result<DenoiserConfig> {
+    DenoiserSpec::preset(arch)
+        .resolve()
+        .with_context(|| format!("paper-size {arch:?} preset"))
+}
+
+/// Random stand-in for CLIP's sentence and 77 word embeddings, batch `b`.
+fn text_condition(b: usize, device: &Device) -> TextCondition {
+    let normal = Distribution::Normal(0.0, 1.0);
+    TextCondition {
+        sentence: Tensor::random([b, TEXT_DIM], normal, device),
+        words: Tensor::random([b, WORDS, TEXT_DIM], normal, device),
+        word_mask: Tensor::from_data(TensorData::new(vec![true; b * WORDS], [b, WORDS]), device),
+    }
+}
+
+/// Median of `reps` timings of `work` (after one untimed warm-up call), in milliseconds.
+fn median_ms(reps: usize, mut work: impl FnMut()) -> f64 {
+    work();
+    median_ms_cold(reps, work)
+}
+
+/// Median of `reps` timings of `work` without a warm-up call (for the long generations, which
+/// run after the forwards have warmed the allocator and the thread pool).
+fn median_ms_cold(reps: usize, mut work: impl FnMut()) -> f64 {
+    let mut times: Vec<f64> = (0..reps)
+        .map(|_| {
+            let start = Instant::now();
+            work();
+            start.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let mid = times.len() / 2;
+    if times.len() % 2 == 1 {
+        times[mid]
+    } else {
+        0.5 * (times[mid - 1] + times[mid])
+    }
+}
+
+/// One forward of a CFG pair (conditional + dropped), read back to force execution.
+fn time_forward(model: &AnyDenoiser, text: &TextCondition, reps: usize, device: &Device) -> f64 {
+    let x: Tensor<3> = Tensor::random(
+        [BATCH, FRAMES, model.feature_dim()],
+        Distribution::Normal(0.0, 1.0),
+        device,
+    );
+    let t = Tensor::<1, Int>::from_data(TensorData::new(vec![10i64, 700], [BATCH]), device);
+    let drop = Tensor::<1, Bool>::from_data(TensorData::new(vec![false, true], [BATCH]), device);
+    median_ms(reps, || {
+        let out = model.denoise(x.clone(), t.clone(), text, drop.clone(), None);
+        let _ = out.into_data();
+    })
+}
+
+fn sampler(steps: usize, kind: SamplerKind) -> anyhow::Result<Sampler> {
+    let base = NoiseSchedule::new(BetaSchedule::Cosine, SCHEDULE_STEPS)?;
+    let config = SamplerConfig {
+        kind,
+        respacing: Respacing::Steps(steps),
+        guidance_scale: Some(GUIDANCE),
+        ..SamplerConfig::default()
+    };
+    Ok(Sampler::new(&base, config)?)
+}
+
+/// One guided DDPM step of one 196-frame sentence (one forward of the doubled batch).
+fn time_sampler_step(
+    model: &AnyDenoiser,
+    reps: usize,
+    device: &Device,
+) -> anyhow::Result<BenchResult> {
+    let sampler = sampler(50, SamplerKind::Ddpm)?;
+    let text = text_condition(1, device);
+    let guided = GuidedDenoiser::new(model, &text, Some(GUIDANCE), None)?;
+    let mut rng = SeededRng::new(1);
+    let x = rng.normal([1, FRAMES, model.feature_dim()], device);
+    let ms = median_ms(reps, || {
+        let _ = sampler.step(&guided, x.clone(), 25, &mut rng).into_data();
+    });
+    Ok(BenchResult::new("sampler_step_cfg", ms, None))
+}
+
+/// A whole guided DDIM generation of one 196-frame sentence (the CLI's default sampler).
+fn time_generate(
+    model: &AnyDenoiser,
+    steps: usize,
+    reps: usize,
+    device: &Device,
+) -> anyhow::Result<f64> {
+    let sampler = sampler(steps, SamplerKind::Ddim)?;
+    let text = text_condition(1, device);
+    let mut failure = None;
+    let ms = median_ms_cold(reps, || {
+        match sampler.sample(model, &text, FRAMES, None, &mut |_| {
+            ControlFlow::Continue(())
+        }) {
+            Ok(x) => {
+                let _ = x.into_data();
+            }
+            Err(e) => failure = Some(e),
+        }
+    });
+    match failure {
+        Some(e) => Err(e).context("sampling"),
+        None => Ok(ms),
+    }
+}
+
+/// One AdamW step of CAMD on a batch of 2 clips: forward, MSE against a random x0, backward,
+/// update.
+fn time_train_step(config: &DenoiserConfig, reps: usize, device: &Device) -> anyhow::Result<f64> {
+    let device = device.clone().autodiff();
+    let mut model = Some(config.init(&device)?);
+    let mut optimizer = AdamWConfig::new().init();
+    let feats = model.as_ref().map_or(0, |m| m.feature_dim());
+    let normal = Distribution::Normal(0.0, 1.0);
+    let x: Tensor<3> = Tensor::random([BATCH, FRAMES, feats], normal, &device);
+    let target: Tensor<3> = Tensor::random([BATCH, FRAMES, feats], normal, &device);
+    let t = Tensor::<1, Int>::from_data(TensorData::new(vec![10i64, 700], [BATCH]), &device);
+    let drop = Tensor::<1, Bool>::from_data(TensorData::new(vec![false, true], [BATCH]), &device);
+    let text = text_condition(BATCH, &device);
+    Ok(median_ms(reps, || {
+        let m = model.take().expect("model is put back after every step");
+        let pred = m.denoise(x.clone(), t.clone(), &text, drop.clone(), None);
+        let loss = (pred - target.clone()).powi_scalar(2).mean();
+        let grads = GradientsParams::from_grads(loss.backward(), &m);
+        model = Some(optimizer.step(1e-4, m, grads));
+        // Wait for the update on asynchronous backends.
+        let _ = device.sync();
+    }))
+}
+
+/// Matmul rate at the model's shapes (`2·197` rows × 512 by 512, 768 and 1536 columns) and at
+/// 1024³; `gemm` is the best of them.
+fn time_gemms(reps: usize, device: &Device) -> Vec<BenchResult> {
+    let rows = BATCH * (FRAMES + 1);
+    let shapes = [
+        (rows, 512, 512),
+        (rows, 512, 768),
+        (rows, 512, 1536),
+        (1024, 1024, 1024),
+    ];
+    let mut out: Vec<BenchResult> = shapes
+        .iter()
+        .map(|&(m, k, n)| {
+            let normal = Distribution::Normal(0.0, 1.0);
+            let a: Tensor<2> = Tensor::random([m, k], normal, device);
+            let b: Tensor<2> = Tensor::random([k, n], normal, device);
+            let ms = median_ms(reps, || {
+                let mut acc = a.clone().matmul(b.clone());
+                for _ in 1..GEMM_CALLS {
+                    acc = a.clone().matmul(b.clone());
+                }
+                let _ = acc.slice([0..1, 0..1]).into_data();
+            }) / GEMM_CALLS as f64;
+            BenchResult::new(
+                &format!("gemm_{m}x{k}x{n}"),
+                ms,
+                Some(matmul_flops(m, k, n)),
+            )
+        })
+        .collect();
+    if let Some(best) = out
+        .iter()
+        .max_by(|a, b| a.gflops.unwrap_or(0.0).total_cmp(&b.gflops.unwrap_or(0.0)))
+    {
+        let gemm = BenchResult {
+            name: "gemm".to_string(),
+            ms: best.ms,
+            gflops: best.gflops,
+        };
+        out.push(gemm);
+    }
+    out
+}
