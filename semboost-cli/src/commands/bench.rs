@@ -209,10 +209,10 @@ fn median_ms_cold(reps: usize, mut work: impl FnMut()) -> f64 {
         .collect();
     times.sort_by(f64::total_cmp);
     let mid = times.len() / 2;
-    if times.len() % 2 == 1 {
-        times[mid]
-    } else {
+    if times.len().is_multiple_of(2) {
         0.5 * (times[mid - 1] + times[mid])
+    } else {
+        times[mid]
     }
 }
 
