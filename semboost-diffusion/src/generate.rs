@@ -1,5 +1,5 @@
-//! Text → motion with a trained checkpoint: encode the captions with the checkpoint's learned
-//! encoder, sample normalised features with a [`Sampler`] (DDPM/DDIM, respaced, guided),
+//! Text → motion with a trained checkpoint: encode the captions with the checkpoint's text
+//! encoder (learned or frozen), sample normalised features with a [`Sampler`] (DDPM/DDIM, respaced, guided),
 //! denormalise with the checkpoint's Mean/Std and recover joints with
 //! [`semboost_enhance::features::recover_joints`] (HumanML3D's `recover_from_ric`, or the 269
 //! recovery with its absolute heading).
@@ -71,11 +71,7 @@ impl LoadedModel {
         }
         let schedule = self.config.diffusion.build()?;
         let sampler = Sampler::new(&schedule, sampler.clone())?;
-        let tokens = self
-            .tokenizer
-            .tokenize(texts, self.config.text.max_tokens)
-            .map_err(|e| DiffusionError::Data(Box::new(e)))?;
-        let condition = self.model.encode(&tokens);
+        let condition = self.encode_texts(texts)?;
         let device = condition.sentence.device();
         let b = texts.len();
         let mask: Vec<bool> = (0..b)

@@ -16,7 +16,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use semboost_diffusion::checkpoint::retention::{self, BEST_DIR};
 use semboost_diffusion::checkpoint::{
-    read_meta, save_checkpoint, CheckpointMeta, ExperimentConfig, LearnedConditioner, TextDenoiser,
+    load_frozen_encoder, read_meta, resolve_weights, save_checkpoint, CheckpointMeta,
+    ExperimentConfig, FrozenConditioner, LearnedConditioner, TextConditioner, TextDenoiser,
     TOKENIZER_FILE,
 };
 use semboost_diffusion::data::{DataConfig, MotionData, MotionSource, SynthSource};
@@ -44,15 +45,25 @@ pub struct TrainArgs {
 }
 
 type Model = TextDenoiser;
-type Source = MotionSource<LearnedConditioner>;
+type Source = MotionSource<TextConditioner>;
 
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
-    let config = ExperimentConfig::from_file(&args.config)?;
+    let mut config = ExperimentConfig::from_file(&args.config)?;
     let base = args
         .config
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_default();
+    // A frozen encoder's weights are recorded as an absolute path, so checkpoints find them
+    // from anywhere.
+    if let Some(weights) = resolve_weights(&config.text, &base) {
+        config.text.weights = Some(
+            std::path::absolute(&weights)
+                .with_context(|| format!("[text] weights {}", weights.display()))?,
+        );
+    }
+    // Frozen: not part of the trained module, embeddings cached per caption, no gradients.
+    let frozen = load_frozen_encoder(&config.text, &base, &Device::default())?;
     let run_dir = args
         .out
         .clone()
@@ -72,9 +83,15 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         ),
         (None, false) => fresh(&config, &data, schedule, device)?,
     };
-    let conditioner = LearnedConditioner {
-        tokenizer: tokenizer.clone(),
-        max_tokens: config.text.max_tokens,
+    let conditioner = match (&frozen, &tokenizer) {
+        (Some(encoder), _) => TextConditioner::Frozen(FrozenConditioner {
+            encoder: encoder.clone(),
+        }),
+        (None, Some(tokenizer)) => TextConditioner::Learned(LearnedConditioner {
+            tokenizer: tokenizer.clone(),
+            max_tokens: config.text.max_tokens,
+        }),
+        (None, None) => bail!("internal: a learned text encoder needs its tokenizer"),
     };
     let stats = data.stats.clone();
     let clips = data.samples.len();
@@ -119,7 +136,7 @@ fn prepare_data(data: &DataConfig, base: &Path, run_dir: &Path) -> anyhow::Resul
     }
     std::fs::create_dir_all(&root).with_context(|| format!("cannot create {}", root.display()))?;
     if !raw.join("all.txt").is_file() {
-        write_synth(synth, &raw)?;
+        write_synth(synth, data.max_motion_length, &raw)?;
     }
     if synth.enhance {
         let options = semboost_enhance::enhance::dataset::DatasetOptions {
@@ -137,14 +154,17 @@ fn prepare_data(data: &DataConfig, base: &Path, run_dir: &Path) -> anyhow::Resul
     Ok(wanted.clone())
 }
 
-fn write_synth(synth: &SynthSource, out: &Path) -> anyhow::Result<()> {
+/// Generates the embedded dataset; the demo mix keeps every clip within the `window` frames the
+/// batches are padded to.
+fn write_synth(synth: &SynthSource, window: usize, out: &Path) -> anyhow::Result<()> {
     let config = semboost_enhance::synth::SynthConfig {
         clips: synth.clips,
         seed: synth.seed,
         threads: 0,
     };
     let cancel = AtomicBool::new(false);
-    semboost_enhance::synth::write_dataset(out, &config, &|_| {}, &cancel)
+    let mix = synth.mix.for_window(window);
+    semboost_enhance::synth::write_dataset_mix(out, &config, mix, &|_| {}, &cancel)
         .with_context(|| format!("generating the embedded dataset into {}", out.display()))?;
     Ok(())
 }
@@ -154,14 +174,22 @@ fn fresh(
     data: &MotionData,
     schedule: semboost_diffusion::NoiseSchedule,
     device: Device,
-) -> anyhow::Result<(Trainer<Model>, CaptionTokenizer, f64)> {
-    let tokenizer_config = CaptionTokenizerConfig::new()
-        .with_vocab_size(config.text.vocab_size)
-        .with_min_frequency(config.text.min_frequency);
-    let tokenizer = CaptionTokenizer::train(&data.captions(), &tokenizer_config)?;
+) -> anyhow::Result<(Trainer<Model>, Option<CaptionTokenizer>, f64)> {
+    let tokenizer = if config.text.kind.is_frozen() {
+        None
+    } else {
+        let tokenizer_config = CaptionTokenizerConfig::new()
+            .with_vocab_size(config.text.vocab_size)
+            .with_min_frequency(config.text.min_frequency);
+        Some(CaptionTokenizer::train(
+            &data.captions(),
+            &tokenizer_config,
+        )?)
+    };
     // burn initialises weights from the backend's RNG: seed it so a config gives one model.
     device.seed(config.train.seed);
-    let model = TextDenoiser::init(config, tokenizer.vocab_size(), &device)?;
+    let vocab = tokenizer.as_ref().map_or(0, CaptionTokenizer::vocab_size);
+    let model = TextDenoiser::init(config, vocab, &device)?;
     let trainer = Trainer::new(
         model,
         schedule,
@@ -178,7 +206,7 @@ fn resume(
     data: &MotionData,
     schedule: semboost_diffusion::NoiseSchedule,
     device: Device,
-) -> anyhow::Result<(Trainer<Model>, CaptionTokenizer, f64)> {
+) -> anyhow::Result<(Trainer<Model>, Option<CaptionTokenizer>, f64)> {
     let saved =
         ExperimentConfig::from_file(&dir.join(semboost_diffusion::checkpoint::CONFIG_FILE))?;
     if saved.model != config.model
@@ -191,8 +219,13 @@ fn resume(
             dir.display()
         );
     }
-    let tokenizer = CaptionTokenizer::from_file(&dir.join(TOKENIZER_FILE))?;
-    let model = TextDenoiser::init(config, tokenizer.vocab_size(), &device)?;
+    let tokenizer = if config.text.kind.is_frozen() {
+        None
+    } else {
+        Some(CaptionTokenizer::from_file(&dir.join(TOKENIZER_FILE))?)
+    };
+    let vocab = tokenizer.as_ref().map_or(0, CaptionTokenizer::vocab_size);
+    let model = TextDenoiser::init(config, vocab, &device)?;
     let trainer = Trainer::resume(model, schedule, config.train.clone(), device, dir)?;
     if trainer.state().data_order.len != data.samples.len() {
         bail!(
@@ -213,7 +246,7 @@ fn resume(
 struct Session {
     config: ExperimentConfig,
     run_dir: PathBuf,
-    tokenizer: CaptionTokenizer,
+    tokenizer: Option<CaptionTokenizer>,
     stats: semboost_enhance::dataset::FeatureStats,
     log: std::fs::File,
     bar: ProgressBar,
@@ -231,7 +264,7 @@ impl Session {
     fn new(
         config: &ExperimentConfig,
         run_dir: &Path,
-        tokenizer: CaptionTokenizer,
+        tokenizer: Option<CaptionTokenizer>,
         stats: semboost_enhance::dataset::FeatureStats,
         past_seconds: f64,
         quiet: bool,
@@ -369,7 +402,7 @@ impl Session {
             &dir,
             trainer,
             &self.config,
-            &self.tokenizer,
+            self.tokenizer.as_ref(),
             &self.stats,
             &meta,
         )?;
@@ -379,7 +412,7 @@ impl Session {
                     &self.run_dir.join(BEST_DIR),
                     trainer,
                     &self.config,
-                    &self.tokenizer,
+                    self.tokenizer.as_ref(),
                     &self.stats,
                     &meta,
                 )?;

@@ -22,15 +22,46 @@ pub enum TextEncoderKind {
     /// Word-level tokenizer trained on the captions + a small transformer trained jointly.
     #[default]
     Learned,
+    /// Frozen CLIP ViT-B/32 text tower (the paper's and MDM's encoder), weights from `weights`.
+    Clip,
+    /// Frozen all-MiniLM-L6-v2 (`scripts/fetch-minilm.sh`), weights from `weights`.
+    Minilm,
+}
+
+impl TextEncoderKind {
+    /// Whether the encoder is pretrained and frozen (no gradients, not in the optimiser; each
+    /// caption is encoded once and cached).
+    pub fn is_frozen(self) -> bool {
+        !matches!(self, TextEncoderKind::Learned)
+    }
+
+    /// The name used in the `[text] kind` key.
+    pub fn name(self) -> &'static str {
+        match self {
+            TextEncoderKind::Learned => "learned",
+            TextEncoderKind::Clip => "clip",
+            TextEncoderKind::Minilm => "minilm",
+        }
+    }
 }
 
 /// The `[text]` table.
+///
+/// With `kind = "learned"` every size key describes the encoder trained with the denoiser.
+/// With `kind = "clip"` or `"minilm"` the encoder is pretrained and frozen: `weights` names its
+/// files (relative to the config file; a checkpoint records the resolved path), `d_model` must
+/// equal the width of its embeddings (512 for CLIP ViT-B/32, 384 for MiniLM), `max_tokens` is
+/// MiniLM's token rows (CLIP always uses 77) and the other size keys are ignored.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TextSpec {
     /// Encoder family.
     #[serde(default)]
     pub kind: TextEncoderKind,
+    /// Pretrained weights of a frozen encoder: a CLIP directory or weight file
+    /// (`ClipEncoder::load`), or a MiniLM directory (`MiniLmEncoder::load`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights: Option<std::path::PathBuf>,
     /// Width D (= the denoiser's `text_dim`).
     pub d_model: usize,
     /// Attention heads.
@@ -39,7 +70,8 @@ pub struct TextSpec {
     /// Transformer layers.
     #[serde(default = "default_layers")]
     pub n_layers: usize,
-    /// Feed-forward width.
+    /// Feed-forward width (learned encoder only).
+    #[serde(default)]
     pub d_ff: usize,
     /// Token rows K.
     #[serde(default = "default_tokens")]
@@ -54,6 +86,28 @@ pub struct TextSpec {
     /// Words seen fewer times become [UNK].
     #[serde(default = "default_min_frequency")]
     pub min_frequency: u64,
+}
+
+impl TextSpec {
+    /// Checks that the keys fit the encoder kind.
+    pub fn validate(&self) -> Result<()> {
+        let kind = self.kind.name();
+        let problem = match (self.kind.is_frozen(), &self.weights) {
+            (true, None) => Some(format!(
+                "[text] kind = \"{kind}\" needs `weights` (the pretrained encoder's files)"
+            )),
+            (false, Some(_)) => Some(
+                "[text] `weights` is only for a frozen encoder (kind = \"clip\" or \"minilm\")"
+                    .to_string(),
+            ),
+            (false, None) if self.d_ff == 0 => {
+                Some("[text] d_ff must be ≥ 1 for the learned encoder".to_string())
+            }
+            _ if self.d_model == 0 => Some("[text] d_model must be ≥ 1".to_string()),
+            _ => None,
+        };
+        problem.map_or(Ok(()), |p| Err(DiffusionError::config(p)))
+    }
 }
 
 fn default_heads() -> usize {
@@ -143,6 +197,7 @@ impl ExperimentConfig {
 
     /// Checks every table.
     pub fn validate(&self) -> Result<()> {
+        self.text.validate()?;
         self.data.validate()?;
         self.train.validate()?;
         if self.run.checkpoint_every == 0 || self.run.log_every == 0 {

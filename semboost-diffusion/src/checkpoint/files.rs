@@ -7,11 +7,13 @@ use burn::store::ModuleRecord;
 use burn::tensor::{Bytes, Device};
 use semboost_enhance::dataset::FeatureStats;
 use semboost_enhance::io::npy;
-use semboost_model::text::CaptionTokenizer;
+use semboost_model::text::{CaptionTokenizer, CaptionTokenizerConfig};
+use semboost_model::TextCondition;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::config::ExperimentConfig;
 use crate::checkpoint::model::TextDenoiser;
+use crate::checkpoint::text::{encode_frozen, load_frozen_encoder, CachedFrozenEncoder};
 use crate::error::{DiffusionError, Result};
 use crate::train::trainer::{write_dir_atomically, EMA_FILE, MODEL_FILE};
 use crate::train::Trainer;
@@ -73,12 +75,13 @@ fn ckpt_err(path: &Path, e: impl ToString) -> DiffusionError {
     }
 }
 
-/// Writes `dir` atomically: the trainer's state plus config, tokenizer, statistics and meta.
+/// Writes `dir` atomically: the trainer's state plus config, tokenizer (learned encoder only:
+/// `None` for a frozen one), statistics and meta.
 pub fn save_checkpoint(
     dir: &Path,
     trainer: &Trainer<TextDenoiser>,
     config: &ExperimentConfig,
-    tokenizer: &CaptionTokenizer,
+    tokenizer: Option<&CaptionTokenizer>,
     stats: &FeatureStats,
     meta: &CheckpointMeta,
 ) -> Result<()> {
@@ -88,8 +91,10 @@ pub fn save_checkpoint(
     write_dir_atomically(dir, |tmp| {
         trainer.save(tmp)?;
         write_bytes(&tmp.join(CONFIG_FILE), toml.as_bytes())?;
-        let path = tmp.join(TOKENIZER_FILE);
-        tokenizer.save(&path).map_err(|e| ckpt_err(&path, e))?;
+        if let Some(tokenizer) = tokenizer {
+            let path = tmp.join(TOKENIZER_FILE);
+            tokenizer.save(&path).map_err(|e| ckpt_err(&path, e))?;
+        }
         write_stats(tmp, stats)?;
         write_bytes(&tmp.join(META_FILE), &meta_json)
     })
@@ -123,8 +128,12 @@ pub struct LoadedModel {
     pub config: ExperimentConfig,
     /// The sampling weights (the EMA when the run kept one).
     pub model: TextDenoiser,
-    /// The vocabulary.
+    /// The learned encoder's vocabulary (a placeholder of [PAD]/[UNK] when `text_encoder` is
+    /// set; [`LoadedModel::encode_texts`] picks the right path for both kinds).
     pub tokenizer: CaptionTokenizer,
+    /// The frozen pretrained encoder (`[text] kind = "clip" | "minilm"`), loaded from the path
+    /// the checkpoint records.
+    pub text_encoder: Option<CachedFrozenEncoder>,
     /// The statistics to denormalise with.
     pub stats: FeatureStats,
     /// `meta.json`, when present.
@@ -139,9 +148,15 @@ impl LoadedModel {
             return Err(ckpt_err(dir, "checkpoint directory not found"));
         }
         let config = ExperimentConfig::from_file(&require(dir, CONFIG_FILE)?)?;
-        let tokenizer_path = require(dir, TOKENIZER_FILE)?;
-        let tokenizer = CaptionTokenizer::from_file(&tokenizer_path)
-            .map_err(|e| ckpt_err(&tokenizer_path, e))?;
+        // A frozen encoder is loaded from the path config.toml records (relative: to `dir`).
+        let text_encoder = load_frozen_encoder(&config.text, dir, device)?;
+        let tokenizer = if text_encoder.is_some() {
+            placeholder_tokenizer()?
+        } else {
+            let tokenizer_path = require(dir, TOKENIZER_FILE)?;
+            CaptionTokenizer::from_file(&tokenizer_path)
+                .map_err(|e| ckpt_err(&tokenizer_path, e))?
+        };
         let stats = read_stats(dir, config.data.features)?;
         let weights = [EMA_FILE, MODEL_FILE]
             .iter()
@@ -170,10 +185,33 @@ impl LoadedModel {
             config,
             model,
             tokenizer,
+            text_encoder,
             stats,
             meta,
         })
     }
+
+    /// The text condition of `texts` from whichever encoder the checkpoint uses.
+    ///
+    /// # Shapes
+    /// - `texts`: B captions → sentence `(B, D)`, words `(B, K, D)`, mask `(B, K)`
+    pub fn encode_texts(&self, texts: &[&str]) -> Result<TextCondition> {
+        if let Some(encoder) = &self.text_encoder {
+            let device = semboost_model::text::TextEncoder::device(encoder.as_ref());
+            return encode_frozen(encoder, texts, &device);
+        }
+        let tokens = self
+            .tokenizer
+            .tokenize(texts, self.config.text.max_tokens)
+            .map_err(|e| DiffusionError::Data(Box::new(e)))?;
+        Ok(self.model.encode(&tokens))
+    }
+}
+
+/// A vocabulary of only [PAD] and [UNK], for checkpoints without a learned encoder.
+fn placeholder_tokenizer() -> Result<CaptionTokenizer> {
+    CaptionTokenizer::train(&["[UNK]"], &CaptionTokenizerConfig::new())
+        .map_err(|e| DiffusionError::config(format!("placeholder tokenizer: {e}")))
 }
 
 fn require(dir: &Path, name: &str) -> Result<PathBuf> {

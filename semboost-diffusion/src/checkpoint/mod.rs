@@ -6,7 +6,7 @@
 //! | `model.bpk` | weights of [`TextDenoiser`] (denoiser + learned text encoder, burnpack) |
 //! | `ema.bpk` | their moving average, when EMA is on (what generation samples with) |
 //! | `optimizer.bpk`, `trainer.json` | AdamW moments, step, RNG and data position (resume only) |
-//! | `tokenizer.json` | the learned encoder's vocabulary |
+//! | `tokenizer.json` | the learned encoder's vocabulary (absent with a frozen encoder, whose kind and weights path `config.toml` records) |
 //! | `mean.npy`, `std.npy` | the feature statistics training normalised with |
 //! | `meta.json` | step, loss, git revision, evaluation summary ([`CheckpointMeta`]) |
 //!
@@ -19,6 +19,7 @@ mod config;
 mod files;
 mod model;
 pub mod retention;
+mod text;
 
 pub use config::{ExperimentConfig, RunConfig, TextEncoderKind, TextSpec};
 pub use files::{
@@ -26,3 +27,7 @@ pub use files::{
     STD_FILE, TOKENIZER_FILE,
 };
 pub use model::{LearnedConditioner, TextDenoiser, TokenCondition};
+pub use text::{
+    encode_frozen, load_frozen_encoder, resolve_weights, CachedFrozenEncoder, FrozenConditioner,
+    FrozenTextEncoder, TextConditioner, TextInput,
+};

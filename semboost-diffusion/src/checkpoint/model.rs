@@ -1,5 +1,7 @@
 //! The trained unit: a denoiser together with the learned text encoder that conditions it, as
-//! one burn module, so one optimiser, one EMA and one weight file cover both.
+//! one burn module, so one optimiser, one EMA and one weight file cover both. With a frozen
+//! pretrained encoder (`[text] kind = "clip" | "minilm"`, [`super::text`]) the module holds the
+//! denoiser alone.
 
 use burn::module::Module;
 use burn::tensor::{Bool, Device, Int, Tensor};
@@ -16,12 +18,14 @@ use crate::train::ConditionSource;
 pub struct TextDenoiser {
     /// The motion denoiser (MDM / DEFE-only / SAD-only / CAMD).
     pub denoiser: AnyDenoiser,
-    /// The caption encoder trained with it.
-    pub text: LearnedTextModel,
+    /// The caption encoder trained with it; `None` when a frozen encoder conditions the
+    /// denoiser from outside (its weights are then neither trained nor saved here).
+    pub text: Option<LearnedTextModel>,
 }
 
 impl TextDenoiser {
-    /// A randomly initialised model for `config` with a vocabulary of `vocab_size` words.
+    /// A randomly initialised model for `config` with a vocabulary of `vocab_size` words
+    /// (ignored for a frozen encoder kind).
     pub fn init(config: &ExperimentConfig, vocab_size: usize, device: &Device) -> Result<Self> {
         let denoiser = config
             .resolved_model()
@@ -35,18 +39,37 @@ impl TextDenoiser {
                 denoiser.max_frames()
             )));
         }
-        let text = learned_config(&config.text, vocab_size)
-            .init(device)
-            .map_err(|e| DiffusionError::config(format!("[text]: {e}")))?;
+        let text = if config.text.kind.is_frozen() {
+            None
+        } else {
+            Some(
+                learned_config(&config.text, vocab_size)
+                    .init(device)
+                    .map_err(|e| DiffusionError::config(format!("[text]: {e}")))?,
+            )
+        };
         Ok(Self { denoiser, text })
     }
 
-    /// Encodes a tokenized batch.
+    /// Whether the model carries its own (learned) text encoder.
+    pub fn has_learned_encoder(&self) -> bool {
+        self.text.is_some()
+    }
+
+    /// Encodes a tokenized batch with the learned encoder.
     ///
     /// # Shapes
     /// - `tokens`: B rows of K ids → sentence `(B, D)`, words `(B, K, D)`, mask `(B, K)`
+    ///
+    /// # Panics
+    /// When the model has no learned encoder (a frozen-encoder run): encode captions with
+    /// [`LoadedModel::encode_texts`](super::LoadedModel::encode_texts) instead, which covers
+    /// both kinds.
     pub fn encode(&self, tokens: &TokenBatch) -> TextCondition {
-        self.text.forward_batch(tokens)
+        self.text
+            .as_ref()
+            .expect("TextDenoiser::encode needs the learned text encoder; this model is conditioned by a frozen encoder (use LoadedModel::encode_texts)")
+            .forward_batch(tokens)
     }
 }
 

@@ -59,6 +59,31 @@ pub struct SynthSource {
     /// Also write 90°/180°/270° turned copies with their own captions (with `enhance`).
     #[serde(default)]
     pub augment_rotations: bool,
+    /// Program distribution: `"full"` (HumanML3D-like, up to 199 frames) or `"demo"` (the demo
+    /// vocabulary, every clip within `[data] max_motion_length` frames).
+    #[serde(default)]
+    pub mix: SynthMix,
+}
+
+/// Which program distribution `[data] synth` draws from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SynthMix {
+    /// [`semboost_enhance::synth::Mix::Full`].
+    #[default]
+    Full,
+    /// [`semboost_enhance::synth::Mix::Demo`] with the window `max_frames`.
+    Demo,
+}
+
+impl SynthMix {
+    /// The generator's mix for clips of at most `max_frames` frames.
+    pub fn for_window(self, max_frames: usize) -> semboost_enhance::synth::Mix {
+        match self {
+            SynthMix::Full => semboost_enhance::synth::Mix::Full,
+            SynthMix::Demo => semboost_enhance::synth::Mix::Demo { max_frames },
+        }
+    }
 }
 
 fn yes() -> bool {

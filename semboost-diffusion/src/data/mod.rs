@@ -19,6 +19,6 @@ pub mod crop;
 mod source;
 
 pub use captions::{is_enhanced_caption, select_captions, CaptionChoice};
-pub use config::{DataConfig, SplitName, SynthSource};
+pub use config::{DataConfig, SplitName, SynthMix, SynthSource};
 pub use crop::{crop_window, CropPlan};
 pub use source::{CaptionConditioner, MotionData, MotionSample, MotionSource};
