@@ -155,7 +155,7 @@ pub fn encode_frozen(
     let mask = c
         .word_mask
         .into_data()
-        .try_into_vec::<bool>()
+        .try_into_vec_as::<bool>()
         .map_err(|e| DiffusionError::config(format!("text mask read-back: {e:?}")))?;
     Ok(TextCondition {
         sentence: Tensor::from_data(TensorData::new(sentence, sentence_shape), device),
