@@ -17,7 +17,7 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use semboost_diffusion::data::crop_window;
-use semboost_enhance::features::{features_263_without_rotations, recover_joints};
+use semboost_enhance::features::{features_263, recover_joints};
 use semboost_enhance::io::npy::Features;
 use semboost_enhance::skeleton::JOINTS;
 use serde::{Deserialize, Serialize};
@@ -157,11 +157,19 @@ fn draw(
     Ok(out)
 }
 
-/// Generated features as the evaluator reads them (269 → 263 by dropping the rotations).
+/// Generated features as the evaluator reads them. 269 features are turned into 263 through
+/// their joints (HumanML3D's own processing), so the 263 IK block is real rather than zeros
+/// (one frame shorter: T joints give T − 1 feature rows).
 fn for_evaluator(features: Features, pose_dim: usize, model: &str) -> Result<Features, EvalError> {
     match (features.dim, pose_dim) {
         (a, b) if a == b => Ok(features),
-        (269, 263) => Ok(features_263_without_rotations(&features)),
+        (269, 263) => {
+            let joints = joints_of(&features, model)?;
+            features_263(&joints).map_err(|source| EvalError::Features {
+                what: format!("263 features of a motion of {model}"),
+                source,
+            })
+        }
         (got, expected) => Err(EvalError::DimMismatch {
             what: format!("motions of {model}"),
             got,
