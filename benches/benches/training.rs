@@ -2,8 +2,11 @@
 //! learned text encoder):
 //!
 //! - `training/step_smoke`: one optimiser step at `configs/smoke.toml` size;
-//! - `training/step_paper`: one optimiser step at `configs/camd_enhanced.toml` size (batch 64,
-//!   196 × 269, D = 512) — slow on a CPU, so few samples;
+//! - `training/step_paper_b{2,8}`: one optimiser step at `configs/camd_enhanced.toml` width
+//!   (196 × 269, D = 512, 8 layers) with batch 2 and 8 instead of the paper's 64 — a batch-64
+//!   step takes about a minute on two CPU cores, too slow for criterion's ten samples. Step time
+//!   is close to linear in the batch here, so models/TRAINING.md extrapolates batch 64 from the
+//!   two (t(64) ≈ t(8) + 56 · (t(8) − t(2)) / 6);
 //! - `generate/demo_steps_{1000,50,20,10}`: one sentence with the shipped demo model, guided
 //!   DDIM (1000 = the full schedule).
 //!
@@ -74,9 +77,13 @@ impl BatchSource<TextDenoiser> for StandInData {
     }
 }
 
-fn trainer(config_name: &str) -> (Trainer<TextDenoiser>, StandInData) {
-    let config =
+/// A trainer for `config_name`, with its batch size replaced by `batch` when given.
+fn trainer(config_name: &str, batch: Option<usize>) -> (Trainer<TextDenoiser>, StandInData) {
+    let mut config =
         ExperimentConfig::from_file(&Path::new(CONFIGS).join(config_name)).expect("config");
+    if let Some(b) = batch {
+        config.train.batch_size = b;
+    }
     let device = Device::default().autodiff();
     let model = TextDenoiser::init(&config, VOCAB, &device).expect("model");
     let schedule = config.diffusion.build().expect("schedule");
@@ -98,11 +105,12 @@ fn bench_training(c: &mut Criterion) {
     // A paper-size step takes seconds on a CPU: one step per sample instead of criterion's
     // linearly growing iteration counts keeps the run to about ten steps.
     group.sampling_mode(SamplingMode::Flat);
-    for (name, config) in [
-        ("step_smoke", "smoke.toml"),
-        ("step_paper", "camd_enhanced.toml"),
+    for (name, config, batch) in [
+        ("step_smoke", "smoke.toml", None),
+        ("step_paper_b2", "camd_enhanced.toml", Some(2)),
+        ("step_paper_b8", "camd_enhanced.toml", Some(8)),
     ] {
-        let (mut trainer, mut data) = trainer(config);
+        let (mut trainer, mut data) = trainer(config, batch);
         group.bench_function(name, |b| b.iter(|| trainer.step(&mut data).expect("step")));
     }
     group.finish();
