@@ -73,11 +73,8 @@ impl CheckpointGenerator<'_> {
             },
         )
         .map_err(generation_error)?;
-        let tokens = model
-            .tokenizer
-            .tokenize(prompts, model.config.text.max_tokens)
-            .map_err(generation_error)?;
-        let condition = model.model.encode(&tokens);
+        // `encode_texts` covers both the learned encoder and frozen CLIP/MiniLM checkpoints.
+        let condition = model.encode_texts(prompts).map_err(generation_error)?;
         let device = condition.sentence.device();
         let b = prompts.len();
         let mask: Vec<bool> = lengths
