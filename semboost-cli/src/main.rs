@@ -14,7 +14,12 @@ use clap::{Parser, Subcommand};
 #[command(name = "semboost", version, about)]
 struct Cli {
     /// Tensor backend: cpu (burn's flex, the default), ndarray or wgpu (if compiled in).
-    #[arg(long, global = true, default_value = "cpu", value_name = "cpu|ndarray|wgpu")]
+    #[arg(
+        long,
+        global = true,
+        default_value = "cpu",
+        value_name = "cpu|ndarray|wgpu"
+    )]
     device: semboost_model::DeviceKind,
     #[command(subcommand)]
     command: Command,
