@@ -18,7 +18,7 @@ use semboost_diffusion::checkpoint::{
 };
 use semboost_diffusion::data::{MotionData, MotionSource};
 use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind, Trainer};
-use semboost_model::text::TextEncoder;
+use semboost_model::text::{ClipTextConfig, TextEncoder};
 
 /// Width of the tiny tower (sentence and word embeddings alike).
 const WIDTH: usize = 16;
@@ -54,34 +54,17 @@ fn write_tiny_clip(dir: &Path) {
         let n = shape.iter().product();
         tensors.push((name, shape, rng.values(n, scale)));
     };
-    put(
-        "text_model.embeddings.token_embedding.weight".into(),
-        vec![CLIP_VOCAB, d],
-        0.5,
-    );
-    put(
-        "text_model.embeddings.position_embedding.weight".into(),
-        vec![CLIP_CONTEXT, d],
-        0.5,
-    );
-    for i in 0..layers {
-        let p = format!("text_model.encoder.layers.{i}");
-        for proj in ["q_proj", "k_proj", "v_proj", "out_proj"] {
-            put(format!("{p}.self_attn.{proj}.weight"), vec![d, d], 0.3);
-            put(format!("{p}.self_attn.{proj}.bias"), vec![d], 0.1);
-        }
-        for norm in ["layer_norm1", "layer_norm2"] {
-            put(format!("{p}.{norm}.weight"), vec![d], 1.0);
-            put(format!("{p}.{norm}.bias"), vec![d], 0.1);
-        }
-        put(format!("{p}.mlp.fc1.weight"), vec![ff, d], 0.3);
-        put(format!("{p}.mlp.fc1.bias"), vec![ff], 0.1);
-        put(format!("{p}.mlp.fc2.weight"), vec![d, ff], 0.3);
-        put(format!("{p}.mlp.fc2.bias"), vec![d], 0.1);
+    let config = ClipTextConfig::new()
+        .with_vocab_size(CLIP_VOCAB)
+        .with_hidden_size(d)
+        .with_intermediate_size(ff)
+        .with_num_hidden_layers(layers)
+        .with_max_position_embeddings(CLIP_CONTEXT)
+        .with_projection_dim(Some(d));
+    for (name, shape) in config.hf_parameter_shapes() {
+        let scale = tiny_scale(&name);
+        put(name, shape, scale);
     }
-    put("text_model.final_layer_norm.weight".into(), vec![d], 1.0);
-    put("text_model.final_layer_norm.bias".into(), vec![d], 0.1);
-    put("text_projection.weight".into(), vec![d, d], 0.3);
     let bytes: HashMap<&str, Vec<u8>> = tensors
         .iter()
         .map(|(name, _, v)| {
@@ -314,4 +297,18 @@ fn frozen_kinds_check_their_keys() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("nowhere") && err.contains("missing"), "{err}");
+}
+
+/// Value range of a random tiny-tower tensor by kind: embeddings ±0.5, LayerNorm gains ±1,
+/// biases ±0.1, weight matrices ±0.3.
+fn tiny_scale(name: &str) -> f32 {
+    if name.ends_with("embedding.weight") {
+        0.5
+    } else if name.contains("layer_norm") && name.ends_with(".weight") {
+        1.0
+    } else if name.ends_with(".bias") {
+        0.1
+    } else {
+        0.3
+    }
 }

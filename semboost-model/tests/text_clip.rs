@@ -118,44 +118,15 @@ fn hugging_face_weights(
     seed: u64,
 ) -> HashMap<String, (Vec<usize>, Vec<f32>)> {
     let mut rng = Lcg(seed);
-    let (d, ff) = (config.hidden_size, config.intermediate_size);
     let mut tensors = HashMap::new();
     let mut put = |name: String, shape: Vec<usize>, scale: f32| {
         let n = shape.iter().product();
         tensors.insert(name, (shape, rng.values(n, scale)));
     };
-    put(
-        "text_model.embeddings.token_embedding.weight".into(),
-        vec![config.vocab_size, d],
-        0.5,
-    );
-    put(
-        "text_model.embeddings.position_embedding.weight".into(),
-        vec![config.max_position_embeddings, d],
-        0.5,
-    );
-    for i in 0..config.num_hidden_layers {
-        let p = format!("text_model.encoder.layers.{i}");
-        for proj in ["q_proj", "k_proj", "v_proj", "out_proj"] {
-            put(format!("{p}.self_attn.{proj}.weight"), vec![d, d], 0.3);
-            put(format!("{p}.self_attn.{proj}.bias"), vec![d], 0.1);
-        }
-        for norm in ["layer_norm1", "layer_norm2"] {
-            put(format!("{p}.{norm}.weight"), vec![d], 1.0);
-            put(format!("{p}.{norm}.bias"), vec![d], 0.1);
-        }
-        put(format!("{p}.mlp.fc1.weight"), vec![ff, d], 0.3);
-        put(format!("{p}.mlp.fc1.bias"), vec![ff], 0.1);
-        put(format!("{p}.mlp.fc2.weight"), vec![d, ff], 0.3);
-        put(format!("{p}.mlp.fc2.bias"), vec![d], 0.1);
+    for (name, shape) in config.hf_parameter_shapes() {
+        let scale = tiny_scale(&name);
+        put(name, shape, scale);
     }
-    put("text_model.final_layer_norm.weight".into(), vec![d], 1.0);
-    put("text_model.final_layer_norm.bias".into(), vec![d], 0.1);
-    put(
-        "text_projection.weight".into(),
-        vec![config.projection_dim.unwrap(), d],
-        0.3,
-    );
     tensors
 }
 
@@ -451,4 +422,18 @@ fn bad_input_and_bad_weights_give_clear_errors() {
         ClipEncoder::load(dir.path(), &device),
         Err(TextError::BadWeights { .. })
     ));
+}
+
+/// Value range of a random tiny-tower tensor by kind: embeddings ±0.5, LayerNorm gains ±1,
+/// biases ±0.1, weight matrices ±0.3.
+fn tiny_scale(name: &str) -> f32 {
+    if name.ends_with("embedding.weight") {
+        0.5
+    } else if name.contains("layer_norm") && name.ends_with(".weight") {
+        1.0
+    } else if name.ends_with(".bias") {
+        0.1
+    } else {
+        0.3
+    }
 }

@@ -61,6 +61,44 @@ pub struct ClipTextConfig {
 }
 
 impl ClipTextConfig {
+    /// Every parameter of `CLIPTextModelWithProjection` under its Hugging Face name, with its
+    /// shape, in module order: the checkpoint layout [`ClipTextModel`] loads (`text_projection` is
+    /// present only with a projection).
+    pub fn hf_parameter_shapes(&self) -> Vec<(String, Vec<usize>)> {
+        let (d, ff) = (self.hidden_size, self.intermediate_size);
+        let mut shapes = vec![
+            (
+                "text_model.embeddings.token_embedding.weight".to_string(),
+                vec![self.vocab_size, d],
+            ),
+            (
+                "text_model.embeddings.position_embedding.weight".to_string(),
+                vec![self.max_position_embeddings, d],
+            ),
+        ];
+        for i in 0..self.num_hidden_layers {
+            let p = format!("text_model.encoder.layers.{i}");
+            for proj in ["q_proj", "k_proj", "v_proj", "out_proj"] {
+                shapes.push((format!("{p}.self_attn.{proj}.weight"), vec![d, d]));
+                shapes.push((format!("{p}.self_attn.{proj}.bias"), vec![d]));
+            }
+            for norm in ["layer_norm1", "layer_norm2"] {
+                shapes.push((format!("{p}.{norm}.weight"), vec![d]));
+                shapes.push((format!("{p}.{norm}.bias"), vec![d]));
+            }
+            shapes.push((format!("{p}.mlp.fc1.weight"), vec![ff, d]));
+            shapes.push((format!("{p}.mlp.fc1.bias"), vec![ff]));
+            shapes.push((format!("{p}.mlp.fc2.weight"), vec![d, ff]));
+            shapes.push((format!("{p}.mlp.fc2.bias"), vec![d]));
+        }
+        shapes.push(("text_model.final_layer_norm.weight".to_string(), vec![d]));
+        shapes.push(("text_model.final_layer_norm.bias".to_string(), vec![d]));
+        if let Some(projection) = self.projection_dim {
+            shapes.push(("text_projection.weight".to_string(), vec![projection, d]));
+        }
+        shapes
+    }
+
     /// ViT-B/32's text tower: 12 layers, 512 wide, 8 heads, 77 tokens, 512-d projection.
     pub fn vit_b_32() -> Self {
         Self::new()
