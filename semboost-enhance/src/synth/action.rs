@@ -322,6 +322,28 @@ pub struct Program {
 }
 
 impl Program {
+    /// `actions` played one after another, action i lasting `frames[i]` frames.
+    pub fn back_to_back(actions: Vec<Action>, frames: Vec<usize>) -> Self {
+        let mut start = 0;
+        let segments = actions
+            .into_iter()
+            .zip(frames)
+            .map(|(action, n)| {
+                let seg = Segment {
+                    action,
+                    start,
+                    frames: n,
+                };
+                start += n;
+                seg
+            })
+            .collect();
+        Program {
+            segments,
+            frames: start,
+        }
+    }
+
     /// The action kinds in playing order.
     pub fn kinds(&self) -> Vec<ActionKind> {
         self.segments.iter().map(|s| s.action.kind()).collect()
@@ -496,24 +518,7 @@ pub fn sample_program(rng: &mut impl Rng) -> Program {
     }
     let mut frames: Vec<usize> = actions.iter().map(|a| natural_frames(a, rng)).collect();
     fit_total(&actions, &mut frames);
-    let mut start = 0;
-    let segments = actions
-        .into_iter()
-        .zip(frames)
-        .map(|(action, n)| {
-            let seg = Segment {
-                action,
-                start,
-                frames: n,
-            };
-            start += n;
-            seg
-        })
-        .collect();
-    Program {
-        segments,
-        frames: start,
-    }
+    Program::back_to_back(actions, frames)
 }
 
 /// Stretches or squeezes segment lengths so the total lies in `MIN_FRAMES..=MAX_FRAMES`, never

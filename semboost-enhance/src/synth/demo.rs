@@ -15,8 +15,8 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use super::action::{
-    action_of_kind, min_frames, natural_frames, Action, ActionKind, Gait, Hands, Program, Segment,
-    Side, MAX_FRAMES, MIN_FRAMES,
+    action_of_kind, min_frames, natural_frames, Action, ActionKind, Gait, Hands, Program, Side,
+    MAX_FRAMES, MIN_FRAMES,
 };
 
 /// Share of demo clips that are a walk-first story (walk → turn → wave, walk → turn, …).
@@ -98,24 +98,7 @@ pub fn sample_demo_program(rng: &mut impl Rng, max_frames: usize) -> Program {
         actions.pop();
     }
     let frames = fit_lengths(&actions, max_frames, rng);
-    let mut start = 0;
-    let segments = actions
-        .into_iter()
-        .zip(frames)
-        .map(|(action, n)| {
-            let seg = Segment {
-                action,
-                start,
-                frames: n,
-            };
-            start += n;
-            seg
-        })
-        .collect();
-    Program {
-        segments,
-        frames: start,
-    }
+    Program::back_to_back(actions, frames)
 }
 
 /// A walk-first story: walk → turn → wave (the README's command), walk → turn, walk → wave,
