@@ -54,6 +54,17 @@ pub struct BenchArgs {
     /// Timed repetitions of each forward/step (the 50-step generation runs once).
     #[arg(long, default_value_t = 5)]
     pub reps: usize,
+    /// Run only the timings whose names start with one of these prefixes (comma-separated,
+    /// e.g. `camd,gemm`); all of them when absent.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+}
+
+impl BenchArgs {
+    /// Whether the timing called `name` was asked for.
+    fn wants(&self, name: &str) -> bool {
+        self.only.is_empty() || self.only.iter().any(|p| name.starts_with(p.as_str()))
+    }
 }
 
 /// One timing.
@@ -94,25 +105,33 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let text = text_condition(BATCH, &device);
 
     let flops = forward_flops(&camd, BATCH, FRAMES, WORDS);
-    let ms = time_forward(&camd_model, &text, args.reps, &device);
-    results.push(BenchResult::new("camd_forward", ms, Some(flops)));
-    let mdm_flops = forward_flops(&mdm, BATCH, FRAMES, WORDS);
-    let ms = time_forward(&mdm_model, &text, args.reps, &device);
-    results.push(BenchResult::new("mdm_forward", ms, Some(mdm_flops)));
-
-    results.push(time_sampler_step(&camd_model, args.reps, &device)?.with_flops(flops));
-    for (steps, reps) in [(20, args.reps.min(3)), (50, 1)] {
-        let ms = time_generate(&camd_model, steps, reps, &device)?;
-        let name = format!("generate_{steps}");
-        results.push(BenchResult::new(&name, ms, Some(steps as f64 * flops)));
+    if args.wants("camd_forward") {
+        let ms = time_forward(&camd_model, &text, args.reps, &device);
+        results.push(BenchResult::new("camd_forward", ms, Some(flops)));
     }
-    let ms = time_train_step(&camd, args.reps.min(3), &device)?;
-    results.push(BenchResult::new(
-        "train_step",
-        ms,
-        Some(train_step_flops(&camd, BATCH, FRAMES, WORDS)),
-    ));
-    results.extend(time_gemms(args.reps, &device));
+    if args.wants("mdm_forward") {
+        let mdm_flops = forward_flops(&mdm, BATCH, FRAMES, WORDS);
+        let ms = time_forward(&mdm_model, &text, args.reps, &device);
+        results.push(BenchResult::new("mdm_forward", ms, Some(mdm_flops)));
+    }
+    if args.wants("sampler_step_cfg") {
+        results.push(time_sampler_step(&camd_model, args.reps, &device)?.with_flops(flops));
+    }
+    for (steps, reps) in [(20, args.reps.min(3)), (50, 1)] {
+        let name = format!("generate_{steps}");
+        if args.wants(&name) {
+            let ms = time_generate(&camd_model, steps, reps, &device)?;
+            results.push(BenchResult::new(&name, ms, Some(steps as f64 * flops)));
+        }
+    }
+    if args.wants("train_step") {
+        let ms = time_train_step(&camd, args.reps.min(3), &device)?;
+        let train_flops = train_step_flops(&camd, BATCH, FRAMES, WORDS);
+        results.push(BenchResult::new("train_step", ms, Some(train_flops)));
+    }
+    if args.wants("gemm") {
+        results.extend(time_gemms(args.reps, &device));
+    }
 
     let report = BenchReport {
         backend,
@@ -350,5 +369,28 @@ fn time_gemms(reps: usize, device: &Device) -> Vec<BenchResult> {
         };
         out.push(gemm);
     }
+    out.push(time_linear_3d(reps, device));
     out
+}
+
+/// A `Linear`-shaped matmul as the layers issue it: `(2, 197, 512)` activations by a
+/// `(512, 1536)` weight (burn folds or broadcasts the batch), to compare with the 2D rate.
+fn time_linear_3d(reps: usize, device: &Device) -> BenchResult {
+    let (k, n) = (512, 1536);
+    let normal = Distribution::Normal(0.0, 1.0);
+    let x: Tensor<3> = Tensor::random([BATCH, FRAMES + 1, k], normal, device);
+    let w: Tensor<2> = Tensor::random([k, n], normal, device);
+    let ms = median_ms(reps, || {
+        let mut acc = burn::tensor::module::linear(x.clone(), w.clone(), None);
+        for _ in 1..GEMM_CALLS {
+            acc = burn::tensor::module::linear(x.clone(), w.clone(), None);
+        }
+        let _ = acc.slice([0..1, 0..1, 0..1]).into_data();
+    }) / GEMM_CALLS as f64;
+    let rows = BATCH * (FRAMES + 1);
+    BenchResult::new(
+        &format!("linear_{BATCH}x{}x{k}x{n}", FRAMES + 1),
+        ms,
+        Some(matmul_flops(rows, k, n)),
+    )
 }
