@@ -9,6 +9,7 @@ use burn::module::Module;
 use burn::tensor::{Bool, Device, Int, Tensor};
 use serde::{Deserialize, Serialize};
 
+use crate::batch_parallel::{chunk_ranges, denoise_in_chunks, DenoiseInputs};
 use crate::camd::{Camd, CamdConfig, FrameEncoder, PositionalEncoding, TimeTextFusion};
 use crate::denoiser::{Denoiser, TextCondition};
 use crate::error::{ModelError, Result};
@@ -279,6 +280,25 @@ pub enum AnyDenoiser {
     Camd(Camd),
 }
 
+impl AnyDenoiser {
+    /// One call of the wrapped model on the whole batch.
+    fn denoise_whole(&self, c: DenoiseInputs) -> Tensor<3> {
+        let DenoiseInputs {
+            x_t,
+            timesteps,
+            text,
+            drop_condition,
+            frame_mask,
+        } = c;
+        match self {
+            AnyDenoiser::Mdm(m) => m.denoise(x_t, timesteps, &text, drop_condition, frame_mask),
+            AnyDenoiser::Camd(m) => m.denoise(x_t, timesteps, &text, drop_condition, frame_mask),
+        }
+    }
+}
+
+/// On CPU backends a batch of B ≥ 2 clips is split across the worker threads
+/// ([`crate::batch_parallel`]); elsewhere the wrapped model sees the whole batch.
 impl Denoiser for AnyDenoiser {
     fn denoise(
         &self,
@@ -288,9 +308,16 @@ impl Denoiser for AnyDenoiser {
         drop_condition: Tensor<1, Bool>,
         frame_mask: Option<Tensor<2, Bool>>,
     ) -> Tensor<3> {
-        match self {
-            AnyDenoiser::Mdm(m) => m.denoise(x_t, timesteps, text, drop_condition, frame_mask),
-            AnyDenoiser::Camd(m) => m.denoise(x_t, timesteps, text, drop_condition, frame_mask),
+        let inputs = DenoiseInputs {
+            x_t,
+            timesteps,
+            text: text.clone(),
+            drop_condition,
+            frame_mask,
+        };
+        match chunk_ranges(&inputs.x_t, rayon::current_num_threads()) {
+            Some(ranges) => denoise_in_chunks(&inputs, &ranges, |c| self.denoise_whole(c)),
+            None => self.denoise_whole(inputs),
         }
     }
 

@@ -6,6 +6,7 @@
 //! and import of the reference checkpoints.
 
 pub mod backend;
+pub mod batch_parallel;
 pub mod camd;
 pub mod config;
 pub mod denoiser;

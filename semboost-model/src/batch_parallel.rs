@@ -1,0 +1,155 @@
+//! Batch-parallel inference on CPU backends: a denoiser call on B ≥ 2 clips is split into one
+//! chunk per worker thread, the chunks run concurrently, and the outputs are concatenated back.
+//!
+//! Why: on burn-flex only the large matmuls use both cores; norms, softmax, activations,
+//! copies and the conv encoder's im2col run on one thread, so a paper-size CAMD forward of one
+//! classifier-free-guidance pair keeps about 1.25 of 2 cores busy. Every clip's forward is
+//! independent of the others (attention, norms and the DEFE global token are per clip), so
+//! running the conditional and the unconditional half side by side keeps all cores busy for the
+//! whole forward. The outputs are the same computation per clip; only the schedule changes.
+//!
+//! Only inference tensors on the CPU backends are split: autodiff graphs (training) and GPU
+//! backends (which parallelise inside each kernel) take the whole batch in one call.
+
+use burn::tensor::{Bool, Device, Int, Tensor};
+use rayon::prelude::*;
+
+use crate::denoiser::TextCondition;
+
+/// The inputs of one `Denoiser::denoise` call.
+#[derive(Clone, Debug)]
+pub struct DenoiseInputs {
+    /// `(B, N, F)` noised motion.
+    pub x_t: Tensor<3>,
+    /// `(B)` diffusion steps.
+    pub timesteps: Tensor<1, Int>,
+    /// Text condition of batch B.
+    pub text: TextCondition,
+    /// `(B)` condition dropped.
+    pub drop_condition: Tensor<1, Bool>,
+    /// Optional `(B, N)` valid frames.
+    pub frame_mask: Option<Tensor<2, Bool>>,
+}
+
+impl DenoiseInputs {
+    /// Clips `start..end` of every input.
+    fn rows(&self, start: usize, end: usize) -> Self {
+        Self {
+            x_t: self.x_t.clone().slice([start..end]),
+            timesteps: self.timesteps.clone().slice([start..end]),
+            text: TextCondition {
+                sentence: self.text.sentence.clone().slice([start..end]),
+                words: self.text.words.clone().slice([start..end]),
+                word_mask: self.text.word_mask.clone().slice([start..end]),
+            },
+            drop_condition: self.drop_condition.clone().slice([start..end]),
+            frame_mask: self.frame_mask.clone().map(|m| m.slice([start..end])),
+        }
+    }
+}
+
+/// Whether tensors on `device` run on a CPU backend without autodiff (the case worth
+/// splitting).
+pub fn is_cpu_inference(device: &Device) -> bool {
+    if device.is_autodiff() {
+        return false;
+    }
+    #[cfg(feature = "flex")]
+    if *device == Device::flex() {
+        return true;
+    }
+    #[cfg(feature = "ndarray")]
+    #[allow(deprecated)] // still a supported comparison backend (DESIGN.md §burn)
+    if *device == Device::ndarray() {
+        return true;
+    }
+    false
+}
+
+/// Contiguous clip ranges, one per worker thread (at most one range per clip), or `None` when
+/// the call should not be split: one clip, one thread, or not a CPU inference call.
+///
+/// # Shapes
+/// - `x_t`: `(B, N, F)`
+pub fn chunk_ranges(x_t: &Tensor<3>, threads: usize) -> Option<Vec<(usize, usize)>> {
+    let batch = x_t.dims()[0];
+    let chunks = threads.min(batch);
+    if chunks < 2 || !is_cpu_inference(&x_t.device()) {
+        return None;
+    }
+    let ranges = (0..chunks)
+        .map(|c| (c * batch / chunks, (c + 1) * batch / chunks))
+        .collect();
+    Some(ranges)
+}
+
+/// Runs `denoise` on each chunk of `inputs` concurrently (rayon's pool) and concatenates the
+/// outputs in clip order.
+///
+/// # Shapes
+/// - output: `(B, N, F)`, like `denoise` on the whole batch
+pub fn denoise_in_chunks(
+    inputs: &DenoiseInputs,
+    ranges: &[(usize, usize)],
+    denoise: impl Fn(DenoiseInputs) -> Tensor<3> + Sync,
+) -> Tensor<3> {
+    let outputs: Vec<Tensor<3>> = ranges
+        .par_iter()
+        .map(|&(start, end)| denoise(inputs.rows(start, end)))
+        .collect();
+    Tensor::cat(outputs, 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::{Distribution, TensorData};
+
+    #[test]
+    fn ranges_cover_the_batch_once_in_order() {
+        let device = crate::test_device();
+        let x: Tensor<3> = Tensor::random([5, 2, 3], Distribution::Default, &device);
+        match chunk_ranges(&x, 2) {
+            Some(r) => assert_eq!(r, vec![(0, 2), (2, 5)]),
+            None => assert!(!is_cpu_inference(&device)),
+        }
+        assert_eq!(chunk_ranges(&x, 1), None);
+        let one: Tensor<3> = Tensor::random([1, 2, 3], Distribution::Default, &device);
+        assert_eq!(chunk_ranges(&one, 8), None);
+    }
+
+    #[test]
+    fn autodiff_tensors_are_not_split() {
+        let device = crate::test_device().autodiff();
+        let x: Tensor<3> = Tensor::random([4, 2, 3], Distribution::Default, &device);
+        assert_eq!(chunk_ranges(&x, 4), None);
+    }
+
+    #[test]
+    fn chunks_are_concatenated_in_clip_order() {
+        let device = crate::test_device();
+        let b = 4;
+        let x: Tensor<3> = Tensor::from_data(
+            TensorData::new((0..b * 2).map(|v| v as f32).collect::<Vec<_>>(), [b, 2, 1]),
+            &device,
+        );
+        let inputs = DenoiseInputs {
+            x_t: x.clone(),
+            timesteps: Tensor::from_data(TensorData::new(vec![1i64, 2, 3, 4], [b]), &device),
+            text: TextCondition {
+                sentence: Tensor::zeros([b, 3], &device),
+                words: Tensor::zeros([b, 2, 3], &device),
+                word_mask: Tensor::from_data(TensorData::new(vec![true; b * 2], [b, 2]), &device),
+            },
+            drop_condition: Tensor::from_data(TensorData::new(vec![false; b], [b]), &device),
+            frame_mask: None,
+        };
+        // A per-clip function of the inputs: x + t, broadcast over frames.
+        let out = denoise_in_chunks(&inputs, &[(0, 1), (1, 3), (3, 4)], |c| {
+            let t = c.timesteps.float().reshape([c.x_t.dims()[0], 1, 1]);
+            c.x_t + t
+        });
+        let expected: Vec<f32> = (0..b * 2).map(|v| v as f32 + (v / 2 + 1) as f32).collect();
+        assert_eq!(out.into_data().to_vec::<f32>().unwrap(), expected);
+    }
+}
