@@ -112,6 +112,45 @@ fn burn_record_round_trip_gives_identical_outputs() {
     }
 }
 
+/// A batch is a set of independent clips: each clip's output equals the output it gets alone.
+/// On CPU backends the batch call is split across the worker threads (`batch_parallel`), so this
+/// also checks that the split pieces are put back in clip order.
+#[test]
+fn a_batch_gives_each_clip_what_it_gets_alone() {
+    let device = semboost_model::test_device();
+    let tolerance = semboost_model::backend::test_tolerance(1e-5);
+    let (b, n) = (3, 10);
+    for arch in ALL_ARCHS {
+        let model = tiny(arch).init(&device).unwrap();
+        let x: Tensor<3> = Tensor::random([b, n, FEATS], Distribution::Normal(0.0, 1.0), &device);
+        let cond = text(b, &device);
+        let steps = [5i64, 400, 999];
+        let drops = [false, true, false];
+        let t = Tensor::<1, Int>::from_data(TensorData::new(steps.to_vec(), [b]), &device);
+        let drop = Tensor::<1, Bool>::from_data(TensorData::new(drops.to_vec(), [b]), &device);
+        let batched = values(model.denoise(x.clone(), t, &cond, drop, None));
+        for clip in 0..b {
+            let alone = TextCondition {
+                sentence: cond.sentence.clone().slice([clip..clip + 1]),
+                words: cond.words.clone().slice([clip..clip + 1]),
+                word_mask: cond.word_mask.clone().slice([clip..clip + 1]),
+            };
+            let t = Tensor::<1, Int>::from_data(TensorData::new(vec![steps[clip]], [1]), &device);
+            let drop =
+                Tensor::<1, Bool>::from_data(TensorData::new(vec![drops[clip]], [1]), &device);
+            let x1 = x.clone().slice([clip..clip + 1]);
+            let single = values(model.denoise(x1, t, &alone, drop, None));
+            let per_clip = n * FEATS;
+            let err = batched[clip * per_clip..(clip + 1) * per_clip]
+                .iter()
+                .zip(&single)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            assert!(err <= tolerance, "{arch:?} clip {clip}: max abs err {err:e}");
+        }
+    }
+}
+
 fn fixture_dir(name: &str) -> PathBuf {
     Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
