@@ -34,16 +34,17 @@ pub struct DenoiseInputs {
 impl DenoiseInputs {
     /// Clips `start..end` of every input.
     fn rows(&self, start: usize, end: usize) -> Self {
+        let len = end - start;
         Self {
-            x_t: self.x_t.clone().slice([start..end]),
-            timesteps: self.timesteps.clone().slice([start..end]),
+            x_t: self.x_t.clone().narrow(0, start, len),
+            timesteps: self.timesteps.clone().narrow(0, start, len),
             text: TextCondition {
-                sentence: self.text.sentence.clone().slice([start..end]),
-                words: self.text.words.clone().slice([start..end]),
-                word_mask: self.text.word_mask.clone().slice([start..end]),
+                sentence: self.text.sentence.clone().narrow(0, start, len),
+                words: self.text.words.clone().narrow(0, start, len),
+                word_mask: self.text.word_mask.clone().narrow(0, start, len),
             },
-            drop_condition: self.drop_condition.clone().slice([start..end]),
-            frame_mask: self.frame_mask.clone().map(|m| m.slice([start..end])),
+            drop_condition: self.drop_condition.clone().narrow(0, start, len),
+            frame_mask: self.frame_mask.clone().map(|m| m.narrow(0, start, len)),
         }
     }
 }
@@ -150,6 +151,6 @@ mod tests {
             c.x_t + t
         });
         let expected: Vec<f32> = (0..b * 2).map(|v| v as f32 + (v / 2 + 1) as f32).collect();
-        assert_eq!(out.into_data().to_vec::<f32>().unwrap(), expected);
+        assert_eq!(out.into_data().try_to_vec::<f32>().unwrap(), expected);
     }
 }

@@ -131,14 +131,14 @@ fn a_batch_gives_each_clip_what_it_gets_alone() {
         let batched = values(model.denoise(x.clone(), t, &cond, drop, None));
         for clip in 0..b {
             let alone = TextCondition {
-                sentence: cond.sentence.clone().slice([clip..clip + 1]),
-                words: cond.words.clone().slice([clip..clip + 1]),
-                word_mask: cond.word_mask.clone().slice([clip..clip + 1]),
+                sentence: cond.sentence.clone().narrow(0, clip, 1),
+                words: cond.words.clone().narrow(0, clip, 1),
+                word_mask: cond.word_mask.clone().narrow(0, clip, 1),
             };
             let t = Tensor::<1, Int>::from_data(TensorData::new(vec![steps[clip]], [1]), &device);
             let drop =
                 Tensor::<1, Bool>::from_data(TensorData::new(vec![drops[clip]], [1]), &device);
-            let x1 = x.clone().slice([clip..clip + 1]);
+            let x1 = x.clone().narrow(0, clip, 1);
             let single = values(model.denoise(x1, t, &alone, drop, None));
             let per_clip = n * FEATS;
             let err = batched[clip * per_clip..(clip + 1) * per_clip]
@@ -146,7 +146,10 @@ fn a_batch_gives_each_clip_what_it_gets_alone() {
                 .zip(&single)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0f32, f32::max);
-            assert!(err <= tolerance, "{arch:?} clip {clip}: max abs err {err:e}");
+            assert!(
+                err <= tolerance,
+                "{arch:?} clip {clip}: max abs err {err:e}"
+            );
         }
     }
 }
