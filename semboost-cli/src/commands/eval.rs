@@ -3,10 +3,7 @@
 //! captions with our evaluator, and writes the paper's Table 1 (+ Table 2's TS/HOS/LFS) as
 //! Markdown and JSON (`semboost_eval::report`).
 
-use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
@@ -255,11 +252,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         .to_lowercase(),
         ..ReportSettings::default()
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-    }
+    let stop = super::interrupt::ctrl_c_flag();
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -281,11 +274,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             bar.set_length(p.total as u64);
             bar.set_position(p.done as u64);
             bar.set_message(p.stage);
-            if stop.load(Ordering::Relaxed) {
-                ControlFlow::Break(())
-            } else {
-                ControlFlow::Continue(())
-            }
+            super::interrupt::continue_unless(&stop)
         },
     );
     bar.finish_and_clear();

@@ -4,10 +4,7 @@
 //! not GloVe (see `semboost_eval::data::word_features`). Ctrl-C stops after the current step
 //! and still writes the evaluator trained so far.
 
-use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::bail;
@@ -110,11 +107,7 @@ fn train(args: EvaluatorTrainArgs) -> anyhow::Result<()> {
         max_motion_length: args.max_motion_length,
         seed: args.seed,
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-    }
+    let stop = super::interrupt::ctrl_c_flag();
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -141,11 +134,7 @@ fn train(args: EvaluatorTrainArgs) -> anyhow::Result<()> {
                 step.losses.positive,
                 step.losses.negative
             ));
-            if stop.load(Ordering::Relaxed) {
-                ControlFlow::Break(())
-            } else {
-                ControlFlow::Continue(())
-            }
+            super::interrupt::continue_unless(&stop)
         },
     );
     bar.finish_and_clear();

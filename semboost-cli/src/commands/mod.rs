@@ -10,6 +10,7 @@ pub mod evaluator;
 pub mod features;
 pub mod forward;
 pub mod generate;
+pub mod interrupt;
 pub mod joints;
 pub mod metrics;
 pub mod model_info;

@@ -2,8 +2,6 @@
 //! HumanML3D layout (issue #4).
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Instant;
 
 use clap::Args;
@@ -35,12 +33,8 @@ pub fn run(args: SynthArgs) -> anyhow::Result<()> {
         seed: args.seed,
         threads: args.threads,
     };
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        // Ctrl-C: workers finish the clip they are writing, then stop.
-        let cancel = Arc::clone(&cancel);
-        let _ = ctrlc::set_handler(move || cancel.store(true, Ordering::Relaxed));
-    }
+    // Ctrl-C: workers finish the clip they are writing, then stop.
+    let cancel = super::interrupt::ctrl_c_flag();
     let bar = if args.json {
         ProgressBar::hidden()
     } else {

@@ -290,12 +290,8 @@ impl Session {
         let best = read_meta(&run_dir.join(BEST_DIR))
             .ok()
             .and_then(|m| m.mean_loss);
-        let stop = Arc::new(AtomicBool::new(false));
-        {
-            let stop = Arc::clone(&stop);
-            // Ctrl-C: finish the current step, write a checkpoint, stop.
-            let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-        }
+        // Ctrl-C: finish the current step, write a checkpoint, stop.
+        let stop = super::interrupt::ctrl_c_flag();
         Ok(Self {
             config: config.clone(),
             run_dir: run_dir.to_path_buf(),
