@@ -7,6 +7,8 @@ use burn::config::Config;
 use burn::module::Module;
 use burn::nn::conv::{Conv1d, Conv1dConfig};
 use burn::nn::PaddingConfig1d;
+use burn::tensor::module::conv1d;
+use burn::tensor::ops::{ConvOptions, PadMode};
 use burn::tensor::{Device, Tensor};
 
 use crate::layers::{Activation, Norm, NormConfig, NormKind};
@@ -81,6 +83,35 @@ pub struct ResConvBlock {
     pub activation: Activation,
 }
 
+/// `conv.forward(x)`, with the zero padding written into the input first.
+///
+/// Same numbers as the padded conv, but burn-flex runs an unpadded 1D conv as one GEMM per
+/// kernel tap straight on the strided input, while a padded one goes through im2col: the DEFE
+/// encoder's short sequences (98 → 2 steps) spent about 3× their GEMM time there.
+///
+/// # Shapes
+/// - `x`: `(B, C_in, L)`
+/// - output: `(B, C_out, L_out)`
+fn conv_prepadded(conv: &Conv1d, x: Tensor<3>) -> Tensor<3> {
+    let (left, right) = match conv.padding {
+        PaddingConfig1d::Explicit(left, right) => (left, right),
+        PaddingConfig1d::Valid => (0, 0),
+        _ => return conv.forward(x),
+    };
+    let x = if left + right > 0 {
+        x.pad([(left, right)], PadMode::Constant(0.0))
+    } else {
+        x
+    };
+    let options = ConvOptions::new([conv.stride], [0], [conv.dilation], conv.groups);
+    conv1d(
+        x,
+        conv.weight.val(),
+        conv.bias.as_ref().map(|bias| bias.val()),
+        options,
+    )
+}
+
 /// Normalises a channels-first tensor over its channels at each time step.
 fn norm_channels(norm: &Norm, x: Tensor<3>) -> Tensor<3> {
     norm.forward(x.swap_dims(1, 2)).swap_dims(1, 2)
@@ -92,8 +123,11 @@ impl ResConvBlock {
     /// - output: `(B, D, L)`
     pub fn forward(&self, h: Tensor<3>) -> Tensor<3> {
         let act = self.activation;
-        let u = act.forward(norm_channels(&self.norm1, self.conv1.forward(h.clone())));
-        let u = act.forward(norm_channels(&self.norm2, self.conv2.forward(u)));
+        let u = act.forward(norm_channels(
+            &self.norm1,
+            conv_prepadded(&self.conv1, h.clone()),
+        ));
+        let u = act.forward(norm_channels(&self.norm2, conv_prepadded(&self.conv2, u)));
         u + h
     }
 }
@@ -129,9 +163,11 @@ impl ConvEncoder {
     /// - output: `(B, D)`
     pub fn forward(&self, x: Tensor<3>) -> Tensor<2> {
         let act = self.activation;
-        let mut h = act.forward(self.first.forward(x.swap_dims(1, 2)));
+        let mut h = act.forward(conv_prepadded(&self.first, x.swap_dims(1, 2)));
         for block in &self.blocks {
-            h = block.res.forward(act.forward(block.conv.forward(h)));
+            h = block
+                .res
+                .forward(act.forward(conv_prepadded(&block.conv, h)));
         }
         // Max-pool over time (a mean differs by ~0.5 from the reference).
         h.max_dim(2).squeeze_dim::<2>(2)
