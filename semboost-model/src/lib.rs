@@ -11,6 +11,8 @@ pub mod camd;
 pub mod config;
 pub mod denoiser;
 pub mod error;
+#[cfg(feature = "flex")]
+pub mod fused;
 pub mod import;
 pub mod layers;
 pub mod mdm;

@@ -77,7 +77,8 @@ pub struct RefinedLayer {
 }
 
 impl RefinedLayer {
-    /// Runs the layer.
+    /// Runs the layer: the fused CPU kernels (`crate::fused`) on burn-flex inference tensors,
+    /// the tensor ops ([`Self::forward_tensor_ops`]) everywhere else.
     ///
     /// # Shapes
     /// - `z`: `(B, S, D)`
@@ -85,6 +86,23 @@ impl RefinedLayer {
     /// - `memory_mask`: optional `(B, K)`, `true` = word excluded (the reference attends to all)
     /// - output: `(B, S, D)`
     pub fn forward(
+        &self,
+        z: Tensor<3>,
+        memory: Option<&Tensor<3>>,
+        memory_mask: Option<Tensor<2, Bool>>,
+    ) -> Tensor<3> {
+        #[cfg(feature = "flex")]
+        if let Some(out) = crate::fused::refined_layer(self, &z, memory, memory_mask.as_ref()) {
+            return out;
+        }
+        self.forward_tensor_ops(z, memory, memory_mask)
+    }
+
+    /// The layer as burn tensor ops, on any backend (autodiff included).
+    ///
+    /// # Shapes
+    /// Those of [`Self::forward`].
+    pub fn forward_tensor_ops(
         &self,
         z: Tensor<3>,
         memory: Option<&Tensor<3>>,

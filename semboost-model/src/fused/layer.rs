@@ -1,0 +1,304 @@
+//! [`RefinedLayer`] in one pass per clip on host slices: pre-norm self-attention (with rotary
+//! positions when the layer has a `freqs_cis` table), optional pre-norm cross-attention to the
+//! word tokens, pre-norm SwiGLU / MLP, each residual added by the GEMM that produces it.
+
+use burn::nn::Linear;
+use burn::tensor::{Bool, Tensor};
+
+use super::host::{mask_values, tensor_from_values, HostTensor};
+use super::kernels::{relu, rms_norm_rows, rotate_pairs, silu, silu_times, softmax_rows};
+use super::matmul::{matmul, Mat, Strides};
+use crate::layers::{Activation, Attention, FeedForward, Norm, RefinedLayer};
+
+/// A linear layer's `(in, out)` weight and optional `(out)` bias, borrowed.
+struct HostLinear {
+    weight: HostTensor,
+    bias: Option<HostTensor>,
+}
+
+impl HostLinear {
+    fn borrow(linear: &Linear) -> Option<Self> {
+        let bias = match &linear.bias {
+            Some(b) => Some(HostTensor::borrow(b.val())?),
+            None => None,
+        };
+        Some(Self {
+            weight: HostTensor::borrow(linear.weight.val())?,
+            bias,
+        })
+    }
+
+    fn out_features(&self) -> usize {
+        self.weight.dims()[1]
+    }
+
+    /// `out = x·W + b` (`accumulate = false`) or `out += x·W + b` (a residual).
+    ///
+    /// # Shapes
+    /// - `x`: `(rows, in)`, `out`: `(rows, out)`, both row-major
+    fn apply(&self, x: &[f32], out: &mut [f32], accumulate: bool) {
+        let dims = self.weight.dims();
+        let (d_in, d_out) = (dims[0], dims[1]);
+        let rows = x.len() / d_in;
+        let mut accumulate = accumulate;
+        if let Some(bias) = &self.bias {
+            for row in out.chunks_exact_mut(d_out) {
+                for (o, &b) in row.iter_mut().zip(bias.values()) {
+                    *o = if accumulate { *o + b } else { b };
+                }
+            }
+            accumulate = true;
+        }
+        let w = Mat::row_major(self.weight.values(), d_in, d_out);
+        let x = Mat::row_major(x, rows, d_in);
+        matmul(out, Strides::row_major(rows, d_out), x, w, 1.0, accumulate);
+    }
+}
+
+/// An RMSNorm's scale `(D)` and epsilon, borrowed.
+struct HostNorm {
+    gamma: HostTensor,
+    eps: f32,
+}
+
+impl HostNorm {
+    /// `None` for LayerNorm: burn keeps its epsilon private, so those layers run the tensor ops.
+    fn borrow(norm: &Norm) -> Option<Self> {
+        match norm {
+            Norm::Rms(n) => Some(Self {
+                gamma: HostTensor::borrow(n.gamma.val())?,
+                eps: n.epsilon as f32,
+            }),
+            Norm::Layer(_) => None,
+        }
+    }
+
+    fn apply(&self, x: &[f32], out: &mut [f32]) {
+        rms_norm_rows(x, self.gamma.values(), self.eps, out);
+    }
+}
+
+/// One attention block's projections, borrowed.
+struct HostAttention {
+    wq: HostLinear,
+    wk: HostLinear,
+    wv: HostLinear,
+    wo: HostLinear,
+    heads: usize,
+}
+
+impl HostAttention {
+    fn borrow(attention: &Attention) -> Option<Self> {
+        Some(Self {
+            wq: HostLinear::borrow(&attention.wq)?,
+            wk: HostLinear::borrow(&attention.wk)?,
+            wv: HostLinear::borrow(&attention.wv)?,
+            wo: HostLinear::borrow(&attention.wo)?,
+            heads: attention.n_heads,
+        })
+    }
+
+    /// `residual += Wo · softmax(q kᵀ / sqrt(hd)) v` with `q = queries·Wq`, `k, v` from
+    /// `memory`; with a rotary table `(≥ max(Sq, Sk), hd/2, 2)` row `p` of `q` and of `k` is
+    /// rotated by the angles of position `p` (both counted from 0, as in the reference).
+    ///
+    /// # Shapes
+    /// - `queries`: `(Sq, D)`, `memory`: `(Sk, D)`, `residual`: `(Sq, D)`
+    /// - `excluded`: optional `(Sk)`, `true` = key masked out
+    fn add_to(
+        &self,
+        queries: &[f32],
+        memory: &[f32],
+        excluded: Option<&[bool]>,
+        rotary: Option<&[f32]>,
+        residual: &mut [f32],
+    ) {
+        let d = self.wq.out_features();
+        let (sq, sk) = (queries.len() / d, memory.len() / d);
+        let hd = d / self.heads;
+        let mut q = vec![0.0; sq * d];
+        let mut k = vec![0.0; sk * d];
+        let mut v = vec![0.0; sk * d];
+        self.wq.apply(queries, &mut q, false);
+        self.wk.apply(memory, &mut k, false);
+        self.wv.apply(memory, &mut v, false);
+        if let Some(table) = rotary {
+            rotate_pairs(&mut q, d, hd, table);
+            rotate_pairs(&mut k, d, hd, table);
+        }
+        let mut heads_out = vec![0.0; sq * d];
+        let mut scores = vec![0.0; sq * sk];
+        let scale = 1.0 / (hd as f32).sqrt();
+        let (qm, km, vm) = (
+            Mat::row_major(&q, sq, d),
+            Mat::row_major(&k, sk, d),
+            Mat::row_major(&v, sk, d),
+        );
+        for h in 0..self.heads {
+            let cols = h * hd;
+            let score_at = Strides::row_major(sq, sk);
+            let k_t = km.columns(cols, hd).transposed();
+            matmul(
+                &mut scores,
+                score_at,
+                qm.columns(cols, hd),
+                k_t,
+                scale,
+                false,
+            );
+            softmax_rows(&mut scores, sk, excluded);
+            let out_at = Strides::row_major(sq, d).columns(cols, hd);
+            let p = Mat::row_major(&scores, sq, sk);
+            matmul(&mut heads_out, out_at, p, vm.columns(cols, hd), 1.0, false);
+        }
+        self.wo.apply(&heads_out, residual, true);
+    }
+}
+
+/// The feed-forward's linears, borrowed.
+enum HostFeedForward {
+    Swiglu(HostLinear, HostLinear, HostLinear),
+    Mlp(HostLinear, HostLinear, fn(&mut [f32])),
+}
+
+impl HostFeedForward {
+    fn borrow(ffn: &FeedForward) -> Option<Self> {
+        Some(match ffn {
+            FeedForward::Swiglu(f) => HostFeedForward::Swiglu(
+                HostLinear::borrow(&f.w1)?,
+                HostLinear::borrow(&f.w2)?,
+                HostLinear::borrow(&f.w3)?,
+            ),
+            FeedForward::Mlp(f) => {
+                // Exact GELU needs erf: left to burn's kernel.
+                let act: fn(&mut [f32]) = match f.activation {
+                    Activation::Silu => silu,
+                    Activation::Relu => relu,
+                    Activation::Gelu => return None,
+                };
+                HostFeedForward::Mlp(HostLinear::borrow(&f.w1)?, HostLinear::borrow(&f.w2)?, act)
+            }
+        })
+    }
+
+    /// `residual += FFN(x)`.
+    fn add_to(&self, x: &[f32], residual: &mut [f32]) {
+        match self {
+            HostFeedForward::Swiglu(w1, w2, w3) => {
+                let rows = residual.len() / w2.out_features();
+                let mut gate = vec![0.0; rows * w1.out_features()];
+                let mut up = vec![0.0; rows * w3.out_features()];
+                w1.apply(x, &mut gate, false);
+                w3.apply(x, &mut up, false);
+                silu_times(&mut gate, &up);
+                w2.apply(&gate, residual, true);
+            }
+            HostFeedForward::Mlp(w1, w2, act) => {
+                let rows = residual.len() / w2.out_features();
+                let mut hidden = vec![0.0; rows * w1.out_features()];
+                w1.apply(x, &mut hidden, false);
+                act(&mut hidden);
+                w2.apply(&hidden, residual, true);
+            }
+        }
+    }
+}
+
+/// Everything one layer reads, borrowed from its parameters.
+struct HostLayer {
+    self_attn: HostAttention,
+    cross: Option<(HostAttention, HostNorm)>,
+    norm1: HostNorm,
+    norm2: HostNorm,
+    ffn: HostFeedForward,
+    rope: Option<HostTensor>,
+}
+
+impl HostLayer {
+    fn borrow(layer: &RefinedLayer) -> Option<Self> {
+        let cross = match (&layer.cross_attn, &layer.norm3) {
+            (Some(a), Some(n)) => Some((HostAttention::borrow(a)?, HostNorm::borrow(n)?)),
+            _ => None,
+        };
+        let rope = match &layer.freqs_cis {
+            Some(t) => Some(HostTensor::borrow(t.val())?),
+            None => None,
+        };
+        Some(Self {
+            self_attn: HostAttention::borrow(&layer.self_attn)?,
+            cross,
+            norm1: HostNorm::borrow(&layer.norm1)?,
+            norm2: HostNorm::borrow(&layer.norm2)?,
+            ffn: HostFeedForward::borrow(&layer.ffn)?,
+            rope,
+        })
+    }
+
+    /// One clip: `z` `(S, D)` → the layer's output `(S, D)`.
+    fn forward_clip(
+        &self,
+        z: &[f32],
+        memory: Option<&[f32]>,
+        excluded: Option<&[bool]>,
+    ) -> Vec<f32> {
+        let rotary = self.rope.as_ref().map(|t| t.values());
+        let mut out = z.to_vec();
+        let mut normed = vec![0.0; z.len()];
+        self.norm1.apply(&out, &mut normed);
+        self.self_attn
+            .add_to(&normed, &normed, None, rotary, &mut out);
+        if let (Some((attention, norm3)), Some(mem)) = (&self.cross, memory) {
+            norm3.apply(&out, &mut normed);
+            attention.add_to(&normed, mem, excluded, rotary, &mut out);
+        }
+        self.norm2.apply(&out, &mut normed);
+        self.ffn.add_to(&normed, &mut out);
+        out
+    }
+}
+
+/// [`RefinedLayer::forward`] on burn-flex inference tensors, or `None` when this layer or
+/// these tensors are not covered (another backend, autodiff, non-`f32`, LayerNorm, exact-GELU
+/// MLP): the
+/// caller then runs the tensor-op version.
+///
+/// # Shapes
+/// - `z`: `(B, S, D)`, `memory`: `(B, K, D)`, `memory_mask`: `(B, K)` (`true` = excluded)
+/// - output: `(B, S, D)`
+pub fn refined_layer(
+    layer: &RefinedLayer,
+    z: &Tensor<3>,
+    memory: Option<&Tensor<3>>,
+    memory_mask: Option<&Tensor<2, Bool>>,
+) -> Option<Tensor<3>> {
+    if !super::applies_to(&z.device()) {
+        return None;
+    }
+    let host = HostLayer::borrow(layer)?;
+    let dims = z.dims();
+    let longest = dims[1].max(memory.map_or(0, |m| m.dims()[1]));
+    if host.rope.as_ref().is_some_and(|t| t.dims()[0] < longest) {
+        return None; // too few positions: the tensor-op version reports it
+    }
+    let (batch, clip_len) = (dims[0], dims[1] * dims[2]);
+    let z_values = HostTensor::borrow(z.clone())?;
+    let memory_values = match memory {
+        Some(m) => Some(HostTensor::borrow(m.clone())?),
+        None => None,
+    };
+    let mask = memory_mask.map(mask_values);
+    let mut out = Vec::with_capacity(batch * clip_len);
+    for b in 0..batch {
+        let z_b = &z_values.values()[b * clip_len..(b + 1) * clip_len];
+        let mem_b = memory_values.as_ref().map(|m| {
+            let len = m.values().len() / batch;
+            &m.values()[b * len..(b + 1) * len]
+        });
+        let mask_b = mask.as_ref().map(|m| {
+            let keys = m.len() / batch;
+            &m[b * keys..(b + 1) * keys]
+        });
+        out.extend(host.forward_clip(z_b, mem_b, mask_b));
+    }
+    Some(tensor_from_values(out, dims, &z.device()))
+}

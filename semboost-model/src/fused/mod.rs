@@ -1,0 +1,43 @@
+//! Fused CPU inference kernels for the pre-norm transformer layer ([`RefinedLayer`], paper
+//! §3.2: the SAD decoder layers, DEFE's fusion layer and ncamd's condition compressor).
+//!
+//! Why: on burn-flex a layer is ~25 tensor ops, each its own pass over memory and its own
+//! buffer; norms, softmax, activations, the head split/merge copies and the residual adds run
+//! single-threaded and took ≈ 40 % of a paper-size CAMD forward next to ≈ 60 % of GEMM. Here a
+//! layer is one pass per clip over borrowed weights: GEMMs from the `gemm` crate (the kernels
+//! burn-flex itself calls) on strided views — attention reads each head's columns in place —
+//! with each residual added by the GEMM that produces it, and one-pass row kernels between
+//! them. PyTorch's `nn.TransformerEncoderLayer` has the same kind of inference fast path.
+//!
+//! The fused version is taken only for burn-flex inference tensors (not autodiff, not other
+//! backends) and only for the layer kinds it covers; everything else runs the tensor-op
+//! version, which stays the reference: `tests/fused_layer.rs` checks the two agree for every
+//! feed-forward, rotary and mask combination (LayerNorm layers always run the tensor ops). Set `SEMBOOST_FUSED=0` to turn it off
+//! (A/B timing).
+//!
+//! [`RefinedLayer`]: crate::layers::RefinedLayer
+
+mod host;
+mod kernels;
+mod layer;
+mod matmul;
+
+use std::sync::OnceLock;
+
+use burn::tensor::Device;
+
+pub use layer::refined_layer;
+
+/// Environment switch: `SEMBOOST_FUSED=0` runs the tensor-op layers everywhere.
+pub const FUSED_ENV: &str = "SEMBOOST_FUSED";
+
+/// Whether fused kernels are on for this process (read once from [`FUSED_ENV`]).
+pub fn enabled() -> bool {
+    static ENABLED: OnceLock<bool> = OnceLock::new();
+    *ENABLED.get_or_init(|| std::env::var(FUSED_ENV).map_or(true, |v| v.trim() != "0"))
+}
+
+/// Whether tensors on `device` take the fused path: burn-flex, no autodiff, switch on.
+pub fn applies_to(device: &Device) -> bool {
+    enabled() && !device.is_autodiff() && *device == Device::flex()
+}

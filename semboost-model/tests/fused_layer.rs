@@ -1,0 +1,109 @@
+//! The fused CPU layer (`semboost_model::fused`) against the tensor-op layer it replaces on
+//! burn-flex: every feed-forward kind, with and without cross-attention, rotary positions and a
+//! word mask (one clip with every word masked), batch 2.
+#![cfg(feature = "flex")]
+
+use burn::tensor::{Bool, Device, Distribution, Tensor, TensorData};
+use semboost_model::fused;
+use semboost_model::layers::{Activation, FeedForwardKind, NormKind, RefinedLayerConfig};
+
+const D: usize = 64;
+const HEADS: usize = 4;
+const SEQ: usize = 13;
+const WORDS: usize = 7;
+
+fn layer_config(ffn: FeedForwardKind, cross: bool, rope: bool) -> RefinedLayerConfig {
+    RefinedLayerConfig::new(D, HEADS, 96, ffn, NormKind::Rms, 1e-5, cross)
+        .with_rope_rows(rope.then_some(2 * SEQ))
+}
+
+fn random(dims: [usize; 3], device: &Device) -> Tensor<3> {
+    Tensor::random(dims, Distribution::Normal(0.0, 1.0), device)
+}
+
+/// Clip 0 attends to words 0..4, clip 1 to none.
+fn word_mask(device: &Device) -> Tensor<2, Bool> {
+    let excluded: Vec<bool> = (0..2 * WORDS).map(|i| i >= 4).collect();
+    Tensor::from_data(TensorData::new(excluded, [2, WORDS]), device)
+}
+
+fn max_relative_gap(a: Tensor<3>, b: Tensor<3>) -> f32 {
+    let a = a.into_data().try_to_vec::<f32>().expect("f32");
+    let b = b.into_data().try_to_vec::<f32>().expect("f32");
+    let scale = b.iter().fold(1.0f32, |m, v| m.max(v.abs()));
+    a.iter()
+        .zip(&b)
+        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()))
+        / scale
+}
+
+fn check(ffn: FeedForwardKind, cross: bool, rope: bool, masked: bool) {
+    let device = Device::flex();
+    let layer = layer_config(ffn, cross, rope).init(&device);
+    let z = random([2, SEQ, D], &device);
+    let memory = cross.then(|| random([2, WORDS, D], &device));
+    let mask = (cross && masked).then(|| word_mask(&device));
+    let fused = fused::refined_layer(&layer, &z, memory.as_ref(), mask.as_ref())
+        .expect("the fused path covers RMSNorm layers on flex");
+    let reference = layer.forward_tensor_ops(z, memory.as_ref(), mask);
+    let gap = max_relative_gap(fused, reference);
+    let case = format!("{ffn:?} cross={cross} rope={rope} masked={masked}");
+    assert!(
+        gap < 1e-5,
+        "{case}: fused vs tensor ops differ by {gap:e} (relative)"
+    );
+}
+
+#[test]
+fn fused_layer_matches_tensor_ops_for_every_covered_kind() {
+    let ffns = [
+        FeedForwardKind::Swiglu,
+        FeedForwardKind::Mlp(Activation::Relu),
+        FeedForwardKind::Mlp(Activation::Silu),
+    ];
+    for ffn in ffns {
+        for (cross, rope, masked) in [
+            (false, false, false),
+            (true, false, false),
+            (true, false, true),
+            (true, true, true),
+            (false, true, false),
+        ] {
+            check(ffn, cross, rope, masked);
+        }
+    }
+}
+
+#[test]
+fn uncovered_layers_and_devices_fall_back_to_tensor_ops() {
+    let device = Device::flex();
+    let z = random([1, SEQ, D], &device);
+    let gelu = layer_config(FeedForwardKind::Mlp(Activation::Gelu), false, false).init(&device);
+    assert!(
+        fused::refined_layer(&gelu, &z, None, None).is_none(),
+        "exact GELU"
+    );
+    let layer_norm = RefinedLayerConfig::new(
+        D,
+        HEADS,
+        96,
+        FeedForwardKind::Swiglu,
+        NormKind::Layer,
+        1e-5,
+        false,
+    )
+    .init(&device);
+    assert!(
+        fused::refined_layer(&layer_norm, &z, None, None).is_none(),
+        "LayerNorm"
+    );
+    let autodiff = device.autodiff();
+    let layer = layer_config(FeedForwardKind::Swiglu, false, false).init(&autodiff);
+    let z = random([1, SEQ, D], &autodiff);
+    assert!(
+        fused::refined_layer(&layer, &z, None, None).is_none(),
+        "autodiff"
+    );
+    // `forward` still works for all of them (the tensor-op version).
+    assert_eq!(layer.forward(z, None, None).dims(), [1, SEQ, D]);
+}
