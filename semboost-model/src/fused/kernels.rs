@@ -35,12 +35,9 @@ pub fn softmax_rows(scores: &mut [f32], cols: usize, excluded: Option<&[bool]>) 
             row.fill(0.0);
             continue;
         }
-        let mut sum = 0.0;
-        for s in row.iter_mut() {
-            *s = (*s - max).exp();
-            sum += *s;
-        }
-        let inv = 1.0 / sum;
+        row.iter_mut().for_each(|s| *s -= max);
+        exp_in_place(row);
+        let inv = 1.0 / row.iter().sum::<f32>();
         row.iter_mut().for_each(|s| *s *= inv);
     }
 }
@@ -48,14 +45,101 @@ pub fn softmax_rows(scores: &mut [f32], cols: usize, excluded: Option<&[bool]>) 
 /// `gate = silu(gate) · up` element-wise (SwiGLU's hidden layer), `silu(x) = x / (1 + e^−x)`.
 pub fn silu_times(gate: &mut [f32], up: &[f32]) {
     assert_eq!(gate.len(), up.len(), "SwiGLU gate and up lengths");
-    for (g, &u) in gate.iter_mut().zip(up) {
-        *g = *g / (1.0 + (-*g).exp()) * u;
+    let mut e = [0.0f32; EXP_BLOCK];
+    for (g, u) in gate.chunks_mut(EXP_BLOCK).zip(up.chunks(EXP_BLOCK)) {
+        let e = &mut e[..g.len()];
+        e.iter_mut().zip(g.iter()).for_each(|(e, &g)| *e = -g);
+        exp_in_place(e);
+        for ((g, &u), &e) in g.iter_mut().zip(u).zip(e.iter()) {
+            *g = *g / (1.0 + e) * u;
+        }
     }
 }
 
 /// `x = silu(x)` element-wise.
 pub fn silu(x: &mut [f32]) {
-    x.iter_mut().for_each(|v| *v /= 1.0 + (-*v).exp());
+    let mut e = [0.0f32; EXP_BLOCK];
+    for x in x.chunks_mut(EXP_BLOCK) {
+        let e = &mut e[..x.len()];
+        e.iter_mut().zip(x.iter()).for_each(|(e, &x)| *e = -x);
+        exp_in_place(e);
+        x.iter_mut().zip(e.iter()).for_each(|(x, &e)| *x /= 1.0 + e);
+    }
+}
+
+/// Elements per stack block of the SiLU kernels.
+const EXP_BLOCK: usize = 256;
+
+/// `x = e^x` element-wise, to ≈ 2 ulp (libm's `expf` one element at a time was 4 % of a CAMD
+/// forward). Inputs below −87.3 give 0 (`−∞` included), above 88.7 give `+∞`.
+pub fn exp_in_place(x: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F (checked just above).
+        unsafe { exp_avx512(x) };
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has AVX2 and FMA (checked just above).
+        unsafe { exp_avx2(x) };
+        return;
+    }
+    exp_loop(x);
+}
+
+/// [`exp_loop`] compiled for AVX-512 (the loop is vectorised by the compiler).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn exp_avx512(x: &mut [f32]) {
+    exp_loop(x);
+}
+
+/// [`exp_loop`] compiled for AVX2 + FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn exp_avx2(x: &mut [f32]) {
+    exp_loop(x);
+}
+
+/// Branch-free `e^x`: `x = n·ln2 + r` with `|r| ≤ ln2/2` (Cody–Waite, two-part ln2), `e^r` by a
+/// degree-6 Taylor polynomial, `2^n` written into the exponent bits.
+#[inline(always)]
+fn exp_loop(x: &mut [f32]) {
+    const LOG2_E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    // 1.5·2^23: adding and subtracting it rounds to the nearest integer.
+    const ROUND: f32 = 12_582_912.0;
+    for v in x.iter_mut() {
+        let input = *v;
+        let clamped = input.clamp(-87.3, 88.7);
+        let shifted = clamped * LOG2_E + ROUND;
+        let n = shifted - ROUND;
+        let r = (clamped - n * LN2_HI) - n * LN2_LO;
+        let p = 1.0 / 720.0;
+        let p = p * r + 1.0 / 120.0;
+        let p = p * r + 1.0 / 24.0;
+        let p = p * r + 1.0 / 6.0;
+        let p = p * r + 0.5;
+        let p = p * r + 1.0;
+        let p = p * r + 1.0;
+        // n sits in the low mantissa bits of `shifted`: integer ops only (an `as i32` cast
+        // saturates element by element and keeps the loop scalar).
+        let biased = shifted
+            .to_bits()
+            .wrapping_sub(ROUND.to_bits())
+            .wrapping_add(127);
+        let scale = f32::from_bits(biased << 23);
+        let e = p * scale;
+        *v = if input < -87.3 {
+            0.0
+        } else if input > 88.7 {
+            f32::INFINITY
+        } else {
+            e
+        };
+    }
 }
 
 /// `x = max(x, 0)` element-wise.
@@ -108,6 +192,34 @@ mod tests {
         let mut all = vec![1.0f32, 2.0];
         softmax_rows(&mut all, 2, Some(&[true, true]));
         assert_eq!(all, vec![0.0, 0.0]);
+    }
+
+    #[test]
+    fn exp_matches_libm_over_the_whole_range() {
+        let mut xs: Vec<f32> = (-8800..=8800).map(|i| i as f32 * 0.01).collect();
+        xs.extend([-200.0, -87.5, f32::NEG_INFINITY, 0.0, -0.0, 1e-8, 88.0]);
+        let mut got = xs.clone();
+        exp_in_place(&mut got);
+        for (&x, &e) in xs.iter().zip(&got) {
+            let want = x.exp();
+            if x < -87.3 {
+                assert!(
+                    e == 0.0 && want <= (-87.3f32).exp(),
+                    "exp({x}) = {e}: flushed to 0"
+                );
+                continue;
+            }
+            let gap = (e - want).abs();
+            assert!(
+                gap <= 4.0 * f32::EPSILON * want,
+                "exp({x}) = {e}, libm {want}"
+            );
+        }
+        let mut silu_x = vec![-3.0f32, 0.0, 2.5];
+        silu(&mut silu_x);
+        for (s, x) in silu_x.iter().zip([-3.0f32, 0.0, 2.5]) {
+            assert!((s - x / (1.0 + (-x).exp())).abs() < 1e-6);
+        }
     }
 
     #[test]
