@@ -10,7 +10,7 @@ pub fn rms_norm_rows(x: &[f32], gamma: &[f32], eps: f32, out: &mut [f32]) {
     let d = gamma.len();
     assert_eq!(x.len(), out.len(), "norm input and output lengths");
     for (row, dst) in x.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
-        let mean_square = row.iter().map(|v| v * v).sum::<f32>() / d as f32;
+        let mean_square = lane_sum(row, |v| v * v) / d as f32;
         let rms = (mean_square + eps).sqrt();
         for ((o, &v), &g) in dst.iter_mut().zip(row).zip(gamma) {
             *o = v / rms * g;
@@ -30,16 +30,50 @@ pub fn softmax_rows(scores: &mut [f32], cols: usize, excluded: Option<&[bool]>) 
                 }
             }
         }
-        let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let max = lane_max(row);
         if max == f32::NEG_INFINITY {
             row.fill(0.0);
             continue;
         }
         row.iter_mut().for_each(|s| *s -= max);
         exp_in_place(row);
-        let inv = 1.0 / row.iter().sum::<f32>();
+        let inv = 1.0 / lane_sum(row, |v| v);
         row.iter_mut().for_each(|s| *s *= inv);
     }
+}
+
+/// Reduction lanes: a sum kept in 16 partial sums vectorises (one running sum is a serial
+/// dependency chain the compiler may not reorder).
+const LANES: usize = 16;
+
+/// `Σ f(x)` over `x`, in [`LANES`] partial sums.
+fn lane_sum(x: &[f32], f: impl Fn(f32) -> f32) -> f32 {
+    let mut partial = [0.0f32; LANES];
+    let chunks = x.chunks_exact(LANES);
+    let tail: f32 = chunks.remainder().iter().map(|&v| f(v)).sum();
+    for chunk in chunks {
+        for (p, &v) in partial.iter_mut().zip(chunk) {
+            *p += f(v);
+        }
+    }
+    partial.iter().sum::<f32>() + tail
+}
+
+/// The largest element of `x` (`−∞` for an empty slice), in [`LANES`] partial maxima.
+fn lane_max(x: &[f32]) -> f32 {
+    let mut partial = [f32::NEG_INFINITY; LANES];
+    let chunks = x.chunks_exact(LANES);
+    let tail = chunks
+        .remainder()
+        .iter()
+        .copied()
+        .fold(f32::NEG_INFINITY, f32::max);
+    for chunk in chunks {
+        for (p, &v) in partial.iter_mut().zip(chunk) {
+            *p = if v > *p { v } else { *p };
+        }
+    }
+    partial.iter().copied().fold(tail, f32::max)
 }
 
 /// `gate = silu(gate) · up` element-wise (SwiGLU's hidden layer), `silu(x) = x / (1 + e^−x)`.
@@ -220,6 +254,17 @@ mod tests {
         for (s, x) in silu_x.iter().zip([-3.0f32, 0.0, 2.5]) {
             assert!((s - x / (1.0 + (-x).exp())).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn lane_reductions_cover_every_element_including_the_tail() {
+        let x: Vec<f32> = (0..37).map(|i| (i as f32 * 0.7).sin()).collect();
+        let sum: f32 = x.iter().sum();
+        assert!((lane_sum(&x, |v| v) - sum).abs() < 1e-5);
+        let max = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        assert_eq!(lane_max(&x), max);
+        assert_eq!(lane_max(&[f32::NEG_INFINITY; 20]), f32::NEG_INFINITY);
+        assert_eq!(lane_max(&[]), f32::NEG_INFINITY);
     }
 
     #[test]
