@@ -107,3 +107,36 @@ fn uncovered_layers_and_devices_fall_back_to_tensor_ops() {
     // `forward` still works for all of them (the tensor-op version).
     assert_eq!(layer.forward(z, None, None).dims(), [1, SEQ, D]);
 }
+
+#[test]
+fn mismatched_shapes_are_left_to_the_tensor_op_version() {
+    let device = Device::flex();
+    let layer = layer_config(FeedForwardKind::Swiglu, true, true).init(&device);
+    let z = random([2, SEQ, D], &device);
+    let words = random([2, WORDS, D], &device);
+    let narrow = random([2, SEQ, D - 16], &device);
+    assert!(
+        fused::refined_layer(&layer, &narrow, Some(&words), None).is_none(),
+        "width"
+    );
+    let other_batch = random([1, WORDS, D], &device);
+    assert!(
+        fused::refined_layer(&layer, &z, Some(&other_batch), None).is_none(),
+        "batch"
+    );
+    let long = random([2, 2 * SEQ + 1, D], &device);
+    assert!(
+        fused::refined_layer(&layer, &long, Some(&words), None).is_none(),
+        "rope rows"
+    );
+    let bad_mask: Tensor<2, Bool> = Tensor::from_data(
+        TensorData::new(vec![false; 2 * (WORDS + 1)], [2, WORDS + 1]),
+        &device,
+    );
+    let fused_out = fused::refined_layer(&layer, &z, Some(&words), Some(&bad_mask));
+    assert!(fused_out.is_none(), "mask length");
+    assert!(
+        fused::refined_layer(&layer, &z, Some(&words), None).is_some(),
+        "fitting shapes"
+    );
+}

@@ -257,6 +257,26 @@ impl HostLayer {
     }
 }
 
+/// Whether the inputs have the widths, batch and positions the layer's weights expect.
+fn shapes_fit(
+    host: &HostLayer,
+    [batch, seq, width]: [usize; 3],
+    memory: Option<&Tensor<3>>,
+    memory_mask: Option<&Tensor<2, Bool>>,
+) -> bool {
+    let d_model = host.self_attn.wq.weight.dims()[0];
+    let memory_dims = memory.map(|m| m.dims());
+    let memory_fits = memory_dims.is_none_or(|[b, _, d]| b == batch && d == d_model);
+    let mask_fits = match (memory_mask, memory_dims) {
+        (Some(mask), Some([_, keys, _])) => mask.dims() == [batch, keys],
+        (Some(_), None) => false,
+        (None, _) => true,
+    };
+    let longest = seq.max(memory_dims.map_or(0, |[_, keys, _]| keys));
+    let rope_fits = host.rope.as_ref().is_none_or(|t| t.dims()[0] >= longest);
+    width == d_model && memory_fits && mask_fits && rope_fits
+}
+
 /// [`RefinedLayer::forward`] on burn-flex inference tensors, or `None` when this layer or
 /// these tensors are not covered (another backend, autodiff, non-`f32`, LayerNorm, exact-GELU
 /// MLP): the
@@ -276,9 +296,8 @@ pub fn refined_layer(
     }
     let host = HostLayer::borrow(layer)?;
     let dims = z.dims();
-    let longest = dims[1].max(memory.map_or(0, |m| m.dims()[1]));
-    if host.rope.as_ref().is_some_and(|t| t.dims()[0] < longest) {
-        return None; // too few positions: the tensor-op version reports it
+    if !shapes_fit(&host, dims, memory, memory_mask) {
+        return None; // the tensor-op version reports the mismatch
     }
     let (batch, clip_len) = (dims[0], dims[1] * dims[2]);
     let z_values = HostTensor::borrow(z.clone())?;
