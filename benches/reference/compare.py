@@ -1,0 +1,84 @@
+#!/usr/bin/env python3
+"""Alternates `semboost bench --json` and `denoisers_torch.py` for a few rounds on the same
+threads and prints one Markdown table (per-round values, medians, ours / PyTorch), the way
+docs/performance.md reports them. This machine's speed drifts from minute to minute, so only
+same-run, alternating comparisons mean anything (issue #9).
+
+    cargo build --release -p semboost-cli
+    python3 benches/reference/compare.py --rounds 3 --threads 2 [--binary PATH] [--json OUT]
+
+The PyTorch side needs `torch` (a measuring stick, never a dependency of semboost).
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+
+
+def default_binary():
+    target = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
+    return os.path.join(target, "release", "semboost")
+
+
+def run_json(cmd):
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    return {r["name"]: r for r in json.loads(out)["results"]}
+
+
+def fmt(v):
+    return "—" if v is None else f"{v:.1f}"
+
+
+def table(ours, torch):
+    names = [n for n in ours[0] if any(n in t for t in torch)]
+    lines = [
+        "| name | ours ms (per round) | ours ms | ours GFLOP/s | PyTorch ms (per round) "
+        "| PyTorch ms | PyTorch GFLOP/s | ours / PyTorch |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in names:
+        o = [r[name]["ms"] for r in ours if name in r]
+        t = [r[name]["ms"] for r in torch if name in r]
+        og = statistics.median(r[name]["gflops"] or 0 for r in ours if name in r)
+        tg = statistics.median(r[name]["gflops"] or 0 for r in torch if name in r)
+        om, tm = statistics.median(o), statistics.median(t)
+        lines.append(
+            f"| {name} | {' / '.join(fmt(v) for v in o)} | {fmt(om)} | {og:.0f} "
+            f"| {' / '.join(fmt(v) for v in t)} | {fmt(tm)} | {tg:.0f} | {om / tm:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--binary", default=default_binary())
+    ap.add_argument("--only", default=None, help="passed to `semboost bench --only`")
+    ap.add_argument("--json", default=None, help="also write every round's results here")
+    args = ap.parse_args()
+    if not os.path.exists(args.binary):
+        sys.exit(f"{args.binary}: not found (cargo build --release -p semboost-cli)")
+    ours_cmd = [args.binary, "bench", "--json", "--threads", str(args.threads)]
+    if args.only:
+        ours_cmd += ["--only", args.only]
+    torch_cmd = [sys.executable, os.path.join(HERE, "denoisers_torch.py"), "--threads", str(args.threads)]
+    ours, torch = [], []
+    for i in range(args.rounds):
+        print(f"round {i + 1}/{args.rounds}", file=sys.stderr)
+        ours.append(run_json(ours_cmd))
+        torch.append(run_json(torch_cmd))
+    print(table(ours, torch))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"ours": ours, "torch": torch}, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
