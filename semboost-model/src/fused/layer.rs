@@ -155,20 +155,28 @@ impl HostAttention {
     }
 }
 
-/// The feed-forward's linears, borrowed.
-enum HostFeedForward {
-    Swiglu(HostLinear, HostLinear, HostLinear),
-    Mlp(HostLinear, HostLinear, fn(&mut [f32])),
+/// The feed-forward's linears, borrowed: `w2(hidden(w1 x))`.
+struct HostFeedForward {
+    w1: HostLinear,
+    w2: HostLinear,
+    hidden: Hidden,
+}
+
+/// What turns `w1 x` into the hidden layer.
+enum Hidden {
+    /// SwiGLU: `silu(w1 x) · w3 x` (boxed: a borrowed linear is ~270 bytes).
+    Gated(Box<HostLinear>),
+    /// MLP: an element-wise activation.
+    Activation(fn(&mut [f32])),
 }
 
 impl HostFeedForward {
     fn borrow(ffn: &FeedForward) -> Option<Self> {
-        Some(match ffn {
-            FeedForward::Swiglu(f) => HostFeedForward::Swiglu(
-                HostLinear::borrow(&f.w1)?,
-                HostLinear::borrow(&f.w2)?,
-                HostLinear::borrow(&f.w3)?,
-            ),
+        let (w1, w2, hidden) = match ffn {
+            FeedForward::Swiglu(f) => {
+                let w3 = Box::new(HostLinear::borrow(&f.w3)?);
+                (&f.w1, &f.w2, Hidden::Gated(w3))
+            }
             FeedForward::Mlp(f) => {
                 // Exact GELU needs erf: left to burn's kernel.
                 let act: fn(&mut [f32]) = match f.activation {
@@ -176,31 +184,30 @@ impl HostFeedForward {
                     Activation::Relu => relu,
                     Activation::Gelu => return None,
                 };
-                HostFeedForward::Mlp(HostLinear::borrow(&f.w1)?, HostLinear::borrow(&f.w2)?, act)
+                (&f.w1, &f.w2, Hidden::Activation(act))
             }
+        };
+        Some(Self {
+            w1: HostLinear::borrow(w1)?,
+            w2: HostLinear::borrow(w2)?,
+            hidden,
         })
     }
 
     /// `residual += FFN(x)`.
     fn add_to(&self, x: &[f32], residual: &mut [f32]) {
-        match self {
-            HostFeedForward::Swiglu(w1, w2, w3) => {
-                let rows = residual.len() / w2.out_features();
-                let mut gate = vec![0.0; rows * w1.out_features()];
+        let rows = residual.len() / self.w2.out_features();
+        let mut hidden = vec![0.0; rows * self.w1.out_features()];
+        self.w1.apply(x, &mut hidden, false);
+        match &self.hidden {
+            Hidden::Gated(w3) => {
                 let mut up = vec![0.0; rows * w3.out_features()];
-                w1.apply(x, &mut gate, false);
                 w3.apply(x, &mut up, false);
-                silu_times(&mut gate, &up);
-                w2.apply(&gate, residual, true);
+                silu_times(&mut hidden, &up);
             }
-            HostFeedForward::Mlp(w1, w2, act) => {
-                let rows = residual.len() / w2.out_features();
-                let mut hidden = vec![0.0; rows * w1.out_features()];
-                w1.apply(x, &mut hidden, false);
-                act(&mut hidden);
-                w2.apply(&hidden, residual, true);
-            }
+            Hidden::Activation(act) => act(&mut hidden),
         }
+        self.w2.apply(&hidden, residual, true);
     }
 }
 
