@@ -1,11 +1,13 @@
-//! The fused CPU layer (`semboost_model::fused`) against the tensor-op layer it replaces on
-//! burn-flex: every feed-forward kind, with and without cross-attention, rotary positions and a
-//! word mask (one clip with every word masked), batch 2.
+//! The fused CPU layers (`semboost_model::fused`) against the tensor-op layers they replace on
+//! burn-flex: CAMD's pre-norm layer for every feed-forward kind, with and without
+//! cross-attention, rotary positions and a word mask (one clip with every word masked), and
+//! MDM's post-norm layer with and without a frame mask; batch 2.
 #![cfg(feature = "flex")]
 
 use burn::tensor::{Bool, Device, Distribution, Tensor, TensorData};
 use semboost_model::fused;
 use semboost_model::layers::{Activation, FeedForwardKind, NormKind, RefinedLayerConfig};
+use semboost_model::mdm::MdmEncoderLayerConfig;
 
 const D: usize = 64;
 const HEADS: usize = 4;
@@ -139,4 +141,30 @@ fn mismatched_shapes_are_left_to_the_tensor_op_version() {
         fused::refined_layer(&layer, &z, Some(&words), None).is_some(),
         "fitting shapes"
     );
+}
+
+#[test]
+fn fused_mdm_layer_matches_tensor_ops_with_and_without_a_frame_mask() {
+    let device = Device::flex();
+    let layer = MdmEncoderLayerConfig::new(D, HEADS, 96).init(&device);
+    let z = random([2, SEQ, D], &device);
+    // Clip 0 keeps its first 9 frames, clip 1 all of them.
+    let padded: Vec<bool> = (0..2 * SEQ).map(|i| i < SEQ && i >= 9).collect();
+    let mask: Tensor<2, Bool> = Tensor::from_data(TensorData::new(padded, [2, SEQ]), &device);
+    for mask in [None, Some(mask)] {
+        let fused = fused::mdm_layer(&layer, &z, mask.as_ref()).expect("covered on flex");
+        let reference = layer.forward_tensor_ops(z.clone(), mask.clone());
+        let gap = max_relative_gap(fused, reference);
+        assert!(
+            gap < 1e-5,
+            "mask={}: fused vs tensor ops differ by {gap:e}",
+            mask.is_some()
+        );
+    }
+    let narrow = random([2, SEQ, D - 16], &device);
+    assert!(fused::mdm_layer(&layer, &narrow, None).is_none(), "width");
+    let autodiff = device.autodiff();
+    let layer = MdmEncoderLayerConfig::new(D, HEADS, 96).init(&autodiff);
+    let z = random([1, SEQ, D], &autodiff);
+    assert!(fused::mdm_layer(&layer, &z, None).is_none(), "autodiff");
 }

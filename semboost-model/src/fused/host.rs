@@ -2,8 +2,11 @@
 //! in place instead of copying them out through `TensorData` (a paper-size CAMD forward would
 //! otherwise copy ≈ 130 MB of weights per clip).
 
+use burn::nn::Linear;
 use burn::tensor::{Bool, Device, Tensor, TensorData};
 use burn_flex::{Flex, FlexTensor};
+
+use super::matmul::{matmul, Mat, Strides};
 
 /// An `f32` burn-flex tensor whose elements are one contiguous row-major run.
 #[derive(Debug)]
@@ -59,4 +62,56 @@ pub fn mask_values(mask: &Tensor<2, Bool>) -> Vec<bool> {
     // Through Int: bool storage differs between backends, integers convert everywhere.
     let data = mask.clone().int().into_data();
     data.iter::<i64>().map(|v| v != 0).collect()
+}
+
+/// A linear layer's `(in, out)` weight and optional `(out)` bias, borrowed.
+pub struct HostLinear {
+    weight: HostTensor,
+    bias: Option<HostTensor>,
+}
+
+impl HostLinear {
+    /// `None` when a parameter is not an `f32` burn-flex tensor.
+    pub fn borrow(linear: &Linear) -> Option<Self> {
+        let bias = match &linear.bias {
+            Some(b) => Some(HostTensor::borrow(b.val())?),
+            None => None,
+        };
+        Some(Self {
+            weight: HostTensor::borrow(linear.weight.val())?,
+            bias,
+        })
+    }
+
+    /// Input width.
+    pub fn in_features(&self) -> usize {
+        self.weight.dims()[0]
+    }
+
+    /// Output width.
+    pub fn out_features(&self) -> usize {
+        self.weight.dims()[1]
+    }
+
+    /// `out = x·W + b` (`accumulate = false`) or `out += x·W + b` (a residual).
+    ///
+    /// # Shapes
+    /// - `x`: `(rows, in)`, `out`: `(rows, out)`, both row-major
+    pub fn apply(&self, x: &[f32], out: &mut [f32], accumulate: bool) {
+        let dims = self.weight.dims();
+        let (d_in, d_out) = (dims[0], dims[1]);
+        let rows = x.len() / d_in;
+        let mut accumulate = accumulate;
+        if let Some(bias) = &self.bias {
+            for row in out.chunks_exact_mut(d_out) {
+                for (o, &b) in row.iter_mut().zip(bias.values()) {
+                    *o = if accumulate { *o + b } else { b };
+                }
+            }
+            accumulate = true;
+        }
+        let w = Mat::row_major(self.weight.values(), d_in, d_out);
+        let x = Mat::row_major(x, rows, d_in);
+        matmul(out, Strides::row_major(rows, d_out), x, w, 1.0, accumulate);
+    }
 }

@@ -42,6 +42,53 @@ pub fn softmax_rows(scores: &mut [f32], cols: usize, excluded: Option<&[bool]>) 
     }
 }
 
+/// LayerNorm of every `d`-wide row of `x`, in place: `(x − mean) / sqrt(var + eps) · gamma +
+/// beta` with the population variance (as `burn::nn::LayerNorm` and PyTorch).
+///
+/// # Shapes
+/// - `x`: `(rows, d)` row-major, `gamma`, `beta`: `(d)`
+pub fn layer_norm_in_place(x: &mut [f32], gamma: &[f32], beta: Option<&[f32]>, eps: f32) {
+    let d = gamma.len();
+    for row in x.chunks_exact_mut(d) {
+        let mean = lane_sum(row, |v| v) / d as f32;
+        let var = lane_sum(row, |v| (v - mean) * (v - mean)) / d as f32;
+        let inv_std = 1.0 / (var + eps).sqrt();
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = (*v - mean) * inv_std * gamma[j] + beta.map_or(0.0, |b| b[j]);
+        }
+    }
+}
+
+/// `x = gelu(x) = x/2 · (1 + erf(x/√2))` element-wise (exact GELU, PyTorch's default), with
+/// erf from Abramowitz & Stegun 7.1.26 (absolute error ≤ 1.5e-7) over the vectorised exp.
+pub fn gelu(x: &mut [f32]) {
+    const P: f32 = 0.327_591_1;
+    const A: [f32; 5] = [
+        0.254_829_6,
+        -0.284_496_74,
+        1.421_413_8,
+        -1.453_152_1,
+        1.061_405_4,
+    ];
+    let mut e = [0.0f32; EXP_BLOCK];
+    for x in x.chunks_mut(EXP_BLOCK) {
+        let e = &mut e[..x.len()];
+        // e = exp(−u²), u = |x|/√2
+        e.iter_mut()
+            .zip(x.iter())
+            .for_each(|(e, &v)| *e = -(v * v) * 0.5);
+        exp_in_place(e);
+        for (v, &e) in x.iter_mut().zip(e.iter()) {
+            let u = v.abs() * std::f32::consts::FRAC_1_SQRT_2;
+            let t = 1.0 / (1.0 + P * u);
+            let poly = t * (A[0] + t * (A[1] + t * (A[2] + t * (A[3] + t * A[4]))));
+            let erf_abs = 1.0 - poly * e;
+            let erf = if *v < 0.0 { -erf_abs } else { erf_abs };
+            *v = 0.5 * *v * (1.0 + erf);
+        }
+    }
+}
+
 /// Reduction lanes: a sum kept in 16 partial sums vectorises (one running sum is a serial
 /// dependency chain the compiler may not reorder).
 const LANES: usize = 16;
@@ -265,6 +312,31 @@ mod tests {
         assert_eq!(lane_max(&x), max);
         assert_eq!(lane_max(&[f32::NEG_INFINITY; 20]), f32::NEG_INFINITY);
         assert_eq!(lane_max(&[]), f32::NEG_INFINITY);
+    }
+
+    #[test]
+    fn layer_norm_and_gelu_follow_their_formulas() {
+        let mut x = vec![1.0f32, -2.0, 3.0, 0.5];
+        let (gamma, beta) = ([1.0f32, 2.0, 0.5, 1.0], [0.1f32; 4]);
+        let orig = x.clone();
+        layer_norm_in_place(&mut x, &gamma, Some(&beta), 1e-5);
+        let mean = 2.5f32 / 4.0;
+        let var = orig.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / 4.0;
+        for j in 0..4 {
+            let want = (orig[j] - mean) / (var + 1e-5).sqrt() * gamma[j] + 0.1;
+            assert!((x[j] - want).abs() < 1e-6);
+        }
+        // Φ at a few points (erf from tables): gelu(x) = x Φ(x).
+        let mut g = vec![-3.0f32, -1.0, 0.0, 0.5, 2.0];
+        gelu(&mut g);
+        let phi = [0.001_349_9f32, 0.158_655_25, 0.5, 0.691_462_5, 0.977_249_9];
+        for ((&got, x), p) in g.iter().zip([-3.0f32, -1.0, 0.0, 0.5, 2.0]).zip(phi) {
+            assert!(
+                (got - x * p).abs() < 1e-6,
+                "gelu({x}) = {got}, want {}",
+                x * p
+            );
+        }
     }
 
     #[test]

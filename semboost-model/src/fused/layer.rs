@@ -2,58 +2,13 @@
 //! positions when the layer has a `freqs_cis` table), optional pre-norm cross-attention to the
 //! word tokens, pre-norm SwiGLU / MLP, each residual added by the GEMM that produces it.
 
-use burn::nn::Linear;
 use burn::tensor::{Bool, Tensor};
 
-use super::host::{mask_values, tensor_from_values, HostTensor};
-use super::kernels::{relu, rms_norm_rows, rotate_pairs, silu, silu_times, softmax_rows};
-use super::matmul::{matmul, Mat, Strides};
+use super::attention::attend_heads;
+use super::host::{mask_values, tensor_from_values, HostLinear, HostTensor};
+use super::kernels::{relu, rms_norm_rows, rotate_pairs, silu, silu_times};
+use super::matmul::Mat;
 use crate::layers::{Activation, Attention, FeedForward, Norm, RefinedLayer};
-
-/// A linear layer's `(in, out)` weight and optional `(out)` bias, borrowed.
-struct HostLinear {
-    weight: HostTensor,
-    bias: Option<HostTensor>,
-}
-
-impl HostLinear {
-    fn borrow(linear: &Linear) -> Option<Self> {
-        let bias = match &linear.bias {
-            Some(b) => Some(HostTensor::borrow(b.val())?),
-            None => None,
-        };
-        Some(Self {
-            weight: HostTensor::borrow(linear.weight.val())?,
-            bias,
-        })
-    }
-
-    fn out_features(&self) -> usize {
-        self.weight.dims()[1]
-    }
-
-    /// `out = x·W + b` (`accumulate = false`) or `out += x·W + b` (a residual).
-    ///
-    /// # Shapes
-    /// - `x`: `(rows, in)`, `out`: `(rows, out)`, both row-major
-    fn apply(&self, x: &[f32], out: &mut [f32], accumulate: bool) {
-        let dims = self.weight.dims();
-        let (d_in, d_out) = (dims[0], dims[1]);
-        let rows = x.len() / d_in;
-        let mut accumulate = accumulate;
-        if let Some(bias) = &self.bias {
-            for row in out.chunks_exact_mut(d_out) {
-                for (o, &b) in row.iter_mut().zip(bias.values()) {
-                    *o = if accumulate { *o + b } else { b };
-                }
-            }
-            accumulate = true;
-        }
-        let w = Mat::row_major(self.weight.values(), d_in, d_out);
-        let x = Mat::row_major(x, rows, d_in);
-        matmul(out, Strides::row_major(rows, d_out), x, w, 1.0, accumulate);
-    }
-}
 
 /// An RMSNorm's scale `(D)` and epsilon, borrowed.
 struct HostNorm {
@@ -127,30 +82,12 @@ impl HostAttention {
             rotate_pairs(&mut k, d, hd, table);
         }
         let mut heads_out = vec![0.0; sq * d];
-        let mut scores = vec![0.0; sq * sk];
-        let scale = 1.0 / (hd as f32).sqrt();
-        let (qm, km, vm) = (
+        let views = (
             Mat::row_major(&q, sq, d),
             Mat::row_major(&k, sk, d),
             Mat::row_major(&v, sk, d),
         );
-        for h in 0..self.heads {
-            let cols = h * hd;
-            let score_at = Strides::row_major(sq, sk);
-            let k_t = km.columns(cols, hd).transposed();
-            matmul(
-                &mut scores,
-                score_at,
-                qm.columns(cols, hd),
-                k_t,
-                scale,
-                false,
-            );
-            softmax_rows(&mut scores, sk, excluded);
-            let out_at = Strides::row_major(sq, d).columns(cols, hd);
-            let p = Mat::row_major(&scores, sq, sk);
-            matmul(&mut heads_out, out_at, p, vm.columns(cols, hd), 1.0, false);
-        }
+        attend_heads(views, self.heads, excluded, &mut heads_out);
         self.wo.apply(&heads_out, residual, true);
     }
 }
@@ -271,7 +208,7 @@ fn shapes_fit(
     memory: Option<&Tensor<3>>,
     memory_mask: Option<&Tensor<2, Bool>>,
 ) -> bool {
-    let d_model = host.self_attn.wq.weight.dims()[0];
+    let d_model = host.self_attn.wq.in_features();
     let memory_dims = memory.map(|m| m.dims());
     let memory_fits = memory_dims.is_none_or(|[b, _, d]| b == batch && d == d_model);
     let mask_fits = match (memory_mask, memory_dims) {

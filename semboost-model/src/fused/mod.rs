@@ -17,16 +17,19 @@
 //!
 //! [`RefinedLayer`]: crate::layers::RefinedLayer
 
+mod attention;
 mod host;
 mod kernels;
 mod layer;
 mod matmul;
+mod mdm_layer;
 
 use std::sync::OnceLock;
 
 use burn::tensor::Device;
 
 pub use layer::refined_layer;
+pub use mdm_layer::mdm_layer;
 
 /// Environment switch: `SEMBOOST_FUSED=0` runs the tensor-op layers everywhere.
 pub const FUSED_ENV: &str = "SEMBOOST_FUSED";

@@ -90,12 +90,25 @@ pub struct MdmEncoderLayer {
 }
 
 impl MdmEncoderLayer {
-    /// Runs the layer.
+    /// Runs the layer: the fused CPU kernels (`crate::fused`) on burn-flex inference tensors,
+    /// the tensor ops ([`Self::forward_tensor_ops`]) everywhere else.
     ///
     /// # Shapes
     /// - `z`: `(B, S, D)`, `key_mask`: optional `(B, S)`, `true` = padded key
     /// - output: `(B, S, D)`
     pub fn forward(&self, z: Tensor<3>, key_mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
+        #[cfg(feature = "flex")]
+        if let Some(out) = crate::fused::mdm_layer(self, &z, key_mask.as_ref()) {
+            return out;
+        }
+        self.forward_tensor_ops(z, key_mask)
+    }
+
+    /// The layer as burn tensor ops, on any backend (autodiff included).
+    ///
+    /// # Shapes
+    /// Those of [`Self::forward`].
+    pub fn forward_tensor_ops(&self, z: Tensor<3>, key_mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
         let z = self
             .norm1
             .forward(z.clone() + self.self_attn.forward(z, key_mask));

@@ -9,7 +9,9 @@
 
 mod encoder_layer;
 
-pub use encoder_layer::{MdmEncoderLayer, MdmEncoderLayerConfig, PackedSelfAttention};
+pub use encoder_layer::{
+    MdmEncoderLayer, MdmEncoderLayerConfig, PackedSelfAttention, MDM_LAYER_NORM_EPS,
+};
 
 use burn::config::Config;
 use burn::module::Module;

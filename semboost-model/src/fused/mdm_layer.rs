@@ -1,0 +1,123 @@
+//! MDM's post-norm encoder layer ([`MdmEncoderLayer`], PyTorch `nn.TransformerEncoderLayer`
+//! with GELU) in one pass per clip on host slices: packed q/k/v projection, attention on
+//! strided views of it, `LN(z + attn)`, `LN(z + W2 gelu(W1 z))`, each residual added by the
+//! GEMM that produces it.
+
+use burn::nn::LayerNorm;
+use burn::tensor::{Bool, Tensor};
+
+use super::attention::attend_heads;
+use super::host::{mask_values, tensor_from_values, HostLinear, HostTensor};
+use super::kernels::{gelu, layer_norm_in_place};
+use super::matmul::Mat;
+use crate::mdm::{MdmEncoderLayer, MDM_LAYER_NORM_EPS};
+
+/// A LayerNorm's scale and shift, borrowed. The epsilon is MDM's fixed [`MDM_LAYER_NORM_EPS`]
+/// (every `MdmEncoderLayer` is built with it; burn keeps the module's own copy private).
+struct HostLayerNorm {
+    gamma: HostTensor,
+    beta: Option<HostTensor>,
+}
+
+impl HostLayerNorm {
+    fn borrow(norm: &LayerNorm) -> Option<Self> {
+        let beta = match &norm.beta {
+            Some(b) => Some(HostTensor::borrow(b.val())?),
+            None => None,
+        };
+        Some(Self {
+            gamma: HostTensor::borrow(norm.gamma.val())?,
+            beta,
+        })
+    }
+
+    fn apply(&self, x: &mut [f32]) {
+        let beta = self.beta.as_ref().map(|b| b.values());
+        layer_norm_in_place(x, self.gamma.values(), beta, MDM_LAYER_NORM_EPS as f32);
+    }
+}
+
+/// Everything one MDM layer reads, borrowed from its parameters.
+struct HostMdmLayer {
+    in_proj: HostLinear,
+    out_proj: HostLinear,
+    heads: usize,
+    linear1: HostLinear,
+    linear2: HostLinear,
+    norm1: HostLayerNorm,
+    norm2: HostLayerNorm,
+}
+
+impl HostMdmLayer {
+    fn borrow(layer: &MdmEncoderLayer) -> Option<Self> {
+        Some(Self {
+            in_proj: HostLinear::borrow(&layer.self_attn.in_proj)?,
+            out_proj: HostLinear::borrow(&layer.self_attn.out_proj)?,
+            heads: layer.self_attn.n_heads,
+            linear1: HostLinear::borrow(&layer.linear1)?,
+            linear2: HostLinear::borrow(&layer.linear2)?,
+            norm1: HostLayerNorm::borrow(&layer.norm1)?,
+            norm2: HostLayerNorm::borrow(&layer.norm2)?,
+        })
+    }
+
+    /// One clip: `z` `(S, D)` → `(S, D)`.
+    fn forward_clip(&self, z: &[f32], excluded: Option<&[bool]>) -> Vec<f32> {
+        let d = self.out_proj.out_features();
+        let s = z.len() / d;
+        let mut qkv = vec![0.0; s * 3 * d];
+        self.in_proj.apply(z, &mut qkv, false);
+        let packed = Mat::row_major(&qkv, s, 3 * d);
+        let views = (
+            packed.columns(0, d),
+            packed.columns(d, d),
+            packed.columns(2 * d, d),
+        );
+        let mut heads_out = vec![0.0; s * d];
+        attend_heads(views, self.heads, excluded, &mut heads_out);
+        let mut out = z.to_vec();
+        self.out_proj.apply(&heads_out, &mut out, true);
+        self.norm1.apply(&mut out);
+        let mut hidden = vec![0.0; s * self.linear1.out_features()];
+        self.linear1.apply(&out, &mut hidden, false);
+        gelu(&mut hidden);
+        self.linear2.apply(&hidden, &mut out, true);
+        self.norm2.apply(&mut out);
+        out
+    }
+}
+
+/// [`MdmEncoderLayer::forward`] on burn-flex inference tensors, or `None` when these tensors
+/// are not covered (another backend, autodiff, non-`f32`, mismatched shapes): the caller then
+/// runs the tensor-op version.
+///
+/// # Shapes
+/// - `z`: `(B, S, D)`, `key_mask`: `(B, S)` (`true` = excluded)
+/// - output: `(B, S, D)`
+pub fn mdm_layer(
+    layer: &MdmEncoderLayer,
+    z: &Tensor<3>,
+    key_mask: Option<&Tensor<2, Bool>>,
+) -> Option<Tensor<3>> {
+    if !super::applies_to(&z.device()) {
+        return None;
+    }
+    let host = HostMdmLayer::borrow(layer)?;
+    let dims = z.dims();
+    let [batch, seq, width] = dims;
+    let mask_fits = key_mask.is_none_or(|m| m.dims() == [batch, seq]);
+    let heads_fit = host.heads > 0 && width.is_multiple_of(host.heads);
+    if width != host.in_proj.in_features() || !mask_fits || !heads_fit {
+        return None; // the tensor-op version reports the mismatch
+    }
+    let values = HostTensor::borrow(z.clone())?;
+    let mask = key_mask.map(mask_values);
+    let clip_len = seq * width;
+    let mut out = Vec::with_capacity(batch * clip_len);
+    for b in 0..batch {
+        let z_b = &values.values()[b * clip_len..(b + 1) * clip_len];
+        let mask_b = mask.as_ref().map(|m| &m[b * seq..(b + 1) * seq]);
+        out.extend(host.forward_clip(z_b, mask_b));
+    }
+    Some(tensor_from_values(out, dims, &z.device()))
+}
