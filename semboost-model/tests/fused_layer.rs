@@ -149,7 +149,7 @@ fn fused_mdm_layer_matches_tensor_ops_with_and_without_a_frame_mask() {
     let layer = MdmEncoderLayerConfig::new(D, HEADS, 96).init(&device);
     let z = random([2, SEQ, D], &device);
     // Clip 0 keeps its first 9 frames, clip 1 all of them.
-    let padded: Vec<bool> = (0..2 * SEQ).map(|i| i < SEQ && i >= 9).collect();
+    let padded: Vec<bool> = (0..2 * SEQ).map(|i| (9..SEQ).contains(&i)).collect();
     let mask: Tensor<2, Bool> = Tensor::from_data(TensorData::new(padded, [2, SEQ]), &device);
     for mask in [None, Some(mask)] {
         let fused = fused::mdm_layer(&layer, &z, mask.as_ref()).expect("covered on flex");
