@@ -5,7 +5,7 @@ docs/performance.md reports them. This machine's speed drifts from minute to min
 same-run, alternating comparisons mean anything (issue #9).
 
     cargo build --release -p semboost-cli
-    python3 benches/reference/compare.py --rounds 3 --threads 2 [--binary PATH] [--json OUT]
+    python3 benches/reference/compare.py --rounds 3 --threads 2 [--reps 5] [--binary PATH] [--json OUT]
 
 The PyTorch side needs `torch` (a measuring stick, never a dependency of semboost).
 """
@@ -60,15 +60,18 @@ def main():
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--binary", default=default_binary())
+    ap.add_argument("--reps", type=int, default=5, help="timed repetitions, both sides")
     ap.add_argument("--only", default=None, help="passed to `semboost bench --only`")
     ap.add_argument("--json", default=None, help="also write every round's results here")
     args = ap.parse_args()
     if not os.path.exists(args.binary):
         sys.exit(f"{args.binary}: not found (cargo build --release -p semboost-cli)")
-    ours_cmd = [args.binary, "bench", "--json", "--threads", str(args.threads)]
+    reps = ["--reps", str(args.reps)]
+    ours_cmd = [args.binary, "bench", "--json", "--threads", str(args.threads)] + reps
     if args.only:
         ours_cmd += ["--only", args.only]
-    torch_cmd = [sys.executable, os.path.join(HERE, "denoisers_torch.py"), "--threads", str(args.threads)]
+    torch_script = os.path.join(HERE, "denoisers_torch.py")
+    torch_cmd = [sys.executable, torch_script, "--threads", str(args.threads)] + reps
     ours, torch = [], []
     for i in range(args.rounds):
         print(f"round {i + 1}/{args.rounds}", file=sys.stderr)

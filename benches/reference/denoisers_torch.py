@@ -214,7 +214,11 @@ def mdm_flops(frames=FRAMES):
     return BATCH * (io + LAYERS * layer)
 
 
-def median_ms(fn, reps, warmup=1):
+# Untimed calls before the timed ones, as `semboost bench` (WARM_UP_CALLS).
+WARM_UP_CALLS = 3
+
+
+def median_ms(fn, reps, warmup=WARM_UP_CALLS):
     for _ in range(warmup):
         fn()
     times = []
