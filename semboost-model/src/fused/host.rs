@@ -2,6 +2,7 @@
 //! in place instead of copying them out through `TensorData` (a paper-size CAMD forward would
 //! otherwise copy ≈ 130 MB of weights per clip).
 
+use burn::module::Param;
 use burn::nn::Linear;
 use burn::tensor::{Bool, Device, Tensor, TensorData};
 use burn_flex::{Flex, FlexTensor};
@@ -35,6 +36,17 @@ impl HostTensor {
             start,
             end,
         })
+    }
+
+    /// [`Self::borrow`] of an optional parameter (a bias, a LayerNorm shift, a RoPE table):
+    /// `Some(None)` when there is none, `None` when there is one that cannot be borrowed.
+    pub fn borrow_optional<const D: usize>(
+        param: Option<&Param<Tensor<D>>>,
+    ) -> Option<Option<Self>> {
+        match param {
+            Some(p) => Self::borrow(p.val()).map(Some),
+            None => Some(None),
+        }
     }
 
     /// The elements in row-major order.
@@ -73,13 +85,9 @@ pub struct HostLinear {
 impl HostLinear {
     /// `None` when a parameter is not an `f32` burn-flex tensor.
     pub fn borrow(linear: &Linear) -> Option<Self> {
-        let bias = match &linear.bias {
-            Some(b) => Some(HostTensor::borrow(b.val())?),
-            None => None,
-        };
         Some(Self {
             weight: HostTensor::borrow(linear.weight.val())?,
-            bias,
+            bias: HostTensor::borrow_optional(linear.bias.as_ref())?,
         })
     }
 

@@ -164,10 +164,7 @@ impl HostLayer {
             (Some(a), Some(n)) => Some((HostAttention::borrow(a)?, HostNorm::borrow(n)?)),
             _ => None,
         };
-        let rope = match &layer.freqs_cis {
-            Some(t) => Some(HostTensor::borrow(t.val())?),
-            None => None,
-        };
+        let rope = HostTensor::borrow_optional(layer.freqs_cis.as_ref())?;
         Some(Self {
             self_attn: HostAttention::borrow(&layer.self_attn)?,
             cross,

@@ -21,13 +21,9 @@ struct HostLayerNorm {
 
 impl HostLayerNorm {
     fn borrow(norm: &LayerNorm) -> Option<Self> {
-        let beta = match &norm.beta {
-            Some(b) => Some(HostTensor::borrow(b.val())?),
-            None => None,
-        };
         Some(Self {
             gamma: HostTensor::borrow(norm.gamma.val())?,
-            beta,
+            beta: HostTensor::borrow_optional(norm.beta.as_ref())?,
         })
     }
 
