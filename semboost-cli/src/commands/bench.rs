@@ -212,8 +212,8 @@ fn text_condition(b: usize, device: &Device) -> TextCondition {
 
 /// Untimed calls before the timed ones. Three, not one: the first forwards after start-up
 /// still grow the allocator's heaps (fresh pages to fault in and zero), which made a CAMD
-/// forward's median of five read up to ≈ 25 % above the same forward inside the later sampler-step
-/// timing. `benches/reference/denoisers_torch.py` warms up the same number of times.
+/// forward's median of five read up to ≈ 25 % above the same forward inside the later
+/// sampler-step timing. `benches/reference/denoisers_torch.py` warms up as often.
 const WARM_UP_CALLS: usize = 3;
 
 /// Median of `reps` timings of `work` (after [`WARM_UP_CALLS`] untimed calls), in milliseconds.

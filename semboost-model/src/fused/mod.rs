@@ -1,5 +1,6 @@
-//! Fused CPU inference kernels for the pre-norm transformer layer ([`RefinedLayer`], paper
-//! §3.2: the SAD decoder layers, DEFE's fusion layer and ncamd's condition compressor).
+//! Fused CPU inference kernels for the transformer layers: CAMD's pre-norm
+//! [`RefinedLayer`] (paper §3.2: the SAD decoder layers, DEFE's fusion layer and ncamd's
+//! condition compressor) and MDM's post-norm [`MdmEncoderLayer`].
 //!
 //! Why: on burn-flex a layer is ~25 tensor ops, each its own pass over memory and its own
 //! buffer; norms, softmax, activations, the head split/merge copies and the residual adds run
@@ -12,10 +13,12 @@
 //! The fused version is taken only for burn-flex inference tensors (not autodiff, not other
 //! backends) and only for the layer kinds it covers; everything else runs the tensor-op
 //! version, which stays the reference: `tests/fused_layer.rs` checks the two agree for every
-//! feed-forward, rotary and mask combination (LayerNorm layers always run the tensor ops). Set `SEMBOOST_FUSED=0` to turn it off
-//! (A/B timing).
+//! feed-forward, rotary and mask combination of `RefinedLayer` (whose LayerNorm variant always
+//! runs the tensor ops) and for MDM's layer with and without a frame mask. Set
+//! `SEMBOOST_FUSED=0` to turn it off (A/B timing).
 //!
 //! [`RefinedLayer`]: crate::layers::RefinedLayer
+//! [`MdmEncoderLayer`]: crate::mdm::MdmEncoderLayer
 
 mod attention;
 mod host;
