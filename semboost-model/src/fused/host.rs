@@ -4,7 +4,7 @@
 
 use burn::module::Param;
 use burn::nn::Linear;
-use burn::tensor::{Bool, Device, Tensor, TensorData};
+use burn::tensor::{Bool, Tensor, TensorData};
 use burn_flex::{Flex, FlexTensor};
 
 use super::matmul::{matmul, Mat, Strides};
@@ -60,13 +60,29 @@ impl HostTensor {
     }
 }
 
-/// `values` as a tensor of shape `dims` on `device`.
-pub fn tensor_from_values<const D: usize>(
-    values: Vec<f32>,
-    dims: [usize; D],
-    device: &Device,
-) -> Tensor<D> {
-    Tensor::from_data(TensorData::new(values, dims), device)
+/// Clip `b` of a buffer holding `batch` equally long clips one after another.
+pub fn clip<T>(values: &[T], batch: usize, b: usize) -> &[T] {
+    let len = values.len() / batch;
+    &values[b * len..(b + 1) * len]
+}
+
+/// `forward_clip(b, z_b)` for every clip `b` of `z`, gathered into a tensor on `z`'s device
+/// (`None` when `z` cannot be borrowed).
+///
+/// # Shapes
+/// - `z`: `(B, S, D)`; `z_b` and each output: `(S, D)` row-major
+/// - output: `(B, S, D)`
+pub fn map_clips(
+    z: &Tensor<3>,
+    forward_clip: impl Fn(usize, &[f32]) -> Vec<f32>,
+) -> Option<Tensor<3>> {
+    let dims = z.dims();
+    let values = HostTensor::borrow(z.clone())?;
+    let mut out = Vec::with_capacity(values.values().len());
+    for b in 0..dims[0] {
+        out.extend(forward_clip(b, clip(values.values(), dims[0], b)));
+    }
+    Some(Tensor::from_data(TensorData::new(out, dims), &z.device()))
 }
 
 /// A `(B, K)` key mask as one `bool` per key (`true` = excluded), clip after clip.

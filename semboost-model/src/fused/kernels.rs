@@ -126,15 +126,8 @@ fn lane_max(x: &[f32]) -> f32 {
 /// `gate = silu(gate) · up` element-wise (SwiGLU's hidden layer), `silu(x) = x / (1 + e^−x)`.
 pub fn silu_times(gate: &mut [f32], up: &[f32]) {
     assert_eq!(gate.len(), up.len(), "SwiGLU gate and up lengths");
-    let mut e = [0.0f32; EXP_BLOCK];
-    for (g, u) in gate.chunks_mut(EXP_BLOCK).zip(up.chunks(EXP_BLOCK)) {
-        let e = &mut e[..g.len()];
-        e.iter_mut().zip(g.iter()).for_each(|(e, &g)| *e = -g);
-        exp_in_place(e);
-        for ((g, &u), &e) in g.iter_mut().zip(u).zip(e.iter()) {
-            *g = *g / (1.0 + e) * u;
-        }
-    }
+    silu(gate);
+    gate.iter_mut().zip(up).for_each(|(g, &u)| *g *= u);
 }
 
 /// `x = silu(x)` element-wise.

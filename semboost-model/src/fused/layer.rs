@@ -5,7 +5,7 @@
 use burn::tensor::{Bool, Tensor};
 
 use super::attention::attend_heads;
-use super::host::{mask_values, tensor_from_values, HostLinear, HostTensor};
+use super::host::{clip, map_clips, mask_values, HostLinear, HostTensor};
 use super::kernels::{relu, rms_norm_rows, rotate_pairs, silu, silu_times};
 use super::matmul::Mat;
 use crate::layers::{Activation, Attention, FeedForward, Norm, RefinedLayer};
@@ -240,25 +240,15 @@ pub fn refined_layer(
     if !shapes_fit(&host, dims, memory, memory_mask) {
         return None; // the tensor-op version reports the mismatch
     }
-    let (batch, clip_len) = (dims[0], dims[1] * dims[2]);
-    let z_values = HostTensor::borrow(z.clone())?;
     let memory_values = match memory {
         Some(m) => Some(HostTensor::borrow(m.clone())?),
         None => None,
     };
     let mask = memory_mask.map(mask_values);
-    let mut out = Vec::with_capacity(batch * clip_len);
-    for b in 0..batch {
-        let z_b = &z_values.values()[b * clip_len..(b + 1) * clip_len];
-        let mem_b = memory_values.as_ref().map(|m| {
-            let len = m.values().len() / batch;
-            &m.values()[b * len..(b + 1) * len]
-        });
-        let mask_b = mask.as_ref().map(|m| {
-            let keys = m.len() / batch;
-            &m[b * keys..(b + 1) * keys]
-        });
-        out.extend(host.forward_clip(z_b, mem_b, mask_b));
-    }
-    Some(tensor_from_values(out, dims, &z.device()))
+    let batch = dims[0];
+    map_clips(z, |b, z_b| {
+        let mem_b = memory_values.as_ref().map(|m| clip(m.values(), batch, b));
+        let mask_b = mask.as_deref().map(|m| clip(m, batch, b));
+        host.forward_clip(z_b, mem_b, mask_b)
+    })
 }

@@ -7,7 +7,7 @@ use burn::nn::LayerNorm;
 use burn::tensor::{Bool, Tensor};
 
 use super::attention::attend_heads;
-use super::host::{mask_values, tensor_from_values, HostLinear, HostTensor};
+use super::host::{clip, map_clips, mask_values, HostLinear, HostTensor};
 use super::kernels::{gelu, layer_norm_in_place};
 use super::matmul::Mat;
 use crate::mdm::{MdmEncoderLayer, MDM_LAYER_NORM_EPS};
@@ -106,14 +106,8 @@ pub fn mdm_layer(
     if width != host.in_proj.in_features() || !mask_fits || !heads_fit {
         return None; // the tensor-op version reports the mismatch
     }
-    let values = HostTensor::borrow(z.clone())?;
     let mask = key_mask.map(mask_values);
-    let clip_len = seq * width;
-    let mut out = Vec::with_capacity(batch * clip_len);
-    for b in 0..batch {
-        let z_b = &values.values()[b * clip_len..(b + 1) * clip_len];
-        let mask_b = mask.as_ref().map(|m| &m[b * seq..(b + 1) * seq]);
-        out.extend(host.forward_clip(z_b, mask_b));
-    }
-    Some(tensor_from_values(out, dims, &z.device()))
+    map_clips(z, |b, z_b| {
+        host.forward_clip(z_b, mask.as_deref().map(|m| clip(m, batch, b)))
+    })
 }

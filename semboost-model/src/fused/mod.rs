@@ -31,6 +31,8 @@ use std::sync::OnceLock;
 
 use burn::tensor::Device;
 
+use crate::batch_parallel::is_cpu_inference;
+
 pub use layer::refined_layer;
 pub use mdm_layer::mdm_layer;
 
@@ -43,7 +45,8 @@ pub fn enabled() -> bool {
     *ENABLED.get_or_init(|| std::env::var(FUSED_ENV).map_or(true, |v| v.trim() != "0"))
 }
 
-/// Whether tensors on `device` take the fused path: burn-flex, no autodiff, switch on.
+/// Whether tensors on `device` take the fused path: CPU inference
+/// ([`is_cpu_inference`]) on burn-flex, switch on.
 pub fn applies_to(device: &Device) -> bool {
-    enabled() && !device.is_autodiff() && *device == Device::flex()
+    enabled() && is_cpu_inference(device) && *device == Device::flex()
 }
