@@ -76,6 +76,40 @@ fn fused_layer_matches_tensor_ops_for_every_covered_kind() {
     }
 }
 
+/// Clip 1's memory is one row repeated, as the unconditional half of a guidance pair: the fused
+/// layer's shortcut for equal key rows must give what the full attention gives, with rotary
+/// positions, with a mask keeping some of clip 1's keys, and with one masking all of them.
+#[test]
+fn memory_of_one_repeated_row_matches_tensor_ops() {
+    let device = Device::flex();
+    let keep_three: Vec<bool> = (0..2 * WORDS).map(|i| i % WORDS >= 3).collect();
+    let masks = [
+        None,
+        Some(Tensor::from_data(
+            TensorData::new(keep_three, [2, WORDS]),
+            &device,
+        )),
+        Some(word_mask(&device)),
+    ];
+    for rope in [false, true] {
+        for mask in &masks {
+            let layer = layer_config(FeedForwardKind::Swiglu, true, rope).init(&device);
+            let z = random([2, SEQ, D], &device);
+            let row = random([1, 1, D], &device).expand([1, WORDS, D]);
+            let memory = Tensor::cat(vec![random([1, WORDS, D], &device), row], 0);
+            let fused = fused::refined_layer(&layer, &z, Some(&memory), mask.as_ref())
+                .expect("the fused path covers RMSNorm layers on flex");
+            let reference = layer.forward_tensor_ops(z, Some(&memory), mask.clone());
+            let gap = max_relative_gap(fused, reference);
+            assert!(
+                gap < 1e-5,
+                "rope={rope} mask={}: gap {gap:e}",
+                mask.is_some()
+            );
+        }
+    }
+}
+
 #[test]
 fn uncovered_layers_and_devices_fall_back_to_tensor_ops() {
     let device = Device::flex();

@@ -7,7 +7,10 @@ use burn::nn::Linear;
 use burn::tensor::{Bool, Tensor, TensorData};
 use burn_flex::{Flex, FlexTensor};
 
+use std::sync::Arc;
+
 use super::matmul::{matmul, Mat, Strides};
+use super::packed::{packed_weight, PackedWeight};
 
 /// An `f32` burn-flex tensor whose elements are one contiguous row-major run.
 #[derive(Debug)]
@@ -15,6 +18,8 @@ pub struct HostTensor {
     tensor: FlexTensor,
     start: usize,
     end: usize,
+    /// Whether `tensor` is a contiguous copy made for this borrow (not the parameter's storage).
+    copied: bool,
 }
 
 impl HostTensor {
@@ -25,16 +30,14 @@ impl HostTensor {
         if flex.dtype() != burn::tensor::DType::F32 {
             return None;
         }
-        let flex = if flex.is_contiguous() {
-            flex
-        } else {
-            flex.to_contiguous()
-        };
+        let copied = !flex.is_contiguous();
+        let flex = if copied { flex.to_contiguous() } else { flex };
         let (start, end) = flex.layout().contiguous_offsets()?;
         Some(Self {
             tensor: flex,
             start,
             end,
+            copied,
         })
     }
 
@@ -92,18 +95,29 @@ pub fn mask_values(mask: &Tensor<2, Bool>) -> Vec<bool> {
     data.iter::<i64>().map(|v| v != 0).collect()
 }
 
-/// A linear layer's `(in, out)` weight and optional `(out)` bias, borrowed.
+/// A linear layer's `(in, out)` weight and optional `(out)` bias, borrowed, with the weight's
+/// cached panels when this CPU has packed kernels.
 pub struct HostLinear {
     weight: HostTensor,
     bias: Option<HostTensor>,
+    packed: Option<Arc<PackedWeight>>,
 }
 
 impl HostLinear {
     /// `None` when a parameter is not an `f32` burn-flex tensor.
     pub fn borrow(linear: &Linear) -> Option<Self> {
+        let weight = HostTensor::borrow(linear.weight.val())?;
+        let packed = match weight.dims() {
+            // A fresh contiguous copy has a new buffer every call: not worth caching.
+            &[_, d_out] if !weight.copied => {
+                packed_weight(&weight.tensor, weight.start, weight.values(), d_out)
+            }
+            _ => None,
+        };
         Some(Self {
-            weight: HostTensor::borrow(linear.weight.val())?,
+            weight,
             bias: HostTensor::borrow_optional(linear.bias.as_ref())?,
+            packed,
         })
     }
 
@@ -134,8 +148,41 @@ impl HostLinear {
             }
             accumulate = true;
         }
+        if let Some(packed) = &self.packed {
+            return packed.multiply(x, out, accumulate);
+        }
         let w = Mat::row_major(self.weight.values(), d_in, d_out);
         let x = Mat::row_major(x, rows, d_in);
         matmul(out, Strides::row_major(rows, d_out), x, w, 1.0, accumulate);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::nn::LinearConfig;
+    use burn::tensor::Device;
+
+    fn packed_of(linear: &HostLinear) -> Option<&Arc<PackedWeight>> {
+        linear.packed.as_ref()
+    }
+
+    #[test]
+    fn a_weight_is_packed_once_and_let_go_with_its_model() {
+        let device = Device::flex();
+        let model = LinearConfig::new(64, 48).init(&device);
+        let first = HostLinear::borrow(&model).expect("flex linear");
+        let Some(packed) = packed_of(&first) else {
+            return; // no packed kernels on this CPU: nothing is cached
+        };
+        let again = HostLinear::borrow(&model).expect("flex linear");
+        assert!(Arc::ptr_eq(packed, packed_of(&again).expect("cached")));
+        let weight = (first.weight.values().as_ptr(), first.weight.values().len());
+        assert!(super::super::packed::is_cached(weight.0, weight.1));
+        drop((first, again, model));
+        // The next weight packed purges the one nothing holds any more.
+        let other = LinearConfig::new(8, 5).init(&device);
+        let _ = HostLinear::borrow(&other).expect("flex linear");
+        assert!(!super::super::packed::is_cached(weight.0, weight.1));
     }
 }

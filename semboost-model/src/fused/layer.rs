@@ -69,6 +69,9 @@ impl HostAttention {
         residual: &mut [f32],
     ) {
         let d = self.wq.out_features();
+        if let Some(row) = uniform_memory_row(memory, self.wk.in_features(), excluded) {
+            return self.add_uniform_to(row, residual);
+        }
         let (sq, sk) = (queries.len() / d, memory.len() / d);
         let hd = d / self.heads;
         let mut q = vec![0.0; sq * d];
@@ -90,6 +93,39 @@ impl HostAttention {
         attend_heads(views, self.heads, excluded, &mut heads_out);
         self.wo.apply(&heads_out, residual, true);
     }
+
+    /// [`Self::add_to`] when every key row of the memory is the same `row`: then every value row
+    /// is `row·Wv`, and each query's softmax-weighted sum of them is that value row whatever the
+    /// scores (the weights sum to one; rotary positions never touch values). So q, k, the scores
+    /// and all but one row of `Wo` are skipped. This is the unconditional half of every
+    /// classifier-free-guidance pair in CAMD: its dropped text leaves `e_t` on every word row.
+    ///
+    /// # Shapes
+    /// - `row`: `(D)`, `residual`: `(Sq, D)`
+    fn add_uniform_to(&self, row: &[f32], residual: &mut [f32]) {
+        let d = self.wo.out_features();
+        let mut value = vec![0.0; self.wv.out_features()];
+        self.wv.apply(row, &mut value, false);
+        let mut out = vec![0.0; d];
+        self.wo.apply(&value, &mut out, false);
+        for residual_row in residual.chunks_exact_mut(d) {
+            residual_row.iter_mut().zip(&out).for_each(|(r, o)| *r += o);
+        }
+    }
+}
+
+/// The one row every key row of `memory` `(Sk, D)` equals, when there is at least one key and
+/// at least one of them is attended to (`excluded` `(Sk)`, `true` = masked out); `None`
+/// otherwise, and for rows holding NaN (which never compare equal), so those take the full path.
+fn uniform_memory_row<'a>(
+    memory: &'a [f32],
+    d: usize,
+    excluded: Option<&[bool]>,
+) -> Option<&'a [f32]> {
+    let first = memory.get(..d)?;
+    let some_key_kept = excluded.is_none_or(|mask| mask.iter().any(|&out| !out));
+    let all_equal = memory.chunks_exact(d).all(|row| row == first);
+    (some_key_kept && all_equal).then_some(first)
 }
 
 /// The feed-forward's linears, borrowed: `w2(hidden(w1 x))`.
@@ -251,4 +287,31 @@ pub fn refined_layer(
         let mask_b = mask.as_deref().map(|m| clip(m, batch, b));
         host.forward_clip(z_b, mem_b, mask_b)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::uniform_memory_row;
+
+    #[test]
+    fn a_memory_of_one_repeated_row_is_recognised() {
+        let memory = [1.0, -0.0, 1.0, 0.0, 1.0, 0.0];
+        assert_eq!(uniform_memory_row(&memory, 2, None), Some(&[1.0, -0.0][..]));
+        let kept = [true, false, true];
+        assert!(uniform_memory_row(&memory, 2, Some(&kept)).is_some());
+    }
+
+    #[test]
+    fn differing_nan_empty_or_fully_masked_memories_take_the_full_path() {
+        assert_eq!(uniform_memory_row(&[1.0, 2.0, 1.0, 2.5], 2, None), None);
+        assert_eq!(
+            uniform_memory_row(&[f32::NAN, 2.0, f32::NAN, 2.0], 2, None),
+            None
+        );
+        assert_eq!(uniform_memory_row(&[], 2, None), None);
+        assert_eq!(
+            uniform_memory_row(&[1.0, 2.0, 1.0, 2.0], 2, Some(&[true, true])),
+            None
+        );
+    }
 }

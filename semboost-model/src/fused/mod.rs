@@ -26,6 +26,7 @@ mod kernels;
 mod layer;
 mod matmul;
 mod mdm_layer;
+mod packed;
 
 use std::sync::OnceLock;
 
