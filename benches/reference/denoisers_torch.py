@@ -234,13 +234,17 @@ def result(name, ms, flops=None):
     return {"name": name, "ms": round(ms, 3), "gflops": gflops}
 
 
-def inputs(feats, batch=BATCH):
-    x = torch.randn(batch, FRAMES, feats)
-    t = torch.tensor([10, 700][:batch] + [10] * max(0, batch - 2))
-    sentence = torch.randn(batch, TEXT_DIM)
-    words = torch.randn(batch, WORDS, TEXT_DIM)
-    uncond = torch.tensor([0, 1][:batch])
-    return x, t, sentence, words, uncond
+def inputs(feats, pair="guidance"):
+    """Two clips, as `semboost bench`'s ForwardPair: `guidance` is one guidance pair (the same
+    x_t and step, the condition dropped in the second clip), `unrelated` two conditional clips
+    with different x_t and steps."""
+    sentence = torch.randn(BATCH, TEXT_DIM)
+    words = torch.randn(BATCH, WORDS, TEXT_DIM)
+    if pair == "guidance":
+        x = torch.randn(1, FRAMES, feats).repeat(BATCH, 1, 1)
+        return x, torch.tensor([500, 500]), sentence, words, torch.tensor([0, 1])
+    x = torch.randn(BATCH, FRAMES, feats)
+    return x, torch.tensor([10, 700]), sentence, words, torch.tensor([0, 0])
 
 
 class CfgSampler:
@@ -314,8 +318,9 @@ def main():
     camd, mdm = Camd(args.sdpa).eval(), Mdm().eval()
     results = []
     with torch.inference_mode():
-        cx = inputs(CAMD_FEATS)
-        results.append(result("camd_forward", median_ms(lambda: camd(*cx), args.reps), camd_flops()))
+        for name, pair in [("camd_forward", "guidance"), ("camd_forward_unrelated", "unrelated")]:
+            cx = inputs(CAMD_FEATS, pair)
+            results.append(result(name, median_ms(lambda: camd(*cx), args.reps), camd_flops()))
         mx = inputs(MDM_FEATS)
         results.append(result("mdm_forward", median_ms(lambda: mdm(*mx), args.reps), mdm_flops()))
         sampler = CfgSampler(camd, 50)
@@ -333,7 +338,8 @@ def main():
         if isinstance(m, nn.Dropout):
             m.p = 0.0
     opt = torch.optim.AdamW(train.parameters(), lr=1e-4)
-    tx = inputs(CAMD_FEATS)
+    # As semboost's train_step: two different clips and steps, the second's condition dropped.
+    tx = inputs(CAMD_FEATS, "unrelated")[:4] + (torch.tensor([0, 1]),)
     target = torch.randn(BATCH, FRAMES, CAMD_FEATS)
 
     def train_step():

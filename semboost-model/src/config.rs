@@ -9,7 +9,7 @@ use burn::module::Module;
 use burn::tensor::{Bool, Device, Int, Tensor};
 use serde::{Deserialize, Serialize};
 
-use crate::batch_parallel::{chunk_ranges, denoise_in_chunks, DenoiseInputs};
+use crate::batch_parallel::{camd_in_chunks, chunk_ranges, denoise_in_chunks, DenoiseInputs};
 use crate::camd::{Camd, CamdConfig, FrameEncoder, PositionalEncoding, TimeTextFusion};
 use crate::denoiser::{Denoiser, TextCondition};
 use crate::error::{ModelError, Result};
@@ -315,9 +315,13 @@ impl Denoiser for AnyDenoiser {
             drop_condition,
             frame_mask,
         };
-        match chunk_ranges(&inputs.x_t, rayon::current_num_threads()) {
-            Some(ranges) => denoise_in_chunks(&inputs, &ranges, |c| self.denoise_whole(c)),
-            None => self.denoise_whole(inputs),
+        match (
+            self,
+            chunk_ranges(&inputs.x_t, rayon::current_num_threads()),
+        ) {
+            (AnyDenoiser::Camd(m), Some(ranges)) => camd_in_chunks(m, &inputs, &ranges),
+            (_, Some(ranges)) => denoise_in_chunks(&inputs, &ranges, |c, _| self.denoise_whole(c)),
+            (_, None) => self.denoise_whole(inputs),
         }
     }
 

@@ -112,45 +112,62 @@ fn burn_record_round_trip_gives_identical_outputs() {
     }
 }
 
+/// Each clip of `x` run in one batch call against the same clip run alone.
+fn assert_each_clip_as_alone(arch: Arch, x: Tensor<3>, steps: &[i64], drops: &[bool]) {
+    let model = tiny(arch).init(&x.device()).unwrap();
+    let device = x.device();
+    let tolerance = semboost_model::backend::test_tolerance(1e-5);
+    let [b, n, _] = x.dims();
+    let cond = text(b, &device);
+    let t = Tensor::<1, Int>::from_data(TensorData::new(steps.to_vec(), [b]), &device);
+    let drop = Tensor::<1, Bool>::from_data(TensorData::new(drops.to_vec(), [b]), &device);
+    let batched = values(model.denoise(x.clone(), t, &cond, drop, None));
+    for clip in 0..b {
+        let alone = TextCondition {
+            sentence: cond.sentence.clone().narrow(0, clip, 1),
+            words: cond.words.clone().narrow(0, clip, 1),
+            word_mask: cond.word_mask.clone().narrow(0, clip, 1),
+        };
+        let t = Tensor::<1, Int>::from_data(TensorData::new(vec![steps[clip]], [1]), &device);
+        let drop = Tensor::<1, Bool>::from_data(TensorData::new(vec![drops[clip]], [1]), &device);
+        let x1 = x.clone().narrow(0, clip, 1);
+        let single = values(model.denoise(x1, t, &alone, drop, None));
+        let per_clip = n * FEATS;
+        let err = batched[clip * per_clip..(clip + 1) * per_clip]
+            .iter()
+            .zip(&single)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(
+            err <= tolerance,
+            "{arch:?} clip {clip}: max abs err {err:e}"
+        );
+    }
+}
+
 /// A batch is a set of independent clips: each clip's output equals the output it gets alone.
 /// On CPU backends the batch call is split across the worker threads (`batch_parallel`), so this
 /// also checks that the split pieces are put back in clip order.
 #[test]
 fn a_batch_gives_each_clip_what_it_gets_alone() {
     let device = semboost_model::test_device();
-    let tolerance = semboost_model::backend::test_tolerance(1e-5);
-    let (b, n) = (3, 10);
     for arch in ALL_ARCHS {
-        let model = tiny(arch).init(&device).unwrap();
-        let x: Tensor<3> = Tensor::random([b, n, FEATS], Distribution::Normal(0.0, 1.0), &device);
-        let cond = text(b, &device);
-        let steps = [5i64, 400, 999];
-        let drops = [false, true, false];
-        let t = Tensor::<1, Int>::from_data(TensorData::new(steps.to_vec(), [b]), &device);
-        let drop = Tensor::<1, Bool>::from_data(TensorData::new(drops.to_vec(), [b]), &device);
-        let batched = values(model.denoise(x.clone(), t, &cond, drop, None));
-        for clip in 0..b {
-            let alone = TextCondition {
-                sentence: cond.sentence.clone().narrow(0, clip, 1),
-                words: cond.words.clone().narrow(0, clip, 1),
-                word_mask: cond.word_mask.clone().narrow(0, clip, 1),
-            };
-            let t = Tensor::<1, Int>::from_data(TensorData::new(vec![steps[clip]], [1]), &device);
-            let drop =
-                Tensor::<1, Bool>::from_data(TensorData::new(vec![drops[clip]], [1]), &device);
-            let x1 = x.clone().narrow(0, clip, 1);
-            let single = values(model.denoise(x1, t, &alone, drop, None));
-            let per_clip = n * FEATS;
-            let err = batched[clip * per_clip..(clip + 1) * per_clip]
-                .iter()
-                .zip(&single)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0f32, f32::max);
-            assert!(
-                err <= tolerance,
-                "{arch:?} clip {clip}: max abs err {err:e}"
-            );
-        }
+        let x: Tensor<3> = Tensor::random([3, 10, FEATS], Distribution::Normal(0.0, 1.0), &device);
+        assert_each_clip_as_alone(arch, x, &[5, 400, 999], &[false, true, false]);
+    }
+}
+
+/// Clips sharing `x_t`, as guidance pairs do, share CAMD's frame tokens on CPU backends
+/// (`batch_parallel::camd_in_chunks`): each still gets what it gets alone, whatever the order.
+#[test]
+fn clips_sharing_their_motion_give_each_clip_what_it_gets_alone() {
+    let device = semboost_model::test_device();
+    for arch in ALL_ARCHS {
+        let a: Tensor<3> = Tensor::random([1, 10, FEATS], Distribution::Normal(0.0, 1.0), &device);
+        let b: Tensor<3> = Tensor::random([1, 10, FEATS], Distribution::Normal(0.0, 1.0), &device);
+        let x = Tensor::cat(vec![a.clone(), a.clone(), b, a], 0);
+        let drops = [false, true, false, true];
+        assert_each_clip_as_alone(arch, x, &[7, 7, 300, 650], &drops);
     }
 }
 

@@ -8,7 +8,9 @@
 //! 196 frames, 77 word tokens, 512-wide text embeddings. FLOPs are the analytic counts of
 //! `semboost_model::params` (2 × multiply-adds of every matmul/conv), so GFLOP/s compares
 //! directly with `benches/reference/denoisers_torch.py`, which times the same networks in
-//! PyTorch.
+//! PyTorch. `camd_forward` is one guidance pair (what a guided step runs: one `x_t`, the
+//! condition kept and dropped), `camd_forward_unrelated` two clips with nothing in common; the
+//! GFLOP/s of both count the full network, work skipped or shared included.
 
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -105,13 +107,18 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let text = text_condition(BATCH, &device);
 
     let flops = forward_flops(&camd, BATCH, FRAMES, WORDS);
-    if args.wants("camd_forward") {
-        let ms = time_forward(&camd_model, &text, args.reps, &device);
-        results.push(BenchResult::new("camd_forward", ms, Some(flops)));
+    for (name, pair) in [
+        ("camd_forward", ForwardPair::Guidance),
+        ("camd_forward_unrelated", ForwardPair::Unrelated),
+    ] {
+        if args.wants(name) {
+            let ms = time_forward(&camd_model, &text, pair, args.reps, &device);
+            results.push(BenchResult::new(name, ms, Some(flops)));
+        }
     }
     if args.wants("mdm_forward") {
         let mdm_flops = forward_flops(&mdm, BATCH, FRAMES, WORDS);
-        let ms = time_forward(&mdm_model, &text, args.reps, &device);
+        let ms = time_forward(&mdm_model, &text, ForwardPair::Guidance, args.reps, &device);
         results.push(BenchResult::new("mdm_forward", ms, Some(mdm_flops)));
     }
     if args.wants("sampler_step_cfg") {
@@ -243,15 +250,45 @@ fn median_ms_cold(reps: usize, mut work: impl FnMut()) -> f64 {
     }
 }
 
-/// One forward of a CFG pair (conditional + dropped), read back to force execution.
-fn time_forward(model: &AnyDenoiser, text: &TextCondition, reps: usize, device: &Device) -> f64 {
-    let x: Tensor<3> = Tensor::random(
-        [BATCH, FRAMES, model.feature_dim()],
-        Distribution::Normal(0.0, 1.0),
-        device,
-    );
-    let t = Tensor::<1, Int>::from_data(TensorData::new(vec![10i64, 700], [BATCH]), device);
-    let drop = Tensor::<1, Bool>::from_data(TensorData::new(vec![false, true], [BATCH]), device);
+/// What the two clips of a timed forward are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum ForwardPair {
+    /// One guidance pair, as every guided sampler step runs it: the same `x_t` and step, the
+    /// condition kept in the first clip and dropped in the second. CAMD's CPU path computes the
+    /// text-independent frame tokens once for both and skips the second clip's cross-attention
+    /// (its memory is one repeated row).
+    Guidance,
+    /// Two unrelated conditional clips (different `x_t` and steps): nothing to share, the
+    /// network's raw cost.
+    Unrelated,
+}
+
+/// One forward of two clips (see [`ForwardPair`]), read back to force execution.
+fn time_forward(
+    model: &AnyDenoiser,
+    text: &TextCondition,
+    pair: ForwardPair,
+    reps: usize,
+    device: &Device,
+) -> f64 {
+    let normal = Distribution::Normal(0.0, 1.0);
+    let feats = model.feature_dim();
+    let (x, steps, drops) = match pair {
+        ForwardPair::Guidance => {
+            let x: Tensor<3> = Tensor::random([1, FRAMES, feats], normal, device);
+            (
+                Tensor::cat(vec![x.clone(), x], 0),
+                [500i64, 500],
+                [false, true],
+            )
+        }
+        ForwardPair::Unrelated => {
+            let x = Tensor::random([BATCH, FRAMES, feats], normal, device);
+            (x, [10, 700], [false, false])
+        }
+    };
+    let t = Tensor::<1, Int>::from_data(TensorData::new(steps.to_vec(), [BATCH]), device);
+    let drop = Tensor::<1, Bool>::from_data(TensorData::new(drops.to_vec(), [BATCH]), device);
     median_ms(reps, || {
         let out = model.denoise(x.clone(), t.clone(), text, drop.clone(), None);
         let _ = out.into_data();

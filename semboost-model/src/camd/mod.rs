@@ -308,6 +308,53 @@ impl Camd {
     }
 }
 
+impl Camd {
+    /// The frame tokens, the text- and time-independent half of a forward: `poseEmbedding`
+    /// then DEFE (or `poseEmbedding` alone in `sad_only`). Clips that share `x_t` (both halves
+    /// of a guidance pair) share these.
+    ///
+    /// # Shapes
+    /// - `x_t`: `(B, N, F)`, N ≤ `num_frames`
+    /// - output: `(B, num_frames, D)`
+    pub fn frame_tokens(&self, x_t: Tensor<3>) -> Tensor<3> {
+        let x = self.pad_frames(x_t);
+        let frames = self.pose_embedding.forward(x.clone());
+        match &self.defe {
+            Some(defe) => defe.forward(x, frames),
+            None => frames,
+        }
+    }
+
+    /// The rest of the forward from [`Self::frame_tokens`]: condition, SAD, `poseFinal`.
+    ///
+    /// # Shapes
+    /// - `frames`: `(B, num_frames, D)`, `timesteps`: `(B)`, `drop_condition`: `(B)`
+    /// - `text`: sentence `(B, text_dim)`, words `(B, K, text_dim)`, word_mask `(B, K)`
+    /// - output: `(B, frames_out, F)`
+    pub fn denoise_frames(
+        &self,
+        frames: Tensor<3>,
+        frames_out: usize,
+        timesteps: Tensor<1, Int>,
+        text: &TextCondition,
+        drop_condition: Tensor<1, Bool>,
+    ) -> Tensor<3> {
+        let e_t = self.embed_timestep.forward(timesteps, &self.pe);
+        let k = self.condition(text, drop_condition, e_t);
+        let rows = k.dims()[1];
+        let mut z = Tensor::cat(vec![k.clone().narrow(1, 0, 1), frames], 1);
+        if self.additive_pe {
+            let len = z.dims()[1];
+            z = z + self.pe.clone().narrow(0, 0, len).unsqueeze_dim::<3>(0);
+        }
+        let words = (self.cross_attention && rows > 1).then(|| k.narrow(1, 1, rows - 1));
+        let word_mask =
+            (self.mask_words && words.is_some()).then(|| text.word_mask.clone().bool_not());
+        let z = self.decoder.forward(z, words.as_ref(), word_mask);
+        self.pose_final.forward(z.narrow(1, 1, frames_out))
+    }
+}
+
 impl Denoiser for Camd {
     /// # Shapes
     /// - `x_t`: `(B, N, F)`, N ≤ `num_frames`
@@ -324,25 +371,8 @@ impl Denoiser for Camd {
         _frame_mask: Option<Tensor<2, Bool>>,
     ) -> Tensor<3> {
         let n = x_t.dims()[1];
-        let x = self.pad_frames(x_t);
-        let frames = self.pose_embedding.forward(x.clone());
-        let frames = match &self.defe {
-            Some(defe) => defe.forward(x, frames),
-            None => frames,
-        };
-        let e_t = self.embed_timestep.forward(timesteps, &self.pe);
-        let k = self.condition(text, drop_condition, e_t);
-        let rows = k.dims()[1];
-        let mut z = Tensor::cat(vec![k.clone().narrow(1, 0, 1), frames], 1);
-        if self.additive_pe {
-            let len = z.dims()[1];
-            z = z + self.pe.clone().narrow(0, 0, len).unsqueeze_dim::<3>(0);
-        }
-        let words = (self.cross_attention && rows > 1).then(|| k.narrow(1, 1, rows - 1));
-        let word_mask =
-            (self.mask_words && words.is_some()).then(|| text.word_mask.clone().bool_not());
-        let z = self.decoder.forward(z, words.as_ref(), word_mask);
-        self.pose_final.forward(z.narrow(1, 1, n))
+        let frames = self.frame_tokens(x_t);
+        self.denoise_frames(frames, n, timesteps, text, drop_condition)
     }
 
     fn feature_dim(&self) -> usize {
