@@ -68,7 +68,26 @@ enum Command {
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+/// `mi_option_purge_delay` in mimalloc 2's and 3's `mi_option_e` (`mimalloc.h`).
+const MI_OPTION_PURGE_DELAY: std::ffi::c_int = 15;
+
+extern "C" {
+    /// mimalloc's option setter (linked in with the allocator; the crate does not wrap it).
+    fn mi_option_set(option: std::ffi::c_int, value: std::ffi::c_long);
+}
+
+/// Keeps freed pages committed. By default mimalloc hands pages unused for 10 ms back to the
+/// OS, and a sampling loop, whose buffers come and go every few milliseconds, then faults and
+/// zeroes them again: 8.7 k page faults in `semboost bench --only camd_forward_unrelated
+/// --reps 20` (≈ 5 % of a forward in `perf`), 0.7 k without purging. The process's memory
+/// stays at its peak working set instead.
+fn keep_freed_pages() {
+    // SAFETY: a plain setter of a global option, called before any other thread exists.
+    unsafe { mi_option_set(MI_OPTION_PURGE_DELAY, -1) };
+}
+
 fn main() -> std::process::ExitCode {
+    keep_freed_pages();
     let cli = Cli::parse();
     backend::select(cli.device);
     match commands::run(cli.command) {

@@ -110,6 +110,24 @@ fn memory_of_one_repeated_row_matches_tensor_ops() {
     }
 }
 
+/// Rows ending in one shared block, as DEFE's fusion input `[frames; global token]`: the fused
+/// layer projects the shared block once per clip and must still match the tensor ops.
+#[test]
+fn rows_sharing_their_last_columns_match_tensor_ops() {
+    let device = Device::flex();
+    for rope in [false, true] {
+        let layer = layer_config(FeedForwardKind::Swiglu, false, rope).init(&device);
+        let frames = random([2, SEQ, D / 2], &device);
+        let global = random([2, 1, D / 2], &device).expand([2, SEQ, D / 2]);
+        let z = Tensor::cat(vec![frames, global], 2);
+        let fused = fused::refined_layer(&layer, &z, None, None)
+            .expect("the fused path covers RMSNorm layers on flex");
+        let reference = layer.forward_tensor_ops(z, None, None);
+        let gap = max_relative_gap(fused, reference);
+        assert!(gap < 1e-5, "rope={rope}: gap {gap:e}");
+    }
+}
+
 #[test]
 fn uncovered_layers_and_devices_fall_back_to_tensor_ops() {
     let device = Device::flex();

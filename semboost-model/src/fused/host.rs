@@ -7,6 +7,7 @@ use burn::nn::Linear;
 use burn::tensor::{Bool, Tensor, TensorData};
 use burn_flex::{Flex, FlexTensor};
 
+use std::ops::Range;
 use std::sync::Arc;
 
 use super::matmul::{matmul, Mat, Strides};
@@ -136,24 +137,89 @@ impl HostLinear {
     /// # Shapes
     /// - `x`: `(rows, in)`, `out`: `(rows, out)`, both row-major
     pub fn apply(&self, x: &[f32], out: &mut [f32], accumulate: bool) {
-        let dims = self.weight.dims();
-        let (d_in, d_out) = (dims[0], dims[1]);
-        let rows = x.len() / d_in;
-        let mut accumulate = accumulate;
-        if let Some(bias) = &self.bias {
-            for row in out.chunks_exact_mut(d_out) {
-                for (o, &b) in row.iter_mut().zip(bias.values()) {
-                    *o = if accumulate { *o + b } else { b };
-                }
+        let d_in = self.in_features();
+        let accumulate = self.start_with_bias(out, accumulate);
+        match &self.packed {
+            Some(packed) => packed.multiply(x, out, accumulate),
+            None => self.multiply_rows(x, d_in, 0..d_in, out, accumulate),
+        }
+    }
+
+    /// [`Self::apply`] (no residual) for rows that all end in the same values up to a per-row
+    /// scale: row `r` of `x` is `[x_r[..start], scales[r] · tail]`. The shared part's product
+    /// `tail · W[start..]` is computed once, so the GEMM only covers the first `start` columns.
+    ///
+    /// # Shapes
+    /// - `x`: `(rows, in)`, `tail`: `(in − start)`, `scales`: `(rows)`, `out`: `(rows, out)`
+    pub fn apply_shared_tail(
+        &self,
+        x: &[f32],
+        (start, tail, scales): (usize, &[f32], &[f32]),
+        out: &mut [f32],
+    ) {
+        let d_in = self.in_features();
+        assert_eq!(start + tail.len(), d_in, "shared tail width");
+        let mut tail_product = vec![0.0; self.out_features()];
+        self.multiply_block(tail, tail.len(), start..d_in, &mut tail_product, false);
+        let accumulate = self.start_with_bias(out, false);
+        self.multiply_block(x, d_in, 0..start, out, accumulate);
+        for (row, &scale) in out.chunks_exact_mut(tail_product.len()).zip(scales) {
+            row.iter_mut()
+                .zip(&tail_product)
+                .for_each(|(o, t)| *o += scale * t);
+        }
+    }
+
+    /// Writes (or adds) the bias into `out`; whether the product must then be accumulated.
+    fn start_with_bias(&self, out: &mut [f32], accumulate: bool) -> bool {
+        let Some(bias) = &self.bias else {
+            return accumulate;
+        };
+        for row in out.chunks_exact_mut(self.out_features()) {
+            for (o, &b) in row.iter_mut().zip(bias.values()) {
+                *o = if accumulate { *o + b } else { b };
             }
-            accumulate = true;
         }
-        if let Some(packed) = &self.packed {
-            return packed.multiply(x, out, accumulate);
+        true
+    }
+
+    /// `out (+)= x[:, ..depth.len()] · W[depth, :]` with `x` rows `x_stride` apart.
+    fn multiply_block(
+        &self,
+        x: &[f32],
+        x_stride: usize,
+        depth: Range<usize>,
+        out: &mut [f32],
+        accumulate: bool,
+    ) {
+        match &self.packed {
+            Some(packed) => packed.multiply_rows(x, x_stride, depth, out, accumulate),
+            None => self.multiply_rows(x, x_stride, depth, out, accumulate),
         }
-        let w = Mat::row_major(self.weight.values(), d_in, d_out);
-        let x = Mat::row_major(x, rows, d_in);
-        matmul(out, Strides::row_major(rows, d_out), x, w, 1.0, accumulate);
+    }
+
+    /// [`Self::multiply_block`] through the `gemm` crate (no packed kernels on this CPU).
+    fn multiply_rows(
+        &self,
+        x: &[f32],
+        x_stride: usize,
+        depth: Range<usize>,
+        out: &mut [f32],
+        accumulate: bool,
+    ) {
+        let d_out = self.out_features();
+        let rows = out.len() / d_out;
+        let weight = &self.weight.values()[depth.start * d_out..depth.end * d_out];
+        let w = Mat::row_major(weight, depth.len(), d_out);
+        let x_rows = Mat::row_major(x, rows, x_stride).columns(0, depth.len());
+        matmul(
+            out,
+            Strides::row_major(rows, d_out),
+            x_rows,
+            w,
+            1.0,
+            accumulate,
+        );
     }
 }
 

@@ -10,12 +10,16 @@ pub fn rms_norm_rows(x: &[f32], gamma: &[f32], eps: f32, out: &mut [f32]) {
     let d = gamma.len();
     assert_eq!(x.len(), out.len(), "norm input and output lengths");
     for (row, dst) in x.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
-        let mean_square = lane_sum(row, |v| v * v) / d as f32;
-        let rms = (mean_square + eps).sqrt();
+        let rms = rms(row, eps);
         for ((o, &v), &g) in dst.iter_mut().zip(row).zip(gamma) {
             *o = v / rms * g;
         }
     }
+}
+
+/// `sqrt(mean(row²) + eps)`, RMSNorm's divisor.
+pub fn rms(row: &[f32], eps: f32) -> f32 {
+    (lane_sum(row, |v| v * v) / row.len() as f32 + eps).sqrt()
 }
 
 /// Softmax of every `cols`-wide row of `scores`, in place, over the keys not excluded by

@@ -6,7 +6,7 @@ use burn::tensor::{Bool, Tensor};
 
 use super::attention::attend_heads;
 use super::host::{clip, map_clips, mask_values, HostLinear, HostTensor};
-use super::kernels::{relu, rms_norm_rows, rotate_pairs, silu, silu_times};
+use super::kernels::{relu, rms, rms_norm_rows, rotate_pairs, silu, silu_times};
 use super::matmul::Mat;
 use crate::layers::{Activation, Attention, FeedForward, Norm, RefinedLayer};
 
@@ -31,6 +31,44 @@ impl HostNorm {
     fn apply(&self, x: &[f32], out: &mut [f32]) {
         rms_norm_rows(x, self.gamma.values(), self.eps, out);
     }
+
+    /// The normed form of rows `z` `(S, D)` that all end in the same values (at least a quarter
+    /// of the row): DEFE's fusion input `[frames; global token]` shares its whole second half.
+    fn shared_tail(&self, z: &[f32]) -> Option<SharedTail> {
+        let gamma = self.gamma.values();
+        let d = gamma.len();
+        let start = shared_tail_start(z, d, d / 4)?;
+        let tail = z[start..d].iter().zip(&gamma[start..]).map(|(v, g)| v * g);
+        let scales = z.chunks_exact(d).map(|row| 1.0 / rms(row, self.eps));
+        Some(SharedTail {
+            start,
+            tail: tail.collect(),
+            scales: scales.collect(),
+        })
+    }
+}
+
+/// Normed rows `[x_r[..start], scales[r] · tail]`: after RMSNorm, rows that share their last
+/// columns still share them up to each row's `1 / rms`.
+struct SharedTail {
+    start: usize,
+    tail: Vec<f32>,
+    scales: Vec<f32>,
+}
+
+/// The first column from which every row of `z` `(S, D)` (S ≥ 2) equals row 0, when at least
+/// `min_len` columns (and not all of them) are shared; NaN never counts as equal.
+fn shared_tail_start(z: &[f32], d: usize, min_len: usize) -> Option<usize> {
+    let first = z.get(..d)?;
+    let mut start = 0;
+    for row in z.chunks_exact(d).skip(1) {
+        let last_different = (0..d).rev().find(|&j| row[j] != first[j]);
+        start = start.max(last_different.map_or(0, |j| j + 1));
+        if d - start < min_len.max(1) {
+            return None;
+        }
+    }
+    (z.len() >= 2 * d && start > 0).then_some(start)
 }
 
 /// One attention block's projections, borrowed.
@@ -73,13 +111,50 @@ impl HostAttention {
             return self.add_uniform_to(row, residual);
         }
         let (sq, sk) = (queries.len() / d, memory.len() / d);
+        let project = |w: &HostLinear, x: &[f32], rows: usize| {
+            let mut out = vec![0.0; rows * d];
+            w.apply(x, &mut out, false);
+            out
+        };
+        let q = project(&self.wq, queries, sq);
+        let k = project(&self.wk, memory, sk);
+        let v = project(&self.wv, memory, sk);
+        self.attend_to((q, k, v), excluded, rotary, residual);
+    }
+
+    /// Self-attention [`Self::add_to`] over `normed` rows that share a scaled tail
+    /// ([`SharedTail`]): q, k and v come from [`HostLinear::apply_shared_tail`].
+    fn add_shared_tail_to(
+        &self,
+        normed: &[f32],
+        shared: &SharedTail,
+        rotary: Option<&[f32]>,
+        residual: &mut [f32],
+    ) {
+        let d = self.wq.out_features();
+        let rows = normed.len() / self.wq.in_features();
+        let parts = (shared.start, &shared.tail[..], &shared.scales[..]);
+        let project = |w: &HostLinear| {
+            let mut out = vec![0.0; rows * d];
+            w.apply_shared_tail(normed, parts, &mut out);
+            out
+        };
+        let qkv = (project(&self.wq), project(&self.wk), project(&self.wv));
+        self.attend_to(qkv, None, rotary, residual);
+    }
+
+    /// `residual += Wo · softmax(q kᵀ / sqrt(hd)) v` from projected `q` `(Sq, D)`, `k`, `v`
+    /// `(Sk, D)`, with rotary positions on `q` and `k` when there is a table.
+    fn attend_to(
+        &self,
+        (mut q, mut k, v): (Vec<f32>, Vec<f32>, Vec<f32>),
+        excluded: Option<&[bool]>,
+        rotary: Option<&[f32]>,
+        residual: &mut [f32],
+    ) {
+        let d = self.wq.out_features();
+        let (sq, sk) = (q.len() / d, k.len() / d);
         let hd = d / self.heads;
-        let mut q = vec![0.0; sq * d];
-        let mut k = vec![0.0; sk * d];
-        let mut v = vec![0.0; sk * d];
-        self.wq.apply(queries, &mut q, false);
-        self.wk.apply(memory, &mut k, false);
-        self.wv.apply(memory, &mut v, false);
         if let Some(table) = rotary {
             rotate_pairs(&mut q, d, hd, table);
             rotate_pairs(&mut k, d, hd, table);
@@ -222,8 +297,14 @@ impl HostLayer {
         let mut out = z.to_vec();
         let mut normed = vec![0.0; z.len()];
         self.norm1.apply(&out, &mut normed);
-        self.self_attn
-            .add_to(&normed, &normed, None, rotary, &mut out);
+        match self.norm1.shared_tail(z) {
+            Some(shared) => self
+                .self_attn
+                .add_shared_tail_to(&normed, &shared, rotary, &mut out),
+            None => self
+                .self_attn
+                .add_to(&normed, &normed, None, rotary, &mut out),
+        }
         if let (Some((attention, norm3)), Some(mem)) = (&self.cross, memory) {
             norm3.apply(&out, &mut normed);
             attention.add_to(&normed, mem, excluded, rotary, &mut out);
@@ -291,7 +372,26 @@ pub fn refined_layer(
 
 #[cfg(test)]
 mod tests {
-    use super::uniform_memory_row;
+    use super::{shared_tail_start, uniform_memory_row};
+
+    #[test]
+    fn the_shared_tail_starts_after_the_last_differing_column() {
+        let z = [1.0, 2.0, 7.0, 8.0, 3.0, 4.0, 7.0, 8.0, 5.0, 2.0, 7.0, 8.0];
+        assert_eq!(shared_tail_start(&z, 4, 2), Some(2));
+        assert_eq!(shared_tail_start(&z, 4, 3), None, "shorter than asked for");
+        let nan_tail = [1.0, f32::NAN, 2.0, f32::NAN];
+        assert_eq!(shared_tail_start(&nan_tail, 2, 1), None);
+        assert_eq!(
+            shared_tail_start(&z[..4], 4, 1),
+            None,
+            "one row shares nothing"
+        );
+        assert_eq!(
+            shared_tail_start(&[1.0, 2.0, 1.0, 2.0], 2, 1),
+            None,
+            "identical rows"
+        );
+    }
 
     #[test]
     fn a_memory_of_one_repeated_row_is_recognised() {

@@ -16,6 +16,7 @@
 //! `p·MR·d_in + i·MR + (o − p·MR)`, the micro-kernel's packed-lhs layout when it computes
 //! `outᵀ = Wᵀ·xᵀ`.
 
+use std::ops::Range;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use burn_flex::FlexTensor;
@@ -126,26 +127,55 @@ impl PackedWeight {
     /// # Shapes
     /// - `x`: `(rows, d_in)`, `out`: `(rows, d_out)`, both row-major
     pub fn multiply(&self, x: &[f32], out: &mut [f32], accumulate: bool) {
-        let rows = x.len() / self.d_in;
+        self.multiply_rows(x, self.d_in, 0..self.d_in, out, accumulate);
+    }
+
+    /// `out (+)= x[:, ..depth.len()] · W[depth, :]`: the weight rows `depth` against the first
+    /// `depth.len()` columns of `x`, whose rows are `x_stride` apart (a column block of a wider
+    /// matrix).
+    ///
+    /// # Shapes
+    /// - `x`: `(rows, x_stride)` row-major, `out`: `(rows, d_out)` row-major
+    pub fn multiply_rows(
+        &self,
+        x: &[f32],
+        x_stride: usize,
+        depth: Range<usize>,
+        out: &mut [f32],
+        accumulate: bool,
+    ) {
+        let rows = out.len() / self.d_out;
+        let fits = depth.end <= self.d_in
+            && depth.len() <= x_stride
+            && out.len() == rows * self.d_out
+            && (rows == 0 || (rows - 1) * x_stride + depth.len() <= x.len());
         assert!(
-            x.len() == rows * self.d_in && out.len() == rows * self.d_out,
-            "packed matmul shapes: x {} values, out {} values for ({rows}×{})·({}×{})",
+            fits,
+            "packed matmul shapes: x {} values (row stride {x_stride}), out {} values, weight \
+             rows {depth:?} of ({}×{})",
             x.len(),
             out.len(),
-            self.d_in,
             self.d_in,
             self.d_out
         );
         let count = self.d_out.div_ceil(self.kernels.panel_width());
-        let out = OutPtr(out.as_mut_ptr());
-        let run = |panels: std::ops::Range<usize>| {
+        let product = Product {
+            x,
+            x_stride,
+            depth,
+            rows,
+            out: OutPtr(out.as_mut_ptr()),
+            accumulate,
+        };
+        let run = |panels: Range<usize>| {
             for p in panels {
-                // SAFETY: `x` and `out` hold `rows` full rows (asserted above); each panel
-                // writes only its own columns of `out`, so concurrent panels never overlap.
-                unsafe { self.multiply_panel(p, x, rows, out, accumulate) };
+                // SAFETY: `x` and `out` hold `rows` rows (asserted above); each panel writes
+                // only its own columns of `out`, so concurrent panels never overlap.
+                unsafe { self.multiply_panel(p, &product) };
             }
         };
-        if rows * self.d_in * self.d_out >= PARALLEL_MULTIPLY_ADDS && count >= 2 {
+        let multiply_adds = rows * product.depth.len() * self.d_out;
+        if multiply_adds >= PARALLEL_MULTIPLY_ADDS && count >= 2 {
             // Work-stealing halves: the second runs on another core only if one is idle.
             let half = count / 2;
             rayon::join(|| run(0..half), || run(half..count));
@@ -158,39 +188,33 @@ impl PackedWeight {
     /// block of rows, so the panel stays in L2 while all of `x` streams past it.
     ///
     /// # Safety
-    /// `x` must hold `rows × d_in` values and `out` point to `rows × d_out` writable values
-    /// that no other thread touches in this panel's columns.
-    unsafe fn multiply_panel(
-        &self,
-        p: usize,
-        x: &[f32],
-        rows: usize,
-        out: OutPtr,
-        accumulate: bool,
-    ) {
+    /// `product` must describe `rows` readable rows of `x` and `rows × d_out` writable values
+    /// at `out` that no other thread touches in this panel's columns.
+    unsafe fn multiply_panel(&self, p: usize, product: &Product<'_>) {
         let k = self.kernels;
         let width = k.panel_width();
         let first = p * width;
         let used = width.min(self.d_out - first);
         let vectors = used.div_ceil(k.lanes);
-        let panel = self.panels.as_ptr().add(p * width * self.d_in);
+        let step = product.depth.start * width;
+        let panel = self.panels.as_ptr().add(p * width * self.d_in + step);
         // gemm's alpha status: 0 writes the product, 1 adds it to what `out` holds.
-        let alpha_status = u8::from(accumulate);
-        for r0 in (0..rows).step_by(k.columns) {
-            let cols = k.columns.min(rows - r0);
+        let alpha_status = u8::from(product.accumulate);
+        for r0 in (0..product.rows).step_by(k.columns) {
+            let cols = k.columns.min(product.rows - r0);
             let kernel = (k.pick)(vectors - 1, cols - 1);
             kernel(
                 used,
                 cols,
-                self.d_in,
-                out.0.add(r0 * self.d_out + first),
+                product.depth.len(),
+                product.out.0.add(r0 * self.d_out + first),
                 panel,
-                x.as_ptr().add(r0 * self.d_in),
+                product.x.as_ptr().add(r0 * product.x_stride),
                 self.d_out as isize,
                 1,
                 width as isize,
                 1,
-                self.d_in as isize,
+                product.x_stride as isize,
                 1.0,
                 1.0,
                 alpha_status,
@@ -201,6 +225,16 @@ impl PackedWeight {
             );
         }
     }
+}
+
+/// One `multiply_rows` call, shared by the panels.
+struct Product<'a> {
+    x: &'a [f32],
+    x_stride: usize,
+    depth: Range<usize>,
+    rows: usize,
+    out: OutPtr,
+    accumulate: bool,
 }
 
 /// The output pointer shared by the two halves of a split product (disjoint columns).
@@ -322,6 +356,31 @@ mod tests {
                 (a - 1.0 - e).abs() < tol,
                 "{lanes} lanes {rows}×{d_in}×{d_out} accumulate"
             );
+        }
+    }
+
+    #[test]
+    fn a_block_of_weight_rows_against_a_column_block_of_x() {
+        let Some(kernels) = kernels() else {
+            return;
+        };
+        let (rows, stride, d_in, d_out) = (9, 40, 30, 70);
+        let x = values(rows * stride, 0.29);
+        let w = values(d_in * d_out, 0.13);
+        let packed = PackedWeight::pack(&w, d_in, d_out, kernels);
+        let mut out = vec![0.0; rows * d_out];
+        packed.multiply_rows(&x, stride, 10..25, &mut out, false);
+        for r in 0..rows {
+            for o in 0..d_out {
+                let e: f32 = (0..15)
+                    .map(|i| x[r * stride + i] * w[(10 + i) * d_out + o])
+                    .sum();
+                let got = out[r * d_out + o];
+                assert!(
+                    (got - e).abs() < 1e-4 * (1.0 + e.abs()),
+                    "({r}, {o}): {got} vs {e}"
+                );
+            }
         }
     }
 
