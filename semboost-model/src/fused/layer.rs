@@ -1,6 +1,13 @@
 //! [`RefinedLayer`] in one pass per clip on host slices: pre-norm self-attention (with rotary
 //! positions when the layer has a `freqs_cis` table), optional pre-norm cross-attention to the
 //! word tokens, pre-norm SwiGLU / MLP, each residual added by the GEMM that produces it.
+//!
+//! Two inputs have structure worth using, both exactly (up to float rounding):
+//! - a cross-attention memory of one repeated row (the unconditional half of a guidance pair,
+//!   whose dropped text leaves `e_t` on every word row) gives every query that row's value, so
+//!   q, k and the scores are skipped ([`HostAttention::add_uniform_to`]);
+//! - rows that end in one shared block (DEFE's fusion input `[frames; global token]`) project
+//!   that block once per clip instead of once per row ([`HostLinear::apply_shared_tail`]).
 
 use burn::tensor::{Bool, Tensor};
 

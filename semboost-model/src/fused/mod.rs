@@ -9,6 +9,8 @@
 //! burn-flex itself calls) on strided views — attention reads each head's columns in place —
 //! with each residual added by the GEMM that produces it, and one-pass row kernels between
 //! them. PyTorch's `nn.TransformerEncoderLayer` has the same kind of inference fast path.
+//! Weights are packed once into the micro-kernels' panel layout and cached (`packed.rs`), so
+//! no forward repacks them.
 //!
 //! The fused version is taken only for burn-flex inference tensors (not autodiff, not other
 //! backends) and only for the layer kinds it covers; everything else runs the tensor-op
