@@ -139,10 +139,7 @@ impl HostLinear {
     pub fn apply(&self, x: &[f32], out: &mut [f32], accumulate: bool) {
         let d_in = self.in_features();
         let accumulate = self.start_with_bias(out, accumulate);
-        match &self.packed {
-            Some(packed) => packed.multiply(x, out, accumulate),
-            None => self.multiply_rows(x, d_in, 0..d_in, out, accumulate),
-        }
+        self.multiply_block(x, d_in, 0..d_in, out, accumulate);
     }
 
     /// [`Self::apply`] (no residual) for rows that all end in the same values up to a per-row
@@ -183,7 +180,8 @@ impl HostLinear {
         true
     }
 
-    /// `out (+)= x[:, ..depth.len()] · W[depth, :]` with `x` rows `x_stride` apart.
+    /// `out (+)= x[:, ..depth.len()] · W[depth, :]` with `x` rows `x_stride` apart: on the
+    /// cached panels, or through the `gemm` crate on views when this CPU has no packed kernels.
     fn multiply_block(
         &self,
         x: &[f32],
@@ -192,21 +190,9 @@ impl HostLinear {
         out: &mut [f32],
         accumulate: bool,
     ) {
-        match &self.packed {
-            Some(packed) => packed.multiply_rows(x, x_stride, depth, out, accumulate),
-            None => self.multiply_rows(x, x_stride, depth, out, accumulate),
+        if let Some(packed) = &self.packed {
+            return packed.multiply_rows(x, x_stride, depth, out, accumulate);
         }
-    }
-
-    /// [`Self::multiply_block`] through the `gemm` crate (no packed kernels on this CPU).
-    fn multiply_rows(
-        &self,
-        x: &[f32],
-        x_stride: usize,
-        depth: Range<usize>,
-        out: &mut [f32],
-        accumulate: bool,
-    ) {
         let d_out = self.out_features();
         let rows = out.len() / d_out;
         let weight = &self.weight.values()[depth.start * d_out..depth.end * d_out];

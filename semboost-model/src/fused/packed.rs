@@ -122,14 +122,6 @@ impl PackedWeight {
         }
     }
 
-    /// `out = x·W` (`accumulate = false`) or `out += x·W`.
-    ///
-    /// # Shapes
-    /// - `x`: `(rows, d_in)`, `out`: `(rows, d_out)`, both row-major
-    pub fn multiply(&self, x: &[f32], out: &mut [f32], accumulate: bool) {
-        self.multiply_rows(x, self.d_in, 0..self.d_in, out, accumulate);
-    }
-
     /// `out (+)= x[:, ..depth.len()] · W[depth, :]`: the weight rows `depth` against the first
     /// `depth.len()` columns of `x`, whose rows are `x_stride` apart (a column block of a wider
     /// matrix).
@@ -342,9 +334,9 @@ mod tests {
         let packed = PackedWeight::pack(&w, d_in, d_out, kernels);
         let expected = naive(&x, &w, d_in, d_out);
         let mut out = vec![f32::NAN; rows * d_out];
-        packed.multiply(&x, &mut out, false);
+        packed.multiply_rows(&x, d_in, 0..d_in, &mut out, false);
         let mut acc = vec![1.0; rows * d_out];
-        packed.multiply(&x, &mut acc, true);
+        packed.multiply_rows(&x, d_in, 0..d_in, &mut acc, true);
         let lanes = kernels.lanes;
         for ((o, a), e) in out.iter().zip(&acc).zip(&expected) {
             let tol = 1e-4 * (1.0 + e.abs());
@@ -391,6 +383,6 @@ mod tests {
             panic!("packed matmul shapes (no kernels on this CPU)");
         };
         let packed = PackedWeight::pack(&values(12, 0.1), 4, 3, kernels);
-        packed.multiply(&values(8, 0.2), &mut [0.0; 5], false);
+        packed.multiply_rows(&values(8, 0.2), 4, 0..4, &mut [0.0; 5], false);
     }
 }
