@@ -10,8 +10,8 @@
 //!
 //! CAMD's frame tokens (`poseEmbedding` + DEFE) depend on `x_t` alone, and both halves of a
 //! guidance pair carry the same `x_t`: [`camd_in_chunks`] computes them once per distinct clip,
-//! on all cores, before the per-clip chunks run the text-dependent rest. That saves a sixth of
-//! every guided sampling step.
+//! on all cores, before the per-clip chunks run the text-dependent rest (≈ 8 % of a pair's
+//! forward in an A/B; docs/performance.md).
 //!
 //! Only inference tensors on the CPU backends are split: autodiff graphs (training) and GPU
 //! backends (which parallelise inside each kernel) take the whole batch in one call.

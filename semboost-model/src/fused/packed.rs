@@ -176,7 +176,7 @@ impl PackedWeight {
         }
     }
 
-    /// Columns `p·MR ..` of `out` for every row: one micro-kernel call over the whole depth per
+    /// Columns `p·MR ..` of `out` for every row: one micro-kernel call over the depth range per
     /// block of rows, so the panel stays in L2 while all of `x` streams past it.
     ///
     /// # Safety
@@ -232,7 +232,7 @@ struct Product<'a> {
 /// The output pointer shared by the two halves of a split product (disjoint columns).
 #[derive(Clone, Copy)]
 struct OutPtr(*mut f32);
-// SAFETY: the halves write disjoint columns (see `multiply`).
+// SAFETY: the halves write disjoint columns (see `PackedWeight::multiply_rows`).
 unsafe impl Send for OutPtr {}
 unsafe impl Sync for OutPtr {}
 
