@@ -9,7 +9,7 @@
 //! whole forward. The outputs are the same computation per clip; only the schedule changes.
 //!
 //! CAMD's frame tokens (`poseEmbedding` + DEFE) depend on `x_t` alone, and both halves of a
-//! guidance pair carry the same `x_t`: [`camd_in_chunks`] computes them once per distinct clip,
+//! guidance pair carry the same `x_t`: [`camd_sharing_frames`] computes them once per distinct clip,
 //! on all cores, before the per-clip chunks run the text-dependent rest (≈ 8 % of a pair's
 //! forward in an A/B; docs/performance.md).
 //!
@@ -130,21 +130,20 @@ pub fn first_equal_clips(x: &Tensor<3>) -> Option<Vec<usize>> {
         .then_some(first)
 }
 
-/// CAMD on chunks of `inputs` (as [`denoise_in_chunks`]), with the frame tokens of clips that
-/// share `x_t` computed once: the distinct clips' tokens first (themselves split across the
-/// workers when there are several), then each chunk's text-dependent rest.
+/// CAMD on chunks of `inputs` (as [`denoise_in_chunks`]) when some clips share `x_t`: their
+/// frame tokens are computed once, the distinct clips' first (themselves split across the
+/// workers when there are several), then each chunk's text-dependent rest. `None` when every
+/// clip differs (nothing to share: the caller splits the whole forward).
 ///
 /// # Shapes
 /// - output: `(B, N, F)`, like `model.denoise` on the whole batch
-pub fn camd_in_chunks(
+pub fn camd_sharing_frames(
     model: &Camd,
     inputs: &DenoiseInputs,
     ranges: &[(usize, usize)],
-) -> Tensor<3> {
+) -> Option<Tensor<3>> {
     let frames_out = inputs.x_t.dims()[1];
-    let Some(first) = first_equal_clips(&inputs.x_t) else {
-        return denoise_in_chunks(inputs, ranges, |c, _| whole_camd(model, c));
-    };
+    let first = first_equal_clips(&inputs.x_t)?;
     let distinct: Vec<usize> = (0..first.len()).filter(|&b| first[b] == b).collect();
     let device = inputs.x_t.device();
     let index = |ids: Vec<usize>| {
@@ -167,16 +166,10 @@ pub fn camd_in_chunks(
         .iter()
         .map(|a| distinct.iter().position(|d| d == a).unwrap_or(0));
     let frames = tokens.select(0, index(slot.collect()));
-    denoise_in_chunks(inputs, ranges, |c, clips| {
+    Some(denoise_in_chunks(inputs, ranges, |c, clips| {
         let frames = frames.clone().narrow(0, clips.start, clips.len());
         model.denoise_frames(frames, frames_out, c.timesteps, &c.text, c.drop_condition)
-    })
-}
-
-/// One whole-chunk CAMD call.
-fn whole_camd(model: &Camd, c: DenoiseInputs) -> Tensor<3> {
-    use crate::denoiser::Denoiser;
-    model.denoise(c.x_t, c.timesteps, &c.text, c.drop_condition, c.frame_mask)
+    }))
 }
 
 #[cfg(test)]

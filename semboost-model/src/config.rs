@@ -9,7 +9,7 @@ use burn::module::Module;
 use burn::tensor::{Bool, Device, Int, Tensor};
 use serde::{Deserialize, Serialize};
 
-use crate::batch_parallel::{camd_in_chunks, chunk_ranges, denoise_in_chunks, DenoiseInputs};
+use crate::batch_parallel::{camd_sharing_frames, chunk_ranges, denoise_in_chunks, DenoiseInputs};
 use crate::camd::{Camd, CamdConfig, FrameEncoder, PositionalEncoding, TimeTextFusion};
 use crate::denoiser::{Denoiser, TextCondition};
 use crate::error::{ModelError, Result};
@@ -315,14 +315,15 @@ impl Denoiser for AnyDenoiser {
             drop_condition,
             frame_mask,
         };
-        match (
-            self,
-            chunk_ranges(&inputs.x_t, rayon::current_num_threads()),
-        ) {
-            (AnyDenoiser::Camd(m), Some(ranges)) => camd_in_chunks(m, &inputs, &ranges),
-            (_, Some(ranges)) => denoise_in_chunks(&inputs, &ranges, |c, _| self.denoise_whole(c)),
-            (_, None) => self.denoise_whole(inputs),
+        let Some(ranges) = chunk_ranges(&inputs.x_t, rayon::current_num_threads()) else {
+            return self.denoise_whole(inputs);
+        };
+        if let AnyDenoiser::Camd(m) = self {
+            if let Some(out) = camd_sharing_frames(m, &inputs, &ranges) {
+                return out;
+            }
         }
+        denoise_in_chunks(&inputs, &ranges, |c, _| self.denoise_whole(c))
     }
 
     fn feature_dim(&self) -> usize {

@@ -158,7 +158,7 @@ fn a_batch_gives_each_clip_what_it_gets_alone() {
 }
 
 /// Clips sharing `x_t`, as guidance pairs do, share CAMD's frame tokens on CPU backends
-/// (`batch_parallel::camd_in_chunks`): each still gets what it gets alone, whatever the order.
+/// (`batch_parallel::camd_sharing_frames`): each still gets what it gets alone, whatever the order.
 #[test]
 fn clips_sharing_their_motion_give_each_clip_what_it_gets_alone() {
     let device = semboost_model::test_device();
