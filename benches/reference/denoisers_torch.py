@@ -2,7 +2,7 @@
 """PyTorch measuring stick for `semboost bench`: the same CAMD and MDM networks at the paper's
 size, timed on the CPU with the same thread count (issue #9).
 
-The architectures follow the reference fixtures in ../shared/reference/denoisers (config.json and
+The architectures follow the reference fixtures in testdata/reference/denoisers (config.json and
 README "Forward contracts"): SemanticBoost's `camd` (llama_decoder_static: DEFE conv encoder + 2D
 fusion layer, RMSNorm, SwiGLU, additive sinusoid, 8 pre-norm layers with cross-attention to 77 word
 tokens) and MDM's `trans_enc` (8 post-norm `nn.TransformerEncoderLayer`s, GELU). Attention is

@@ -9,7 +9,7 @@ work per clip are the reference's. For timing only: `semboost-enhance` is the im
 
 Usage:  python3 process_file_numpy.py [--frames 200] [--repeats 50]
 Needs numpy and scipy (pip install numpy scipy). With `--check` it first verifies the port
-against ../shared/reference/humanml3d/features_from_joints.json.
+against testdata/reference/humanml3d/features_from_joints.json.
 """
 
 import argparse
@@ -21,7 +21,7 @@ import numpy as np
 import scipy.ndimage as filters  # the reference calls filters.gaussian_filter1d
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-REFERENCE = os.path.join(HERE, "..", "..", "..", "shared", "reference", "humanml3d")
+REFERENCE = os.path.join(HERE, "..", "..", "testdata", "reference", "humanml3d")
 
 # --- paramUtil.py -------------------------------------------------------------------------
 t2m_raw_offsets = np.array([[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, -1, 0],

@@ -1,6 +1,6 @@
 //! The HumanML3D 22-joint skeleton (T2M `paramUtil.py`, `motion_representation.ipynb`).
 //!
-//! Every constant here is checked against `../shared/reference/humanml3d/constants.json` by the
+//! Every constant here is checked against `testdata/reference/humanml3d/constants.json` by the
 //! golden tests in `tests/golden_constants.rs`.
 
 /// Number of joints of the HumanML3D skeleton.

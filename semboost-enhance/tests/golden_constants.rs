@@ -1,4 +1,4 @@
-//! Skeleton and layout constants against ../shared/reference/humanml3d/constants.json (exact).
+//! Skeleton and layout constants against testdata/reference/humanml3d/constants.json (exact).
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! `process_file` against ../shared/reference/humanml3d/features_from_joints.json (every case;
+//! `process_file` against testdata/reference/humanml3d/features_from_joints.json (every case;
 //! tolerances from the reference README).
 
 mod common;

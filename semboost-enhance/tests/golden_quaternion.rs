@@ -1,5 +1,5 @@
 //! Quaternion / 6D helpers and the forward smoothing against
-//! ../shared/reference/humanml3d/quaternion_helpers.json (tolerance 1e-6, README).
+//! testdata/reference/humanml3d/quaternion_helpers.json (tolerance 1e-6, README).
 
 mod common;
 

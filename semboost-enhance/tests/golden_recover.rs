@@ -1,4 +1,4 @@
-//! Features → joints against ../shared/reference/humanml3d/joints_from_features.json: every
+//! Features → joints against testdata/reference/humanml3d/joints_from_features.json: every
 //! case, unbatched and batched (tolerance 1e-5, README).
 
 mod common;

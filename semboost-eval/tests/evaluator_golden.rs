@@ -1,5 +1,5 @@
 //! Golden test of the T2M evaluator networks against
-//! `../shared/reference/humanml3d/evaluator_arch_small.json` (README tolerance 1e-5): packed
+//! `testdata/reference/humanml3d/evaluator_arch_small.json` (README tolerance 1e-5): packed
 //! BiGRU semantics, the convolutions' receptive field and the descending-length sort.
 
 use burn::tensor::{Device, Tensor, TensorData};
@@ -8,7 +8,7 @@ use serde_json::Value;
 
 const FIXTURE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../shared/reference/humanml3d/evaluator_arch_small.json"
+    "/../testdata/reference/humanml3d/evaluator_arch_small.json"
 );
 /// README tolerance for this file.
 const TOL: f32 = 1e-5;

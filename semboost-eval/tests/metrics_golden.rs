@@ -1,4 +1,4 @@
-//! Golden tests of the T2M metrics against `../shared/reference/humanml3d/metrics_64d.json` and
+//! Golden tests of the T2M metrics against `testdata/reference/humanml3d/metrics_64d.json` and
 //! `replication_stats.json` (tolerances from that directory's README). Shapes are read from the
 //! files, never assumed.
 
@@ -10,7 +10,7 @@ use serde_json::Value;
 
 const REFERENCE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../shared/reference/humanml3d/"
+    "/../testdata/reference/humanml3d/"
 );
 /// README: MM-Dist, Diversity and MultiModality 1e-5 relative.
 const REL_TOL: f64 = 1e-5;

@@ -1,5 +1,5 @@
 //! Reader and runner for the reference fixture folders of
-//! `../shared/reference/denoisers/<name>/` (`config.json`, `weights.safetensors`,
+//! `testdata/reference/denoisers/<name>/` (`config.json`, `weights.safetensors`,
 //! `inputs.safetensors`, `outputs.safetensors`), shared by the golden tests and
 //! `semboost forward`. Sizes are read from `config.json`, never assumed.
 

@@ -174,7 +174,7 @@ fn clips_sharing_their_motion_give_each_clip_what_it_gets_alone() {
 fn fixture_dir(name: &str) -> PathBuf {
     Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/reference/denoisers"
+        "/../testdata/reference/denoisers"
     ))
     .join(name)
 }

@@ -1,4 +1,4 @@
-//! Golden tests against the PyTorch reference fixtures in `../shared/reference/denoisers/`
+//! Golden tests against the PyTorch reference fixtures in `testdata/reference/denoisers/`
 //! (README there): every fixture folder present (camd, ncamd, mdm and any hidden ones with
 //! other sizes/seeds) is loaded, every case is run (cond, uncond, guided from one 2B forward)
 //! and compared with `outputs.safetensors`.
@@ -14,7 +14,7 @@ const TOLERANCE: f32 = 1e-4;
 fn fixtures_root() -> PathBuf {
     Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/reference/denoisers"
+        "/../testdata/reference/denoisers"
     ))
     .to_path_buf()
 }

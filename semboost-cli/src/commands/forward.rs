@@ -1,6 +1,6 @@
 //! `semboost forward --fixture DIR --out OUT.safetensors`: runs a denoiser reference fixture
 //! (`config.json`, `weights.safetensors`, `inputs.safetensors`; format of
-//! `../shared/reference/denoisers`) and writes every output (cond, uncond, guided per case)
+//! `testdata/reference/denoisers`) and writes every output (cond, uncond, guided per case)
 //! under the fixture's output names, atomically. A debugging aid for golden checks.
 
 use std::path::PathBuf;

@@ -7,7 +7,7 @@ use serde_json::Value;
 
 pub const REFERENCE_DIR: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../shared/reference/humanml3d"
+    "/../testdata/reference/humanml3d"
 );
 
 pub fn load(name: &str) -> Value {

@@ -1,7 +1,7 @@
 //! CAMD, the Context-Attuned Motion Denoiser of SemanticBoost (paper §3.2): DEFE frame tokens,
 //! a condition token from the sentence and time, and the SAD decoder cross-attending to the word
 //! tokens. One config covers the released `camd` / `ncamd` variants and the `defe_only` /
-//! `sad_only` ablations (reference: `../shared/reference/denoisers/README.md`).
+//! `sad_only` ablations (reference: `testdata/reference/denoisers/README.md`).
 //!
 //! Forward (camd): pad x to `num_frames` with zeros (padding is part of the model: nothing is
 //! masked); `g` = conv-encoder token; frames = `DEFE(x)`; `c = embed_text([s; words])`, zeroed

@@ -1,7 +1,7 @@
 //! Rotary position embedding in the llama layout used by SemanticBoost's `llama_decoder_rope`
 //! (ncamd): adjacent pairs `(x[2i], x[2i+1])` are rotated by `p·θ_i`, `θ_i = 10000^(−2i/hd)`,
 //! applied to queries and keys after the head split, never to values
-//! (reference: `../shared/reference/denoisers/README.md`, "ncamd").
+//! (reference: `testdata/reference/denoisers/README.md`, "ncamd").
 //!
 //! The angle table is a per-layer checkpoint tensor `freqs_cis` of shape `(rows, hd/2, 2)` =
 //! `[cos, sin]`; it is loaded from checkpoints (so the stored float32 values are used) and built

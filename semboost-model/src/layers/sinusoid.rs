@@ -1,6 +1,6 @@
 //! The fixed sinusoid table of MDM / SemanticBoost (`PositionalEncoding.pe`), used for the
 //! timestep embedding input and the additive positional encoding
-//! (reference: `../shared/reference/denoisers/README.md`, "Forward contracts").
+//! (reference: `testdata/reference/denoisers/README.md`, "Forward contracts").
 //!
 //! `pe[p, 2i] = sin(p·w_i)`, `pe[p, 2i+1] = cos(p·w_i)`, `w_i = exp(2i·(−ln 10000 / D))`.
 //! Sin and cos are **interleaved**, not concatenated. The arithmetic follows PyTorch's float32

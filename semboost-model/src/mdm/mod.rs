@@ -1,5 +1,5 @@
 //! The MDM baseline (Tevet et al. 2023, `model/mdm.py`, `trans_enc`), as the reference fixture
-//! `../shared/reference/denoisers/mdm` specifies it:
+//! `testdata/reference/denoisers/mdm` specifies it:
 //!
 //! 1. `c = embed_text(drop ? 0 : sentence)` — zeroing happens **before** the Linear, so the
 //!    unconditional text token is `embed_text.bias`; condition token `c + e_t`.

@@ -1,7 +1,7 @@
 //! The frozen CLIP text encoder: [`ClipTokenizer`] + [`ClipTextModel`].
 //!
 //! Outputs follow SemanticBoost's `MDM.clip_text_embedding` (see
-//! `shared/reference/denoisers/README.md`): sentence = `ln_final(x)[EOT] @ text_projection`
+//! `testdata/reference/denoisers/README.md`): sentence = `ln_final(x)[EOT] @ text_projection`
 //! `(B, 512)`, words = `ln_final(x)` at all 77 positions `(B, 77, 512)`, unprojected.
 
 use std::path::{Path, PathBuf};
