@@ -61,6 +61,8 @@ enum Command {
     Metrics(commands::metrics::MetricsArgs),
     /// Headline timings (denoiser forwards, sampler, generation, training step, GEMM) vs PyTorch.
     Bench(commands::bench::BenchArgs),
+    /// Released SemanticBoost / MDM checkpoints → a semboost checkpoint directory.
+    Import(commands::import::ImportArgs),
 }
 
 /// Reuses freed tensor buffers instead of mapping fresh pages for every op: page faults of

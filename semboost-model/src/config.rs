@@ -259,11 +259,18 @@ impl DenoiserConfig {
 
     /// Builds the model and loads a reference checkpoint (safetensors or `.pth/.pt`).
     pub fn load_reference(&self, path: &Path, device: &Device) -> Result<AnyDenoiser> {
+        self.load_reference_map(crate::import::WeightMap::open(path)?, device)
+    }
+
+    /// Builds the model and loads tensors already read from a reference checkpoint.
+    pub fn load_reference_map(
+        &self,
+        map: crate::import::WeightMap,
+        device: &Device,
+    ) -> Result<AnyDenoiser> {
         Ok(match self.init(device)? {
-            AnyDenoiser::Mdm(m) => AnyDenoiser::Mdm(crate::import::load_mdm_file(m, path, device)?),
-            AnyDenoiser::Camd(m) => {
-                AnyDenoiser::Camd(crate::import::load_camd_file(m, path, device)?)
-            }
+            AnyDenoiser::Mdm(m) => AnyDenoiser::Mdm(crate::import::load_mdm(m, map, device)?),
+            AnyDenoiser::Camd(m) => AnyDenoiser::Camd(crate::import::load_camd(m, map, device)?),
         })
     }
 }

@@ -199,8 +199,14 @@ impl Fixture {
 
     /// Builds the model and loads `weights.safetensors`.
     pub fn load_model(&self, device: &Device) -> Result<AnyDenoiser> {
-        self.config
-            .load_reference(&self.dir.join("weights.safetensors"), device)
+        self.load_model_from(&self.dir.join("weights.safetensors"), device)
+    }
+
+    /// Builds the model and loads `weights` instead: any checkpoint file
+    /// [`DenoiserConfig::load_reference`] reads (safetensors, `.pth`/`.pt`/`.tar` zip pickles,
+    /// `ema` / `model_avg` / `model` containers, packed or split attention).
+    pub fn load_model_from(&self, weights: &Path, device: &Device) -> Result<AnyDenoiser> {
+        self.config.load_reference(weights, device)
     }
 
     fn input(&self, name: &str) -> Result<&InputTensor> {

@@ -1,7 +1,10 @@
 //! `semboost forward --fixture DIR --out OUT.safetensors`: runs a denoiser reference fixture
 //! (`config.json`, `weights.safetensors`, `inputs.safetensors`; format of
 //! `testdata/reference/denoisers`) and writes every output (cond, uncond, guided per case)
-//! under the fixture's output names, atomically. A debugging aid for golden checks.
+//! under the fixture's output names, atomically. A debugging aid for golden checks, and the
+//! check that a released checkpoint file reads as the reference does: `--weights` replaces
+//! `weights.safetensors` with any supported checkpoint (`.safetensors`, `.pth`/`.pt`/`.tar`;
+//! containers `ema`, `model_avg`/`model` or a bare state dict; split or packed attention).
 
 use std::path::PathBuf;
 
@@ -16,6 +19,10 @@ pub struct ForwardArgs {
     /// Fixture folder with config.json, weights.safetensors and inputs.safetensors.
     #[arg(long)]
     pub fixture: PathBuf,
+    /// Checkpoint to load instead of the folder's weights.safetensors (.safetensors, .pth,
+    /// .pt or .tar; SemanticBoost `ema`, MDM `model_avg`/`model` or a bare state dict).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
     /// Output safetensors file (x0_cond*, x0_uncond*, x0_guided*).
     #[arg(long)]
     pub out: PathBuf,
@@ -49,7 +56,10 @@ impl View for &F32Tensor {
 pub fn run(args: ForwardArgs) -> anyhow::Result<()> {
     let device = crate::backend::device()?;
     let fixture = Fixture::open(&args.fixture)?;
-    let model = fixture.load_model(&device)?;
+    let model = match &args.weights {
+        Some(weights) => fixture.load_model_from(weights, &device)?,
+        None => fixture.load_model(&device)?,
+    };
     let outputs = fixture.run(&model, &device)?;
     let mut tensors = Vec::with_capacity(outputs.len());
     for (name, tensor) in outputs {

@@ -10,6 +10,7 @@ pub mod evaluator;
 pub mod features;
 pub mod forward;
 pub mod generate;
+pub mod import;
 pub mod interrupt;
 pub mod joints;
 pub mod metrics;
@@ -40,5 +41,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Generate(args) => generate::run(args),
         Command::Metrics(args) => metrics::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Import(args) => import::run(args),
     }
 }

@@ -166,6 +166,9 @@ pub struct ExperimentConfig {
     pub train: TrainConfig,
     /// Run directory and checkpoint cadence.
     pub run: RunConfig,
+    /// Where an imported checkpoint came from (`semboost import`); absent for trained ones.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<crate::checkpoint::import::SourceSpec>,
 }
 
 impl ExperimentConfig {

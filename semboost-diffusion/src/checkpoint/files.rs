@@ -100,11 +100,11 @@ pub fn save_checkpoint(
     })
 }
 
-fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+pub(crate) fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
     semboost_enhance::io::atomic_write_bytes(path, bytes).map_err(|e| ckpt_err(path, e))
 }
 
-fn write_stats(dir: &Path, stats: &FeatureStats) -> Result<()> {
+pub(crate) fn write_stats(dir: &Path, stats: &FeatureStats) -> Result<()> {
     for (name, values) in [(MEAN_FILE, &stats.mean), (STD_FILE, &stats.std)] {
         let path = dir.join(name);
         npy::write_f32(&path, &[values.len()], values).map_err(|e| ckpt_err(&path, e))?;

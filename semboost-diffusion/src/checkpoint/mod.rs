@@ -17,6 +17,7 @@
 
 mod config;
 mod files;
+pub mod import;
 mod model;
 pub mod retention;
 mod text;

@@ -319,7 +319,7 @@ pub fn write_dir_atomically(
     Ok(())
 }
 
-fn write_record(path: &Path, record: ModuleRecord) -> Result<()> {
+pub(crate) fn write_record(path: &Path, record: ModuleRecord) -> Result<()> {
     let bytes = record
         .into_bytes()
         .map_err(|e| DiffusionError::checkpoint(path, e))?;

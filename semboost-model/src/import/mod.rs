@@ -9,12 +9,11 @@
 mod loader;
 mod mdm;
 mod semboost;
+pub mod torchscript;
 pub mod weights;
 
 pub use loader::Loader;
 pub use weights::{RawTensor, WeightMap};
-
-use std::path::Path;
 
 use burn::tensor::Device;
 
@@ -40,18 +39,4 @@ pub fn load_camd(model: Camd, mut map: WeightMap, device: &Device) -> Result<Cam
     let model = semboost::load_camd(&mut loader, model);
     loader.finish()?;
     Ok(model)
-}
-
-/// Reads `path` and loads it into `model`.
-pub fn load_mdm_file(
-    model: crate::mdm::Mdm,
-    path: &Path,
-    device: &Device,
-) -> Result<crate::mdm::Mdm> {
-    load_mdm(model, WeightMap::open(path)?, device)
-}
-
-/// Reads `path` and loads it into `model`.
-pub fn load_camd_file(model: Camd, path: &Path, device: &Device) -> Result<Camd> {
-    load_camd(model, WeightMap::open(path)?, device)
 }

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use burn::store::pytorch_reader::{DType as TorchDType, PytorchReader};
 use safetensors::{Dtype, SafeTensors};
 
+use super::torchscript::{is_torchscript_archive, ArchiveDtype, TorchScriptArchive};
 use crate::error::{ModelError, Result};
 
 /// Container keys tried in order; the first present one holds the weights to load (EMA
@@ -41,9 +42,17 @@ impl WeightMap {
         } else {
             read_pytorch(path)?
         };
+        let tensors = unwrap_container(tensors);
+        if tensors.is_empty() {
+            return Err(format_error(
+                path,
+                "holds no float tensors: expected a state dict (or one under `ema`, \
+                 `model_avg`, `model` or `state_dict`)",
+            ));
+        }
         Ok(Self {
             path: path.to_path_buf(),
-            tensors: unwrap_container(tensors),
+            tensors,
         })
     }
 
@@ -169,8 +178,18 @@ pub fn read_safetensors(path: &Path) -> Result<BTreeMap<String, RawTensor>> {
     Ok(out)
 }
 
-/// Reads every float tensor of a PyTorch checkpoint (nested dicts flatten to dotted names).
+/// Reads every float tensor of a PyTorch checkpoint (nested dicts flatten to dotted names),
+/// a `torch.save` file or a TorchScript archive.
 pub fn read_pytorch(path: &Path) -> Result<BTreeMap<String, RawTensor>> {
+    if !path.is_file() {
+        return Err(io_error(
+            path,
+            std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+        ));
+    }
+    if is_torchscript_archive(path) {
+        return read_torchscript(path);
+    }
     let reader = PytorchReader::new(path)
         .map_err(|e| format_error(path, format!("not a readable PyTorch checkpoint: {e}")))?;
     let mut out = BTreeMap::new();
@@ -192,6 +211,35 @@ pub fn read_pytorch(path: &Path) -> Result<BTreeMap<String, RawTensor>> {
             RawTensor {
                 shape,
                 data: decode(&bytes, width, decode_with),
+            },
+        );
+    }
+    Ok(out)
+}
+
+/// Every float tensor of a TorchScript archive by its state-dict name.
+fn read_torchscript(path: &Path) -> Result<BTreeMap<String, RawTensor>> {
+    let archive =
+        TorchScriptArchive::open(path).map_err(|e| format_error(path, e.message))?;
+    let mut out = BTreeMap::new();
+    for (name, tensor) in &archive.tensors {
+        let decode_with: fn(&[u8]) -> f32 = match tensor.dtype {
+            ArchiveDtype::F32 => |b| f32::from_le_bytes(b.try_into().unwrap()),
+            ArchiveDtype::F64 => |b| f64::from_le_bytes(b.try_into().unwrap()) as f32,
+            ArchiveDtype::F16 => |b| f16_to_f32(u16::from_le_bytes(b.try_into().unwrap())),
+            ArchiveDtype::Bf16 => {
+                |b| f32::from_bits((u16::from_le_bytes(b.try_into().unwrap()) as u32) << 16)
+            }
+            ArchiveDtype::Other(_) => continue,
+        };
+        let bytes = archive
+            .read(name)
+            .map_err(|e| format_error(path, e.message))?;
+        out.insert(
+            name.clone(),
+            RawTensor {
+                shape: tensor.shape.clone(),
+                data: decode(&bytes, tensor.dtype.size(), decode_with),
             },
         );
     }

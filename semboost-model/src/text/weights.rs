@@ -15,6 +15,7 @@ use safetensors::tensor::{Dtype, Metadata};
 use safetensors::SafeTensors;
 
 use super::TextError;
+use crate::import::torchscript::{is_torchscript_archive, ArchiveDtype, TorchScriptArchive};
 
 /// The element types a weight file may store.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -30,6 +31,8 @@ enum Storage {
     Slice(std::ops::Range<usize>),
     /// A PyTorch tensor read on demand.
     Pytorch(pytorch_reader::Tensor),
+    /// A TorchScript archive's tensor, read on demand by name.
+    Archive(std::rc::Rc<TorchScriptArchive>, String),
 }
 
 struct Entry {
@@ -88,6 +91,9 @@ impl WeightFile {
         if !path.exists() {
             return Err(TextError::not_found(path));
         }
+        if is_torchscript_archive(path) {
+            return Self::open_torchscript(path);
+        }
         let reader = PytorchReader::new(path).map_err(|e| {
             TextError::bad_weights(path, format!("not a readable PyTorch file: {e}"))
         })?;
@@ -106,6 +112,37 @@ impl WeightFile {
                     element,
                     shape,
                     storage: Storage::Pytorch(tensor),
+                },
+            );
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            bytes: Vec::new(),
+            entries,
+        })
+    }
+
+    /// OpenAI's `ViT-B-32.pt` form: a TorchScript archive, tensors named as
+    /// `torch.jit.load(f).state_dict()` names them.
+    fn open_torchscript(path: &Path) -> Result<Self, TextError> {
+        let archive = TorchScriptArchive::open(path)
+            .map_err(|e| TextError::bad_weights(path, e.message))?;
+        let archive = std::rc::Rc::new(archive);
+        let mut entries = HashMap::new();
+        for (name, tensor) in &archive.tensors {
+            let element = match tensor.dtype {
+                ArchiveDtype::F32 => Element::F32,
+                ArchiveDtype::F16 => Element::F16,
+                ArchiveDtype::Bf16 => Element::Bf16,
+                _ => continue,
+            };
+            let storage = Storage::Archive(archive.clone(), name.clone());
+            entries.insert(
+                name.clone(),
+                Entry {
+                    element,
+                    shape: tensor.shape.clone(),
+                    storage,
                 },
             );
         }
@@ -153,6 +190,12 @@ impl WeightFile {
             Storage::Slice(range) => &self.bytes[range.clone()],
             Storage::Pytorch(tensor) => {
                 owned = tensor.read().map_err(|e| TextError::io(&self.path, e))?;
+                &owned
+            }
+            Storage::Archive(archive, name) => {
+                owned = archive
+                    .read(name)
+                    .map_err(|e| TextError::bad_weights(&self.path, e.message))?;
                 &owned
             }
         };
