@@ -28,8 +28,10 @@ What it writes, each in the exact on-disk form the real release uses:
     `model` holds different (perturbed) weights so that picking the wrong entry is detected.
 * `sample_config_camd.json`, `sample_config_ncamd.json`, `args_mdm.json`: the official config files
   (SemanticBoost `mdm/sample_config.json`, MDM `args.json` keys) with the fixtures' sizes.
-* `evaluator/`: the T2M evaluator files as `text-to-motion` lays them out, written with torch.save
-  and pickle (see `write_evaluator`).
+* `smr/{features,joints,rotation_matrices}.npy`: SemanticBoost's own `recover_smr.py` on random 269 features (joints
+  and the 6D block's rotation matrices), for the 269 recovery's golden test.
+* `empty.pt`, `mdm_legacy.pt`: a `torch.save` pickle holding no tensors, and the MDM fixture
+  in PyTorch's legacy (pre-1.6, non-zip) format.
 """
 
 import json
@@ -179,6 +181,12 @@ def write_denoisers():
     torch.save(mdm, os.path.join(OUT, "denoisers", "mdm_bare.pt"))
     raw = {k: v + 0.5 if v.dtype.is_floating_point and "pe" not in k else v for k, v in mdm.items()}
     torch.save({"model": raw, "model_avg": mdm}, os.path.join(OUT, "denoisers", "mdm_ema.pt"))
+    torch.save(
+        fixture_weights("mdm"),
+        os.path.join(OUT, "denoisers", "mdm_legacy.pt"),
+        _use_new_zipfile_serialization=False,
+    )
+    torch.save({"epoch": 3, "note": "no weights here"}, os.path.join(OUT, "denoisers", "empty.pt"))
 
 
 def text64(sd):
@@ -200,6 +208,27 @@ def write_import_checkpoints():
     torch.save({"ema": ncamd}, os.path.join(OUT, "denoisers", "ncamd_text64_with_clip.pth"))
     mdm = text64(fixture_weights("mdm"))
     torch.save({"model": mdm, "model_avg": mdm}, os.path.join(OUT, "denoisers", "mdm_text64.pt"))
+
+
+def write_smr_recovery(repo):
+    """`mdm/dataset/recover_smr.py` of a SemanticBoost checkout on random 269 features: the
+    joints `recover_from_ric` gives and the rotation matrices `recover_pose_from_smr` builds
+    from the 6D block (`SMPLX/rotation_conversions.rotation_6d_to_matrix`)."""
+    sys.path.insert(0, repo)
+    from mdm.dataset.recover_smr import recover_from_ric
+    from SMPLX.rotation_conversions import rotation_6d_to_matrix
+
+    g = torch.Generator().manual_seed(269)
+    frames = 24
+    data = torch.randn(frames, 269, generator=g) * 0.3
+    data[:, 0] *= 0.1  # root angular velocity (rad/frame)
+    data[:, 3] += 0.9  # root height
+    joints = recover_from_ric(data.clone(), 22)
+    pose = data[:, 4 + 21 * 3 : 10 + 21 * 9].reshape(frames, 22, 6)
+    matrices = rotation_6d_to_matrix(pose)
+    os.makedirs(os.path.join(OUT, "smr"), exist_ok=True)
+    for name, value in (("features", data), ("joints", joints), ("rotation_matrices", matrices)):
+        np.save(os.path.join(OUT, "smr", f"{name}.npy"), value.numpy().astype(np.float32))
 
 
 def write_configs():
@@ -238,7 +267,15 @@ def write_configs():
 
 
 if __name__ == "__main__":
-    parts = sys.argv[1:] or ["clip", "denoisers", "import", "configs"]
+    # `python make_released_fixtures.py [PARTS...] [--semanticboost DIR]`: DIR is a checkout of
+    # blackgold3/SemanticBoost (commit 37c8269), needed for the `smr` part only.
+    args = sys.argv[1:]
+    repo = None
+    if "--semanticboost" in args:
+        i = args.index("--semanticboost")
+        repo = args[i + 1]
+        del args[i : i + 2]
+    parts = args or ["clip", "denoisers", "import", "configs"] + (["smr"] if repo else [])
     if "clip" in parts:
         write_clip()
     if "denoisers" in parts:
@@ -247,3 +284,5 @@ if __name__ == "__main__":
         write_import_checkpoints()
     if "configs" in parts:
         write_configs()
+    if "smr" in parts:
+        write_smr_recovery(repo)

@@ -305,6 +305,39 @@ impl Fixture {
     }
 }
 
+impl Fixture {
+    /// Runs `model` on every case and returns each output's largest absolute difference from
+    /// `outputs.safetensors` (NaN when an output is NaN where the reference is not).
+    pub fn max_abs_errors(&self, model: &AnyDenoiser, device: &Device) -> Result<Vec<(String, f32)>> {
+        let expected = read_outputs(&self.dir)?;
+        let path = self.dir.join("outputs.safetensors");
+        self.run(model, device)?
+            .into_iter()
+            .map(|(name, tensor)| {
+                let (shape, want) = expected
+                    .get(&name)
+                    .ok_or_else(|| format_err(&path, format!("no output `{name}`")))?;
+                if tensor.dims().as_slice() != shape.as_slice() {
+                    return Err(format_err(
+                        &path,
+                        format!("`{name}` is {shape:?}, ours {:?}", tensor.dims()),
+                    ));
+                }
+                let got = tensor
+                    .into_data()
+                    .try_to_vec::<f32>()
+                    .map_err(|e| format_err(&path, format!("`{name}`: {e:?}")))?;
+                let err = got
+                    .iter()
+                    .zip(want)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0f32, |m, d| if d.is_nan() || d > m { d } else { m });
+                Ok((name, err))
+            })
+            .collect()
+    }
+}
+
 /// A float tensor read from a file: shape and row-major values.
 pub type FloatTensor = (Vec<usize>, Vec<f32>);
 

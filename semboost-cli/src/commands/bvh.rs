@@ -7,13 +7,12 @@ use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use glam::Vec3;
 use semboost_enhance::bvh::{
-    bvh_from_joints, bvh_from_rotations, import_bvh, read_bvh, write_bvh_file, ExportUnits,
+    bvh_from_features, bvh_from_joints, bvh_from_rotations, import_bvh, read_bvh, write_bvh_file, ExportUnits,
     ImportOptions, NameMap,
 };
 use semboost_enhance::io::npy;
 use semboost_enhance::skeleton::{FPS, TARGET_OFFSETS};
 
-use super::motion_input::features_motion;
 
 #[derive(Args, Debug)]
 pub struct BvhArgs {
@@ -110,15 +109,8 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
         }
         (None, Some(path)) => {
             let features = npy::read_features(path)?;
-            let motion =
-                features_motion(&features).with_context(|| format!("{}", path.display()))?;
-            match motion.rotations {
-                Some(rotations) => {
-                    let root: Vec<Vec3> = motion.joints.iter().map(|f| f[0]).collect();
-                    bvh_from_rotations(&rotations, &root, &TARGET_OFFSETS, FPS, units)
-                }
-                None => bvh_from_joints(&motion.joints, FPS, units),
-            }
+            bvh_from_features(&features, FPS, units)
+                .with_context(|| format!("{}", path.display()))?
         }
         (None, None) => bail!("give --joints IN.npy or --features IN.npy"),
     };

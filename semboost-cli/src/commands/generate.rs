@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use semboost_diffusion::checkpoint::LoadedModel;
 use semboost_diffusion::generate::{frames_for_seconds, GeneratedMotion};
 use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind};
-use semboost_enhance::bvh::{bvh_from_joints, write_bvh_file, ExportUnits};
+use semboost_enhance::bvh::{bvh_from_features, write_bvh_file, ExportUnits};
 use semboost_enhance::io::npy;
 use semboost_enhance::skeleton::FPS;
 
@@ -219,7 +219,8 @@ fn write_output(path: &Path, motion: &GeneratedMotion, features: bool) -> anyhow
         OutputKind::Npy if features => npy::write_features(path, &motion.features)?,
         OutputKind::Npy => npy::write_joints(path, &motion.joints)?,
         OutputKind::Bvh => {
-            let bvh = bvh_from_joints(&motion.joints, FPS, ExportUnits::Centimetres);
+            // 269-wide models carry their own joint rotations; 263 gets a fit to the joints.
+            let bvh = bvh_from_features(&motion.features, FPS, ExportUnits::Centimetres)?;
             write_bvh_file(path, &bvh)?;
         }
         OutputKind::Gif | OutputKind::Png => {

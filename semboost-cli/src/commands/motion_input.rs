@@ -1,21 +1,19 @@
-//! Loads a motion for `render` and `bvh export`: joints `.npy` (T, 22, 3), features `.npy`
-//! (T, 263 | 269; recovered to joints, 269 also to rotations) or a `.bvh` (imported).
+//! Loads a motion for `render`: joints `.npy` (T, 22, 3), features `.npy` (T, 263 | 269;
+//! recovered to joints) or a `.bvh` (imported).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use glam::{Quat, Vec3};
+use glam::Vec3;
 use semboost_enhance::bvh::{import_bvh, read_bvh, ImportOptions};
 use semboost_enhance::dataset::parse_captions;
-use semboost_enhance::features::{recover_from_269, recover_from_ric, recover_rotations_269};
+use semboost_enhance::features::recover_joints;
 use semboost_enhance::io::npy::{self, Features};
 use semboost_enhance::skeleton::JOINTS;
 
 /// A loaded motion.
 pub struct Motion {
     pub joints: Vec<[Vec3; JOINTS]>,
-    /// Joint rotations when the source has them (269 features, BVH).
-    pub rotations: Option<Vec<[Quat; JOINTS]>>,
 }
 
 /// Loads `path` by extension and shape.
@@ -28,16 +26,12 @@ pub fn load_motion(path: &Path, bvh_options: &ImportOptions) -> anyhow::Result<M
     if ext == "bvh" {
         let bvh = read_bvh(path)?;
         let m = import_bvh(&bvh, bvh_options).map_err(|e| e.in_file(path))?;
-        return Ok(Motion {
-            joints: m.joints,
-            rotations: Some(m.rotations),
-        });
+        return Ok(Motion { joints: m.joints });
     }
     let array = npy::read_array(path)?;
     match array.shape.as_slice() {
         [_, j, 3] if *j == JOINTS => Ok(Motion {
             joints: npy::joints_from_flat(&array.data),
-            rotations: None,
         }),
         [_, f] if *f == 263 || *f == 269 => {
             let features = Features {
@@ -53,19 +47,11 @@ pub fn load_motion(path: &Path, bvh_options: &ImportOptions) -> anyhow::Result<M
     }
 }
 
-/// Joints (and for 269 rotations) recovered from features.
+/// Joints recovered from features (269: turned to the heading the root slot stores).
 pub fn features_motion(features: &Features) -> anyhow::Result<Motion> {
-    if features.dim == 269 {
-        Ok(Motion {
-            joints: recover_from_269(features)?,
-            rotations: Some(recover_rotations_269(features)?),
-        })
-    } else {
-        Ok(Motion {
-            joints: recover_from_ric(features)?,
-            rotations: None,
-        })
-    }
+    Ok(Motion {
+        joints: recover_joints(features)?,
+    })
 }
 
 /// The first caption of a clip inside a HumanML3D-layout directory (`…/new_joints/ID.npy` →

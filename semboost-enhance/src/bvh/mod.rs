@@ -17,6 +17,7 @@
 mod error;
 mod euler;
 pub mod export;
+mod from_features;
 pub mod import;
 pub mod names;
 mod parse;
@@ -25,6 +26,7 @@ mod write;
 pub use error::{BvhError, BvhProblem};
 pub use euler::{euler_to_quat, quat_to_euler_zxy};
 pub use export::{bvh_from_joints, bvh_from_rotations, rotations_from_joints, ExportUnits};
+pub use from_features::bvh_from_features;
 pub use import::{import_bvh, ImportOptions, ImportedMotion};
 pub use names::{NameMap, STANDARD_NAMES};
 pub use parse::{parse_bvh, read_bvh};

@@ -276,9 +276,9 @@ fn gather(storage: &[u8], t: &ArchiveTensor, width: usize) -> Vec<u8> {
 #[derive(Clone, Debug)]
 enum Value {
     None,
-    Bool(bool),
+    Bool,
     Int(i64),
-    Float(f64),
+    Float,
     Str(String),
     Bytes,
     Tuple(Rc<Vec<Value>>),
@@ -292,14 +292,14 @@ enum Value {
     Mark,
 }
 
+/// An instance (of any class: the reader never needs to know which); BUILD sets its state.
 #[derive(Debug)]
 struct Object {
-    class: Rc<str>,
     state: Option<Value>,
 }
 
-fn new_object(class: Rc<str>) -> Value {
-    Value::Object(Rc::new(RefCell::new(Object { class, state: None })))
+fn new_object() -> Value {
+    Value::Object(Rc::new(RefCell::new(Object { state: None })))
 }
 
 /// The pickle machine: values only, no calls.
@@ -527,20 +527,20 @@ impl<'a> Machine<'a> {
                     self.push(long_value(raw))?
                 }
                 b'G' => {
-                    let v = f64::from_be_bytes(self.take(8)?.try_into().expect("8 bytes"));
-                    self.push(Value::Float(v))?
+                    self.take(8)?;
+                    self.push(Value::Float)?
                 }
                 b'I' => {
                     let text = self.line()?;
                     let v = match text.as_str() {
-                        "00" => Value::Bool(false),
-                        "01" => Value::Bool(true),
+                        "00" => Value::Bool,
+                        "01" => Value::Bool,
                         t => Value::Int(t.parse().map_err(|_| format!("bad INT `{t}`"))?),
                     };
                     self.push(v)?
                 }
-                0x88 => self.push(Value::Bool(true))?,
-                0x89 => self.push(Value::Bool(false))?,
+                0x88 => self.push(Value::Bool)?,
+                0x89 => self.push(Value::Bool)?,
                 b'N' => self.push(Value::None)?,
                 b'X' => {
                     let n = self.u32()? as usize;
@@ -591,10 +591,10 @@ impl<'a> Machine<'a> {
                 0x81 => {
                     let _args = self.pop()?;
                     let class = self.pop()?;
-                    let Value::Global(class) = class else {
+                    if !matches!(class, Value::Global(_)) {
                         return Err("NEWOBJ of something that is not a class".into());
-                    };
-                    self.push(new_object(class))?
+                    }
+                    self.push(new_object())?
                 }
                 b'R' => {
                     let args = self.pop()?;
@@ -740,7 +740,7 @@ impl<'a> Machine<'a> {
                     .ok_or_else(|| "_rebuild_parameter without data".into())
             }
             "collections.OrderedDict" => Ok(Value::Dict(Rc::default())),
-            _ => Ok(new_object(name)),
+            _ => Ok(new_object()),
         }
     }
 

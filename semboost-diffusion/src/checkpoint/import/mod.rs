@@ -119,7 +119,7 @@ pub fn import_released(request: &ImportRequest, device: &Device) -> Result<Impor
     let embedded_clip = take_prefixed(&mut map, CLIP_PREFIX);
     let text_dim = text_width(&map)?;
     let clip = clip_placement(request, &embedded_clip)?;
-    let mut config = experiment_config(request, &released, text_dim, &clip)?;
+    let config = experiment_config(request, &released, text_dim, &clip)?;
     let clip_path = match &clip {
         ClipPlacement::Referenced(p) => Some(p.clone()),
         _ => request.clip.clone(),

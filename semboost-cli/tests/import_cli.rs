@@ -1,0 +1,240 @@
+//! `semboost import` on the released-format files of `testdata/released` (issue #16): import →
+//! `generate --checkpoint` → a finite motion and a BVH for camd, ncamd and mdm, `model-info`
+//! on the imported config, and every refused input leaving nothing behind.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_semboost");
+
+fn released(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../testdata/released")
+        .join(name)
+        .to_str()
+        .unwrap()
+        .to_string()
+}
+
+fn semboost(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().expect("run semboost")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "failed:\nstdout: {}\nstderr: {}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn failed(out: &Output) -> String {
+    assert!(!out.status.success(), "expected a failure");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+/// `import semanticboost --mode MODE` with the fixture config and 269-wide statistics.
+fn import_sb(mode: &str, weights: &str, clip: Option<&str>, out: &Path) -> Output {
+    let (w, c, m, s) = (
+        released(weights),
+        released("sample_config.json"),
+        released("Mean_smr.npy"),
+        released("Std_smr.npy"),
+    );
+    let mut args = vec![
+        "import", "semanticboost", "--mode", mode, "--weights", &w, "--config", &c, "--mean", &m,
+        "--std", &s, "--out",
+    ];
+    let out = out.to_str().unwrap().to_string();
+    args.push(&out);
+    let clip = clip.map(released);
+    if let Some(clip) = &clip {
+        args.extend(["--clip", clip.as_str()]);
+    }
+    semboost(&args)
+}
+
+fn import_mdm(weights: &str, clip: &str, mean: &str, out: &Path) -> Output {
+    let (w, c, cl, m, s) = (
+        released(weights),
+        released("args_mdm.json"),
+        released(clip),
+        released(mean),
+        released("Std.npy"),
+    );
+    let out = out.to_str().unwrap();
+    semboost(&[
+        "import", "mdm", "--weights", &w, "--config", &c, "--clip", &cl, "--mean", &m, "--std",
+        &s, "--out", out,
+    ])
+}
+
+/// Generates from `checkpoint` and checks the joints are finite and the BVH parses.
+fn generate_from(checkpoint: &Path, frames: usize) -> Vec<[glam::Vec3; 22]> {
+    let dir = checkpoint.parent().unwrap();
+    let stem = checkpoint.file_name().unwrap().to_str().unwrap();
+    let npy: PathBuf = dir.join(format!("{stem}.npy"));
+    let bvh: PathBuf = dir.join(format!("{stem}.bvh"));
+    let frames_arg = frames.to_string();
+    ok(&semboost(&[
+        "generate",
+        "--checkpoint",
+        checkpoint.to_str().unwrap(),
+        "--text",
+        "a person walks forward and waves.",
+        "--steps",
+        "4",
+        "--length",
+        &frames_arg,
+        "--out",
+        npy.to_str().unwrap(),
+        "--out",
+        bvh.to_str().unwrap(),
+    ]));
+    let joints = semboost_enhance::io::npy::read_joints(&npy).unwrap();
+    assert_eq!(joints.len(), frames);
+    assert!(joints.iter().flatten().all(|p| p.is_finite()));
+    let parsed = semboost_enhance::bvh::read_bvh(&bvh).unwrap();
+    assert_eq!(parsed.frames(), frames);
+    assert!(parsed.motion.iter().all(|v| v.is_finite()));
+    joints
+}
+
+fn config_toml(dir: &Path) -> toml::Table {
+    toml::from_str(&std::fs::read_to_string(dir.join("config.toml")).unwrap()).unwrap()
+}
+
+#[test]
+fn camd_with_a_referenced_torchscript_clip_imports_and_generates() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("camd");
+    let said = ok(&import_sb("camd", "denoisers/camd_text64.pth", Some("clip/tiny_vit.pt"), &out));
+    assert!(said.contains("CLIP referenced"), "{said}");
+    let config = config_toml(&out);
+    assert_eq!(config["model"]["arch"].as_str(), Some("camd"));
+    assert_eq!(config["data"]["features"].as_integer(), Some(269));
+    assert_eq!(config["source"]["mode"].as_str(), Some("camd"));
+    assert_eq!(config["source"]["sha256"].as_str().map(str::len), Some(64));
+    let weights = config["text"]["weights"].as_str().unwrap();
+    assert!(Path::new(weights).is_absolute() && weights.ends_with("tiny_vit.pt"));
+    generate_from(&out, 30);
+    let info = ok(&semboost(&["model-info", "--config", out.join("config.toml").to_str().unwrap()]));
+    assert!(info.contains("camd") || info.contains("Camd"), "{info}");
+}
+
+#[test]
+fn ncamd_carrying_its_clip_needs_no_clip_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ncamd");
+    let said = ok(&import_sb("ncamd", "denoisers/ncamd_text64_with_clip.pth", None, &out));
+    assert!(said.contains("clip_model"), "{said}");
+    assert!(out.join("clip.safetensors").is_file());
+    assert_eq!(config_toml(&out)["model"]["arch"].as_str(), Some("ncamd"));
+    generate_from(&out, 25);
+}
+
+#[test]
+fn mdm_with_a_state_dict_clip_copied_imports_and_generates() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("mdm");
+    let (w, c, cl, m, s) = (
+        released("denoisers/mdm_text64.pt"),
+        released("args_mdm.json"),
+        released("clip/tiny_state_dict.pt"),
+        released("Mean.npy"),
+        released("Std.npy"),
+    );
+    let said = ok(&semboost(&[
+        "import", "mdm", "--weights", &w, "--config", &c, "--clip", &cl, "--copy-clip", "--mean",
+        &m, "--std", &s, "--out", out.to_str().unwrap(),
+    ]));
+    assert!(said.contains("CLIP copied"), "{said}");
+    assert!(out.join("clip/tiny_state_dict.pt").is_file());
+    let config = config_toml(&out);
+    assert_eq!(config["model"]["arch"].as_str(), Some("mdm"));
+    assert_eq!(config["model"]["ff_size"].as_integer(), Some(128));
+    assert_eq!(config["data"]["features"].as_integer(), Some(263));
+    // The checkpoint is self-contained: it still generates after the tree is moved.
+    let moved = tmp.path().join("moved");
+    std::fs::rename(&out, &moved).unwrap();
+    generate_from(&moved, 40);
+}
+
+/// Runs a failing import and checks that it names `fragment` and leaves no output behind.
+fn refused(out: Output, dir: &Path, fragments: &[&str]) {
+    let err = failed(&out);
+    for f in fragments {
+        assert!(err.contains(f), "expected {f:?} in: {err}");
+    }
+    let left: Vec<_> = std::fs::read_dir(dir).unwrap().collect();
+    assert!(left.is_empty(), "an import that failed left {left:?}");
+}
+
+#[test]
+fn refused_imports_name_the_file_and_key_and_write_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let out = dir.join("ckpt");
+    // Wrong mode for the weights: the names that do not fit are listed.
+    refused(
+        import_sb("ncamd", "denoisers/camd_text64.pth", Some("clip/tiny_vit.pt"), &out),
+        dir,
+        &["camd_text64.pth"],
+    );
+    // A CLIP whose width is not the model's text width (the 512-wide fixture weights).
+    refused(
+        import_sb("camd", "denoisers/camd_ema.pth", Some("clip/tiny_vit.pt"), &out),
+        dir,
+        &["tiny_vit.pt", "64", "512"],
+    );
+    // A missing CLIP file, and none inside the checkpoint.
+    refused(
+        import_sb("camd", "denoisers/camd_text64.pth", Some("clip/nope.pt"), &out),
+        dir,
+        &["nope.pt", "not found"],
+    );
+    refused(
+        import_sb("camd", "denoisers/camd_text64.pth", None, &out),
+        dir,
+        &["camd_text64.pth", "--clip"],
+    );
+    // Statistics of the other representation (263 for a 269 model).
+    refused(
+        import_mdm("denoisers/mdm_text64.pt", "clip/tiny_vit.pt", "Mean_smr.npy", &out),
+        dir,
+        &["Mean_smr.npy", "263"],
+    );
+    // A pickle with no tensors.
+    refused(
+        import_sb("camd", "denoisers/empty.pt", Some("clip/tiny_vit.pt"), &out),
+        dir,
+        &["empty.pt", "no float tensors"],
+    );
+}
+
+#[test]
+fn unsupported_config_values_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let config = tmp.path().join("args.json");
+    let mut args: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(released("args_mdm.json")).unwrap()).unwrap();
+    args["arch"] = "trans_dec".into();
+    std::fs::write(&config, args.to_string()).unwrap();
+    let (w, cl, m, s) = (
+        released("denoisers/mdm_text64.pt"),
+        released("clip/tiny_vit.pt"),
+        released("Mean.npy"),
+        released("Std.npy"),
+    );
+    let out = tmp.path().join("ckpt");
+    let err = failed(&semboost(&[
+        "import", "mdm", "--weights", &w, "--config", config.to_str().unwrap(), "--clip", &cl,
+        "--mean", &m, "--std", &s, "--out", out.to_str().unwrap(),
+    ]));
+    assert!(err.contains("arch") && err.contains("trans_dec") && err.contains("args.json"), "{err}");
+    assert!(!out.exists());
+}
