@@ -100,6 +100,41 @@ fn other_frame_rates_are_resampled_to_20_fps() {
     assert!((imported.source_fps - 40.0).abs() < 1e-6);
 }
 
+#[test]
+fn root_position_channels_are_world_positions_whatever_the_root_offset() {
+    // LAFAN1 and Blender's exporter write the root's rest position into its OFFSET and its world
+    // position into the channels: the OFFSET must not be added on.
+    let (text, joints) = synthetic_bvh(3, 1, ExportUnits::Centimetres);
+    let moved = text.replacen("OFFSET 0 0 0", "OFFSET 12.5 93 -7", 1);
+    assert_ne!(moved, text, "our root OFFSET is 0 0 0");
+    let imported = import_bvh(&parse_bvh(&moved).unwrap(), &ImportOptions::default()).unwrap();
+    assert!(max_error(&imported.joints, &joints) < ROUND_TRIP_M);
+    // A root without position channels stays at its OFFSET.
+    let mut in_motion = false;
+    let still: Vec<String> = moved
+        .lines()
+        .map(|l| {
+            if l.starts_with("Frame Time") {
+                in_motion = true;
+                return l.to_string();
+            }
+            if in_motion {
+                return l.split(' ').skip(3).collect::<Vec<_>>().join(" ");
+            }
+            l.replacen(
+                "CHANNELS 6 Xposition Yposition Zposition Zrotation",
+                "CHANNELS 3 Zrotation",
+                1,
+            )
+        })
+        .collect();
+    let imported =
+        import_bvh(&parse_bvh(&still.join("\n")).unwrap(), &ImportOptions::default()).unwrap();
+    for f in &imported.joints {
+        assert!((f[0] - Vec3::new(0.125, 0.93, -0.07)).length() < 1e-6);
+    }
+}
+
 /// HumanML3D name → Mixamo name (the collar is `LeftShoulder` there).
 const MIXAMO: [(&str, &str); JOINTS] = [
     ("pelvis", "mixamorig:Hips"),

@@ -1,15 +1,16 @@
 //! HumanML3D motions → BVH on the 22-joint skeleton, from joint rotations (exact) or from joint
-//! positions alone (rotations fitted by IK onto the skeleton's rest pose).
+//! positions alone (rotations and the girdles' rest shape fitted by [`super::fit`]).
 //!
 //! The rest pose is the T2M one: each bone along its `RAW_OFFSETS` direction (legs and arms
-//! straight down, feet and head forward). Joint names are the HumanML3D (SMPL) names.
+//! straight down, feet and head forward); from positions, the hips, spine1, neck and collars sit
+//! where the clip's girdles put them. Joint names are the HumanML3D (SMPL) names.
 
-use glam::{Mat3, Quat, Vec3};
+use glam::{Quat, Vec3};
 
 use super::euler::quat_to_euler_zxy;
+pub use super::fit::rotations_from_joints;
 use super::{Bvh, BvhJoint, Channel};
-use crate::kinematics::local_rotations_frame;
-use crate::skeleton::{children, joint, JOINTS, JOINT_NAMES, PARENTS, RAW_OFFSETS};
+use crate::skeleton::{children, joint, JOINTS, JOINT_NAMES, PARENTS};
 
 /// Length units of a written file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -83,13 +84,16 @@ pub fn bvh_from_rotations(
     let order = depth_first_order();
     let frames = rotations.len().min(root.len());
     let mut motion = Vec::with_capacity(frames * (6 + 3 * (JOINTS - 1)));
+    let mut previous: [Option<[f32; 3]>; JOINTS] = [None; JOINTS];
     for t in 0..frames {
         for &j in &order {
             if j == 0 {
                 let p = root[t] * s;
                 motion.extend_from_slice(&[p.x, p.y, p.z]);
             }
-            motion.extend_from_slice(&quat_to_euler_zxy(rotations[t][j]));
+            let angles = unwrap_angles(quat_to_euler_zxy(rotations[t][j]), previous[j]);
+            previous[j] = Some(angles);
+            motion.extend_from_slice(&angles);
         }
     }
     let mut bvh = Bvh {
@@ -99,6 +103,28 @@ pub fn bvh_from_rotations(
     };
     reorder_depth_first(&mut bvh, &order);
     bvh
+}
+
+/// ZXY angles `(z, x, y)` (degrees) of the same rotation nearest to `previous`: of the two
+/// Euler solutions (`(z, x, y)` and `(z + 180, 180 − x, y + 180)`), each shifted by whole turns,
+/// the closer one. Channels then run on through ±180° and through the gimbal instead of jumping
+/// (programs that interpolate Euler channels between frames would spin the joint the long way).
+fn unwrap_angles(angles: [f32; 3], previous: Option<[f32; 3]>) -> [f32; 3] {
+    let Some(prev) = previous else {
+        return angles;
+    };
+    let [z, x, y] = angles;
+    let near = |a: [f32; 3]| -> [f32; 3] {
+        std::array::from_fn(|k| a[k] + 360.0 * ((prev[k] - a[k]) / 360.0).round())
+    };
+    let distance = |a: &[f32; 3]| (0..3).map(|k| (a[k] - prev[k]).powi(2)).sum::<f32>();
+    let first = near(angles);
+    let second = near([z + 180.0, 180.0 - x, y + 180.0]);
+    if distance(&second) < distance(&first) {
+        second
+    } else {
+        first
+    }
 }
 
 /// Joint indices in the depth-first order a BVH file lists them (children in index order).
@@ -138,81 +164,6 @@ pub fn bvh_from_joints(joints: &[[Vec3; JOINTS]], fps: f32, units: ExportUnits) 
     bvh_from_rotations(&rotations, &root, &offsets, fps, units)
 }
 
-/// Local rotations (T,22; root in world) and bone offsets that reproduce `joints` on the T2M rest
-/// pose: bone lengths are the clip's mean lengths; each joint with one child turns its rest
-/// direction onto the bone with no twist relative to its parent; the pelvis and spine3 (three
-/// children each) take the frame of their up bone and their left–right bone pair. Exact for
-/// clips on a skeleton with the T2M's perpendicular hip and shoulder girdles (the target skeleton,
-/// our synthetic data); elsewhere the girdle children are fitted in the least-twist sense.
-pub fn rotations_from_joints(
-    joints: &[[Vec3; JOINTS]],
-) -> (Vec<[Quat; JOINTS]>, [[f32; 3]; JOINTS]) {
-    let offsets = mean_offsets(joints);
-    let rotations = joints
-        .iter()
-        .map(|f| local_rotations_frame(&fit_world_rotations(f, None)))
-        .collect();
-    (rotations, offsets)
-}
-
-/// Bone offsets along the T2M rest directions with the clip's mean bone lengths.
-fn mean_offsets(joints: &[[Vec3; JOINTS]]) -> [[f32; 3]; JOINTS] {
-    let mut offsets = [[0.0; 3]; JOINTS];
-    let n = joints.len().max(1) as f32;
-    for j in 1..JOINTS {
-        let p = PARENTS[j] as usize;
-        let len = joints.iter().map(|f| (f[j] - f[p]).length()).sum::<f32>() / n;
-        offsets[j] = (Vec3::from_array(RAW_OFFSETS[j]) * len).to_array();
-    }
-    offsets
-}
-
-/// World rotation whose +Y is `up` and whose +X is `across` made perpendicular to it.
-fn girdle_frame(up: Vec3, across: Vec3) -> Quat {
-    let y = up.normalize_or(Vec3::Y);
-    let mut x = across - y * across.dot(y);
-    if x.length_squared() < 1e-12 {
-        x = y.any_orthonormal_vector();
-    }
-    let x = x.normalize();
-    Quat::from_mat3(&Mat3::from_cols(x, y, x.cross(y))).normalize()
-}
-
-/// World rotations reproducing one frame's bone directions; `guess` (world rotations) sets the
-/// twist of single-child joints and the orientation of chain ends (head, hands, toes).
-pub(crate) fn fit_world_rotations(
-    pos: &[Vec3; JOINTS],
-    guess: Option<&[Quat; JOINTS]>,
-) -> [Quat; JOINTS] {
-    let mut g = [Quat::IDENTITY; JOINTS];
-    for j in 0..JOINTS {
-        let kids: Vec<usize> = children(j).collect();
-        let parent_rot = if j == 0 {
-            Quat::IDENTITY
-        } else {
-            g[PARENTS[j] as usize]
-        };
-        let base = guess.map_or(parent_rot, |gs| gs[j]);
-        g[j] = match kids.as_slice() {
-            [] => base,
-            [c] => {
-                let rest = base * Vec3::from_array(RAW_OFFSETS[*c]);
-                let bone = (pos[*c] - pos[j]).normalize_or(rest);
-                (Quat::from_rotation_arc(rest.normalize(), bone) * base).normalize()
-            }
-            _ => {
-                let (up, left, right) = if j == joint::PELVIS {
-                    (joint::SPINE1, joint::LEFT_HIP, joint::RIGHT_HIP)
-                } else {
-                    (joint::NECK, joint::LEFT_COLLAR, joint::RIGHT_COLLAR)
-                };
-                girdle_frame(pos[up] - pos[j], pos[left] - pos[right])
-            }
-        };
-    }
-    g
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -233,6 +184,32 @@ mod tests {
         for j in 1..JOINTS {
             let want = Vec3::from_array(TARGET_OFFSETS[j]).length();
             assert!((Vec3::from_array(offsets[j]).length() - want).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn unwrapped_angles_are_the_same_rotation_and_continuous() {
+        use super::super::euler::euler_to_quat;
+        let zxy = [Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
+        // A spin about the vertical through ±180°, and a pitch through the gimbal (x = 90°).
+        let spin: Vec<Quat> = (0..90)
+            .map(|t| Quat::from_rotation_y((t as f32 * 6.0).to_radians()))
+            .collect();
+        let pitch: Vec<Quat> = (0..60)
+            .map(|t| Quat::from_rotation_x((t as f32 * 3.0).to_radians()))
+            .collect();
+        for motion in [spin, pitch] {
+            let mut prev: Option<[f32; 3]> = None;
+            for q in motion {
+                let angles = unwrap_angles(quat_to_euler_zxy(q), prev);
+                assert!(euler_to_quat(&zxy, &angles).dot(q).abs() > 1.0 - 1e-5);
+                if let Some(p) = prev {
+                    for k in 0..3 {
+                        assert!((angles[k] - p[k]).abs() < 10.0, "{p:?} → {angles:?}");
+                    }
+                }
+                prev = Some(angles);
+            }
         }
     }
 

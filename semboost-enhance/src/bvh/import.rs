@@ -4,17 +4,17 @@
 //!
 //! Steps: map names ([`super::names`]), check that each mapped joint descends from its mapped
 //! parent, resample the local channels to the target rate (slerp / lerp), run the file's forward
-//! kinematics, scale to metres (given, or detected from the leg length), and fit rotations on the
+//! kinematics (the root's position channels are its world position, its OFFSET only the rest
+//! pose), scale to metres (given, or detected from the leg length), and fit rotations on the
 //! T2M rest pose with each joint's own twist taken from the file.
 
 use glam::{Quat, Vec3};
 
 use super::error::{BvhError, BvhProblem};
 use super::euler::euler_to_quat;
-use super::export::fit_world_rotations;
+use super::fit::fit_local_rotations;
 use super::names::{map_joints, NameMap};
 use super::{Bvh, Channel};
-use crate::kinematics::local_rotations_frame;
 use crate::skeleton::{children, target_bone_length, JOINTS, JOINT_NAMES, PARENTS, RAW_OFFSETS};
 
 /// Candidate file units, in metres per unit: metres, centimetres, millimetres, inches.
@@ -85,9 +85,8 @@ pub fn import_bvh(bvh: &Bvh, options: &ImportOptions) -> Result<ImportedMotion, 
         let (pos, rot) = forward(bvh, frame);
         let p: [Vec3; JOINTS] = std::array::from_fn(|j| pos[mapping[j]] * scale);
         let guess: [Quat; JOINTS] = std::array::from_fn(|j| rot[mapping[j]] * corrections[j]);
-        let world = fit_world_rotations(&p, Some(&guess));
+        rotations.push(fit_local_rotations(&p, Some(&guess)));
         joints.push(p);
-        rotations.push(local_rotations_frame(&world));
     }
     Ok(ImportedMotion {
         joints,
@@ -189,7 +188,17 @@ fn local_frames(bvh: &Bvh) -> Vec<LocalFrame> {
                     let n = joint.channels.len();
                     let v = &values[k..k + n];
                     k += n;
-                    let mut translation = joint.offset;
+                    // The root's position channels are its world position and its OFFSET
+                    // only the rest pose (as Blender's importer and LAFAN1's loader read them;
+                    // LAFAN1 files repeat the first frame's position in the OFFSET, which added
+                    // on would double every coordinate). A root without position channels stays
+                    // at its OFFSET; other joints' channels add to their OFFSET.
+                    let has_position = joint.channels.iter().any(|c| !c.is_rotation());
+                    let mut translation = if joint.parent.is_none() && has_position {
+                        Vec3::ZERO
+                    } else {
+                        joint.offset
+                    };
                     for (c, &x) in joint.channels.iter().zip(v) {
                         match c {
                             Channel::Xposition => translation.x += x,

@@ -16,8 +16,10 @@
 
 mod error;
 mod euler;
+mod fit;
 pub mod export;
 pub mod import;
+mod kabsch;
 pub mod names;
 mod parse;
 mod write;
