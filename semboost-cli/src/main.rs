@@ -6,12 +6,13 @@
 mod backend;
 mod commands;
 mod render;
+mod shipped_model;
 
 use clap::{Parser, Subcommand};
 
 /// SemanticBoost text-to-motion in Rust.
 #[derive(Parser, Debug)]
-#[command(name = "semboost", version, about)]
+#[command(name = "semboost", version = shipped_model::VERSION, about)]
 struct Cli {
     /// Tensor backend: cpu (burn's flex, the default), ndarray or wgpu (if compiled in).
     #[arg(

@@ -128,8 +128,11 @@ fn root_position_channels_are_world_positions_whatever_the_root_offset() {
             )
         })
         .collect();
-    let imported =
-        import_bvh(&parse_bvh(&still.join("\n")).unwrap(), &ImportOptions::default()).unwrap();
+    let imported = import_bvh(
+        &parse_bvh(&still.join("\n")).unwrap(),
+        &ImportOptions::default(),
+    )
+    .unwrap();
     for f in &imported.joints {
         assert!((f[0] - Vec3::new(0.125, 0.93, -0.07)).length() < 1e-6);
     }

@@ -7,8 +7,8 @@ use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use glam::Vec3;
 use semboost_enhance::bvh::{
-    bvh_from_joints, bvh_from_rotations, import_bvh, read_bvh, write_bvh_file, ExportUnits,
-    ImportOptions, NameMap,
+    bvh_from_joints_with, bvh_from_rotations, import_bvh, read_bvh, write_bvh_file, ExportUnits,
+    Girdles, ImportOptions, NameMap,
 };
 use semboost_enhance::io::npy;
 use semboost_enhance::skeleton::{FPS, TARGET_OFFSETS};
@@ -35,6 +35,15 @@ pub enum Units {
     M,
 }
 
+/// How rotations fitted to joint positions move the girdles (pelvis, spine3).
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GirdleArg {
+    /// One rotation per joint, the 22-joint skeleton (least-squares where a girdle deforms).
+    Rigid,
+    /// An extra joint per girdle bone (28 joints): every joint lands where it was.
+    PerBone,
+}
+
 #[derive(Args, Debug)]
 pub struct ExportArgs {
     /// Joint positions .npy (T, 22, 3), metres.
@@ -56,6 +65,10 @@ pub struct ExportArgs {
     /// Length unit written to the file.
     #[arg(long, value_enum, default_value_t = Units::Cm)]
     pub units: Units,
+    /// With rotations fitted to positions: one rotation per girdle joint (22 joints) or a
+    /// rotation per girdle bone (28 joints, exact; docs/bvh.md).
+    #[arg(long, value_enum, default_value_t = GirdleArg::Rigid)]
+    pub girdles: GirdleArg,
 }
 
 #[derive(Args, Debug)]
@@ -87,6 +100,10 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
         Units::Cm => ExportUnits::Centimetres,
         Units::M => ExportUnits::Metres,
     };
+    let girdles = match args.girdles {
+        GirdleArg::Rigid => Girdles::Rigid,
+        GirdleArg::PerBone => Girdles::PerBone,
+    };
     let bvh = match (&args.joints, &args.features) {
         (Some(path), _) => {
             let joints = npy::read_joints(path)?;
@@ -105,7 +122,7 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
                     let root: Vec<Vec3> = joints.iter().map(|f| f[0]).collect();
                     bvh_from_rotations(&rotations, &root, &TARGET_OFFSETS, FPS, units)
                 }
-                None => bvh_from_joints(&joints, FPS, units),
+                None => bvh_from_joints_with(&joints, FPS, units, girdles),
             }
         }
         (None, Some(path)) => {
@@ -117,7 +134,7 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
                     let root: Vec<Vec3> = motion.joints.iter().map(|f| f[0]).collect();
                     bvh_from_rotations(&rotations, &root, &TARGET_OFFSETS, FPS, units)
                 }
-                None => bvh_from_joints(&motion.joints, FPS, units),
+                None => bvh_from_joints_with(&motion.joints, FPS, units, girdles),
             }
         }
         (None, None) => bail!("give --joints IN.npy or --features IN.npy"),
@@ -129,9 +146,10 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
         "m"
     };
     println!(
-        "wrote {} ({} frames, 22 joints, {unit}, {FPS} fps, ZXY rotations)",
+        "wrote {} ({} frames, {} joints, {unit}, {FPS} fps, ZXY rotations)",
         args.out.display(),
-        bvh.frames()
+        bvh.frames(),
+        bvh.joints.len()
     );
     Ok(())
 }

@@ -17,8 +17,6 @@ use semboost_enhance::skeleton::FPS;
 
 use crate::render::{render_gif, render_strip, RenderOptions};
 
-/// The shipped demo model, found relative to this crate so a fresh clone needs no flag.
-pub const DEFAULT_CHECKPOINT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/demo");
 /// Default length when neither --length nor --seconds is given (MDM's demo: 6 s at 20 fps,
 /// capped by the model's window).
 const DEFAULT_SECONDS: f64 = 6.0;
@@ -73,7 +71,8 @@ pub struct GenerateArgs {
     /// motions, `_<k>` is inserted before the extension.
     #[arg(long, required = true)]
     pub out: Vec<PathBuf>,
-    /// Checkpoint directory (default: the shipped demo model).
+    /// Checkpoint directory (default: $SEMBOOST_MODEL_DIR, else the demo model built into the
+    /// binary).
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
 }
@@ -86,10 +85,10 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     if args.num_samples == 0 {
         bail!("--num-samples must be at least 1");
     }
-    let dir = args
-        .checkpoint
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(DEFAULT_CHECKPOINT));
+    let dir = match &args.checkpoint {
+        Some(dir) => dir.clone(),
+        None => crate::shipped_model::default_checkpoint()?,
+    };
     // The error names the checkpoint file that is missing or wrong.
     let model = LoadedModel::load(&dir, &crate::backend::device()?)?;
     let frames = match (args.length, args.seconds) {

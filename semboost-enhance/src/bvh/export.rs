@@ -8,7 +8,7 @@
 use glam::{Quat, Vec3};
 
 use super::euler::quat_to_euler_zxy;
-pub use super::fit::rotations_from_joints;
+pub use super::fit::{fit_joints, rotations_from_joints, FittedJoints, Girdles, GIRDLE_CHILDREN};
 use super::{Bvh, BvhJoint, Channel};
 use crate::skeleton::{children, joint, JOINTS, JOINT_NAMES, PARENTS};
 
@@ -61,48 +61,106 @@ pub fn bvh_from_rotations(
     fps: f32,
     units: ExportUnits,
 ) -> Bvh {
+    build(rotations, None, root, offsets, fps, units)
+}
+
+/// One joint of a written hierarchy: a skeleton joint, or (with [`Girdles::PerBone`]) the bone
+/// from a girdle joint to its child `c`, named `<girdle>_to_<c>`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Node {
+    Joint(usize),
+    Bone(usize),
+}
+
+/// The hierarchy in the depth-first order a BVH file lists it (children in index order), each
+/// node with the index of its parent node.
+fn hierarchy(per_bone: bool) -> Vec<(Node, Option<usize>)> {
+    fn visit(
+        j: usize,
+        parent: Option<usize>,
+        per_bone: bool,
+        out: &mut Vec<(Node, Option<usize>)>,
+    ) {
+        let me = out.len();
+        out.push((Node::Joint(j), parent));
+        for c in children(j) {
+            if per_bone && GIRDLE_CHILDREN.contains(&c) {
+                let bone = out.len();
+                out.push((Node::Bone(c), Some(me)));
+                visit(c, Some(bone), per_bone, out);
+            } else {
+                visit(c, Some(me), per_bone, out);
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(JOINTS + GIRDLE_CHILDREN.len());
+    visit(0, None, per_bone, &mut out);
+    out
+}
+
+/// The BVH of local `rotations` and, when given, the girdle `bones` ([`FittedJoints::bones`]).
+fn build(
+    rotations: &[[Quat; JOINTS]],
+    bones: Option<&[[Quat; JOINTS]]>,
+    root: &[Vec3],
+    offsets: &[[f32; 3]; JOINTS],
+    fps: f32,
+    units: ExportUnits,
+) -> Bvh {
     let s = units.per_metre();
-    let joints = (0..JOINTS)
-        .map(|j| BvhJoint {
-            name: JOINT_NAMES[j].to_string(),
-            parent: (j > 0).then(|| PARENTS[j] as usize),
-            offset: if j == 0 {
-                Vec3::ZERO
-            } else {
-                Vec3::from_array(offsets[j]) * s
+    let nodes = hierarchy(bones.is_some());
+    let joints = nodes
+        .iter()
+        .map(|&(node, parent)| match node {
+            Node::Joint(j) => BvhJoint {
+                name: JOINT_NAMES[j].to_string(),
+                parent,
+                // The root's OFFSET is the rest pose only; its channels carry the motion.
+                offset: if j == 0 {
+                    Vec3::ZERO
+                } else {
+                    Vec3::from_array(offsets[j]) * s
+                },
+                channels: if j == 0 {
+                    ROOT_CHANNELS.to_vec()
+                } else {
+                    JOINT_CHANNELS.to_vec()
+                },
+                end_site: end_site(j).map(|e| e * s),
             },
-            channels: if j == 0 {
-                ROOT_CHANNELS.to_vec()
-            } else {
-                JOINT_CHANNELS.to_vec()
+            Node::Bone(c) => BvhJoint {
+                name: format!("{}_to_{}", JOINT_NAMES[PARENTS[c] as usize], JOINT_NAMES[c]),
+                parent,
+                // At the girdle joint: it only turns the child's offset.
+                offset: Vec3::ZERO,
+                channels: JOINT_CHANNELS.to_vec(),
+                end_site: None,
             },
-            end_site: end_site(j).map(|e| e * s),
         })
         .collect::<Vec<_>>();
-    // BVH lists joints depth-first; our writer walks children from the root, but the motion
-    // columns must follow that same depth-first order.
-    let order = depth_first_order();
     let frames = rotations.len().min(root.len());
-    let mut motion = Vec::with_capacity(frames * (6 + 3 * (JOINTS - 1)));
-    let mut previous: [Option<[f32; 3]>; JOINTS] = [None; JOINTS];
+    let mut motion = Vec::with_capacity(frames * (6 + 3 * (nodes.len() - 1)));
+    let mut previous: Vec<Option<[f32; 3]>> = vec![None; nodes.len()];
     for t in 0..frames {
-        for &j in &order {
-            if j == 0 {
+        for (i, &(node, _)) in nodes.iter().enumerate() {
+            let q = match node {
+                Node::Joint(j) => rotations[t][j],
+                Node::Bone(c) => bones.map_or(Quat::IDENTITY, |b| b[t][c]),
+            };
+            if node == Node::Joint(0) {
                 let p = root[t] * s;
                 motion.extend_from_slice(&[p.x, p.y, p.z]);
             }
-            let angles = unwrap_angles(quat_to_euler_zxy(rotations[t][j]), previous[j]);
-            previous[j] = Some(angles);
+            let angles = unwrap_angles(quat_to_euler_zxy(q), previous[i]);
+            previous[i] = Some(angles);
             motion.extend_from_slice(&angles);
         }
     }
-    let mut bvh = Bvh {
+    Bvh {
         joints,
         frame_time: 1.0 / fps as f64,
         motion,
-    };
-    reorder_depth_first(&mut bvh, &order);
-    bvh
+    }
 }
 
 /// ZXY angles `(z, x, y)` (degrees) of the same rotation nearest to `previous`: of the two
@@ -127,41 +185,31 @@ fn unwrap_angles(angles: [f32; 3], previous: Option<[f32; 3]>) -> [f32; 3] {
     }
 }
 
-/// Joint indices in the depth-first order a BVH file lists them (children in index order).
-fn depth_first_order() -> Vec<usize> {
-    fn visit(j: usize, out: &mut Vec<usize>) {
-        out.push(j);
-        for c in children(j) {
-            visit(c, out);
-        }
-    }
-    let mut out = Vec::with_capacity(JOINTS);
-    visit(0, &mut out);
-    out
-}
-
-/// Puts `bvh.joints` in `order` (the motion already is), remapping parents.
-fn reorder_depth_first(bvh: &mut Bvh, order: &[usize]) {
-    let mut new_index = [0usize; JOINTS];
-    for (i, &j) in order.iter().enumerate() {
-        new_index[j] = i;
-    }
-    let old = std::mem::take(&mut bvh.joints);
-    bvh.joints = order
-        .iter()
-        .map(|&j| {
-            let mut joint = old[j].clone();
-            joint.parent = joint.parent.map(|p| new_index[p]);
-            joint
-        })
-        .collect();
-}
-
-/// A BVH of joint positions (T,22, m) with rotations fitted by [`rotations_from_joints`].
+/// A BVH of joint positions (T,22, m) on the 22-joint skeleton, rotations fitted by
+/// [`rotations_from_joints`].
 pub fn bvh_from_joints(joints: &[[Vec3; JOINTS]], fps: f32, units: ExportUnits) -> Bvh {
-    let (rotations, offsets) = rotations_from_joints(joints);
+    bvh_from_joints_with(joints, fps, units, Girdles::Rigid)
+}
+
+/// [`bvh_from_joints`] with a choice of [`Girdles`]: [`Girdles::PerBone`] adds a joint
+/// `<girdle>_to_<child>` above each of the six girdle children (28 joints) and reproduces every
+/// motion with constant bone lengths.
+pub fn bvh_from_joints_with(
+    joints: &[[Vec3; JOINTS]],
+    fps: f32,
+    units: ExportUnits,
+    girdles: Girdles,
+) -> Bvh {
+    let fitted = fit_joints(joints, girdles);
     let root: Vec<Vec3> = joints.iter().map(|f| f[0]).collect();
-    bvh_from_rotations(&rotations, &root, &offsets, fps, units)
+    build(
+        &fitted.rotations,
+        fitted.bones.as_deref(),
+        &root,
+        &fitted.offsets,
+        fps,
+        units,
+    )
 }
 
 #[cfg(test)]
@@ -215,8 +263,20 @@ mod tests {
 
     #[test]
     fn joints_are_listed_depth_first() {
-        let order = depth_first_order();
+        let order: Vec<Node> = hierarchy(false).into_iter().map(|n| n.0).collect();
         assert_eq!(order.len(), JOINTS);
-        assert_eq!(&order[..4], &[0, 1, 4, 7]);
+        assert_eq!(
+            &order[..4],
+            &[
+                Node::Joint(0),
+                Node::Joint(1),
+                Node::Joint(4),
+                Node::Joint(7)
+            ]
+        );
+        let nodes = hierarchy(true);
+        assert_eq!(nodes.len(), JOINTS + 6);
+        assert_eq!(nodes[1], (Node::Bone(1), Some(0)));
+        assert_eq!(nodes[2], (Node::Joint(1), Some(1)));
     }
 }

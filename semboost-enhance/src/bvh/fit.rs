@@ -59,18 +59,68 @@ const GIRDLES: [(usize, usize, usize, usize); 2] = [
     ),
 ];
 
+/// How a girdle joint moves its children.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Girdles {
+    /// One rotation per girdle joint for all its children: the 22-joint skeleton; exact for
+    /// rigid girdles, least-squares otherwise.
+    #[default]
+    Rigid,
+    /// Besides that rotation, each girdle child's bone has its own rotation (written as an
+    /// extra zero-offset joint between the girdle joint and the child): exact for any motion
+    /// with constant bone lengths, at the price of six extra joints.
+    PerBone,
+}
+
+/// Joint positions fitted with [`fit_joints`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FittedJoints {
+    /// Local rotations (T,22; root in world). With [`Girdles::PerBone`] a girdle child's
+    /// rotation is relative to its bone's rotation in `bones`.
+    pub rotations: Vec<[Quat; JOINTS]>,
+    /// [`Girdles::PerBone`] only: per frame, the rotation of the bone ending at each girdle child
+    /// relative to its girdle joint (identity at every other joint).
+    pub bones: Option<Vec<[Quat; JOINTS]>>,
+    /// Bone offsets (m), each in its parent's rest frame.
+    pub offsets: [[f32; 3]; JOINTS],
+}
+
+/// The girdle children, whose bones get their own rotations with [`Girdles::PerBone`].
+pub const GIRDLE_CHILDREN: [usize; 6] = [
+    joint::LEFT_HIP,
+    joint::RIGHT_HIP,
+    joint::SPINE1,
+    joint::NECK,
+    joint::LEFT_COLLAR,
+    joint::RIGHT_COLLAR,
+];
+
 /// Local rotations (T,22; root in world) and bone offsets (m, each in its parent's rest frame)
-/// that reproduce `joints` (module docs). Bone lengths are the clip's mean lengths.
+/// that reproduce `joints` on the 22-joint skeleton (module docs; [`Girdles::Rigid`]). Bone
+/// lengths are the clip's mean lengths.
 pub fn rotations_from_joints(
     joints: &[[Vec3; JOINTS]],
 ) -> (Vec<[Quat; JOINTS]>, [[f32; 3]; JOINTS]) {
+    let fitted = fit_joints(joints, Girdles::Rigid);
+    (fitted.rotations, fitted.offsets)
+}
+
+/// Rotations (and, with [`Girdles::PerBone`], girdle bone rotations) reproducing `joints`.
+pub fn fit_joints(joints: &[[Vec3; JOINTS]], girdles: Girdles) -> FittedJoints {
     let offsets = rest_offsets(joints);
+    let per_bone = girdles == Girdles::PerBone;
     let mut rotations: Vec<[Quat; JOINTS]> = Vec::with_capacity(joints.len());
+    let mut bones: Vec<[Quat; JOINTS]> = Vec::with_capacity(joints.len());
     for frame in joints {
-        let local = fit_frame(frame, &offsets, rotations.last());
+        let (local, bone) = fit_frame(frame, &offsets, rotations.last(), per_bone);
         rotations.push(local);
+        bones.push(bone);
     }
-    (qfix(&rotations), offsets)
+    FittedJoints {
+        rotations: qfix(&rotations),
+        bones: per_bone.then(|| qfix(&bones)),
+        offsets,
+    }
 }
 
 /// Mean length of each bone over the clip (0 for the root and for an empty clip).
@@ -121,29 +171,32 @@ fn girdle_frame(up: Vec3, across: Vec3) -> Quat {
     Quat::from_mat3(&Mat3::from_cols(x, y, x.cross(y))).normalize()
 }
 
-/// Local rotations of one frame on the rest skeleton `offsets`; `previous` (the last frame's
-/// local rotations) carries the twist of single-child joints over.
+/// Local rotations of one frame on the rest skeleton `offsets`, and the girdle bones' rotations
+/// (identity unless `per_bone`); `previous` (the last frame's local rotations) carries the twist
+/// of single-child joints over.
 fn fit_frame(
     pos: &[Vec3; JOINTS],
     offsets: &[[f32; 3]; JOINTS],
     previous: Option<&[Quat; JOINTS]>,
-) -> [Quat; JOINTS] {
+    per_bone: bool,
+) -> ([Quat; JOINTS], [Quat; JOINTS]) {
     let mut world = [Quat::IDENTITY; JOINTS];
     let mut local = [Quat::IDENTITY; JOINTS];
+    let mut bones = [Quat::IDENTITY; JOINTS];
     // Where the fitted skeleton puts each joint; children aim from there.
     let mut placed = [Vec3::ZERO; JOINTS];
     placed[0] = pos[0];
     for j in 0..JOINTS {
         let parent_world = match j {
             0 => Quat::IDENTITY,
-            _ => world[PARENTS[j] as usize],
+            _ => world[PARENTS[j] as usize] * bones[j],
         };
         let kids: Vec<usize> = children(j).collect();
         local[j] = match kids.as_slice() {
             [] => Quat::IDENTITY,
             [c] => {
                 let rest = rest_direction(offsets, *c);
-                let bone = parent_world.inverse() * (pos[*c] - placed[j]);
+                let bone = parent_world.inverse() * aim_target(pos, &placed, offsets, j, *c);
                 aim(rest, bone, previous.map(|p| p[j]))
             }
             _ => {
@@ -155,7 +208,9 @@ fn fit_frame(
                 let start = GIRDLES
                     .iter()
                     .find(|girdle| girdle.0 == j)
-                    .map(|&(g, up, left, right)| girdle_frame(pos[up] - pos[g], pos[left] - pos[right]))
+                    .map(|&(g, up, left, right)| {
+                        girdle_frame(pos[up] - pos[g], pos[left] - pos[right])
+                    })
                     .or_else(|| previous.map(|p| parent_world * p[j]))
                     .unwrap_or(parent_world);
                 let weights = vec![1.0; kids.len()];
@@ -164,10 +219,35 @@ fn fit_frame(
         };
         world[j] = (parent_world * local[j]).normalize();
         for &c in &kids {
-            placed[c] = placed[j] + world[j] * Vec3::from_array(offsets[c]);
+            if per_bone && kids.len() > 1 {
+                // The bone's own swing from where the girdle rotation left it onto the child.
+                let bone = world[j].inverse() * (pos[c] - placed[j]);
+                if let Some(b) = bone.try_normalize() {
+                    bones[c] = arc(rest_direction(offsets, c), b);
+                }
+            }
+            placed[c] = placed[j] + world[j] * (bones[c] * Vec3::from_array(offsets[c]));
         }
     }
-    local
+    (local, bones)
+}
+
+/// World direction for the bone `j → c`: from where the fit placed `j` to where `c` is (the
+/// child then lands as near as the bone's length allows), blended towards the bone's own
+/// direction as the placement error grows to half the bone's length — past that, aiming from
+/// the misplaced joint would swing a short bone (a foot under a misplaced ankle) wildly.
+fn aim_target(
+    pos: &[Vec3; JOINTS],
+    placed: &[Vec3; JOINTS],
+    offsets: &[[f32; 3]; JOINTS],
+    j: usize,
+    c: usize,
+) -> Vec3 {
+    let from_placed = (pos[c] - placed[j]).normalize_or_zero();
+    let own = (pos[c] - pos[j]).normalize_or_zero();
+    let length = Vec3::from_array(offsets[c]).length();
+    let w = ((placed[j] - pos[j]).length() / (0.5 * length).max(1e-6)).min(1.0);
+    from_placed.lerp(own, w)
 }
 
 /// Unit rest direction of the bone ending at `c` (T2M's where the bone has no length).
@@ -196,7 +276,10 @@ fn aim(rest: Vec3, bone: Vec3, previous: Option<Quat>) -> Quat {
     if twist.w < 0.0 {
         twist = -twist;
     }
-    let angle = 2.0 * Vec3::new(twist.x, twist.y, twist.z).dot(rest).atan2(twist.w);
+    let angle = 2.0
+        * Vec3::new(twist.x, twist.y, twist.z)
+            .dot(rest)
+            .atan2(twist.w);
     let keep = 1.0 - TWIST_RELAX * 0.5 * along;
     (swing * Quat::from_axis_angle(rest, angle * keep)).normalize()
 }
@@ -301,11 +384,70 @@ mod tests {
                 })
             })
             .collect();
-        let root: Vec<Vec3> = (0..30).map(|t| Vec3::new(0.02 * t as f32, 0.9, 0.0)).collect();
+        let root: Vec<Vec3> = (0..30)
+            .map(|t| Vec3::new(0.02 * t as f32, 0.9, 0.0))
+            .collect();
         let joints = forward_kinematics(&rots, &root, &offsets);
         let (fit, fit_offsets) = rotations_from_joints(&joints);
         let back = forward_kinematics(&fit, &root, &fit_offsets);
-        assert!(max_error(&back, &joints) < 1e-5, "{}", max_error(&back, &joints));
+        assert!(
+            max_error(&back, &joints) < 1e-5,
+            "{}",
+            max_error(&back, &joints)
+        );
+    }
+
+    #[test]
+    fn per_bone_girdles_follow_a_deforming_girdle() {
+        // Hips that swing against the pelvis from frame to frame: no single pelvis rotation
+        // can follow them, a rotation per girdle bone can.
+        let mut rots = vec![[Quat::IDENTITY; JOINTS]; 20];
+        let mut joints = Vec::new();
+        for (t, local) in rots.iter_mut().enumerate() {
+            let rest = smpl_like_offsets();
+            let swing = |j: usize, q: Quat| (q * Vec3::from_array(rest[j])).to_array();
+            let mut offsets = rest;
+            offsets[joint::LEFT_HIP] = swing(
+                joint::LEFT_HIP,
+                Quat::from_rotation_z(0.3 * (t as f32 * 0.4).sin()),
+            );
+            offsets[joint::NECK] = swing(
+                joint::NECK,
+                Quat::from_rotation_x(0.2 * (t as f32 * 0.3).cos()),
+            );
+            local[joint::LEFT_KNEE] = Quat::from_rotation_x(0.05 * t as f32);
+            joints.extend(forward_kinematics(&[*local], &[Vec3::Y], &offsets));
+        }
+        let root = vec![Vec3::Y; 20];
+        let rigid = fit_joints(&joints, Girdles::Rigid);
+        let back = forward_kinematics(&rigid.rotations, &root, &rigid.offsets);
+        assert!(
+            max_error(&back, &joints) > 5e-3,
+            "the girdle really deforms"
+        );
+        let fitted = fit_joints(&joints, Girdles::PerBone);
+        let bones = fitted.bones.as_ref().unwrap();
+        // FK with each girdle child's bone rotation folded into its offset.
+        let back: Vec<[Vec3; JOINTS]> = (0..20)
+            .map(|t| {
+                let world = crate::kinematics::world_rotations_frame(&fitted.rotations[t]);
+                let mut p = [Vec3::ZERO; JOINTS];
+                p[0] = root[t];
+                let mut g = world;
+                for j in 1..JOINTS {
+                    let parent = PARENTS[j] as usize;
+                    let carrier = g[parent] * bones[t][j];
+                    p[j] = p[parent] + carrier * Vec3::from_array(fitted.offsets[j]);
+                    g[j] = carrier * fitted.rotations[t][j];
+                }
+                p
+            })
+            .collect();
+        assert!(
+            max_error(&back, &joints) < 1e-5,
+            "{}",
+            max_error(&back, &joints)
+        );
     }
 
     #[test]
@@ -320,7 +462,10 @@ mod tests {
             assert!((q * rest - bone.normalize()).length() < 1e-5);
             if let Some(p) = prev {
                 // Consecutive frames are 4.5° apart; a twist flip would be ~180°.
-                assert!(q.dot(p).abs() > (10f32.to_radians() / 2.0).cos(), "frame {t}");
+                assert!(
+                    q.dot(p).abs() > (10f32.to_radians() / 2.0).cos(),
+                    "frame {t}"
+                );
             }
             prev = Some(q);
         }

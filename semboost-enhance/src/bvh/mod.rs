@@ -16,8 +16,8 @@
 
 mod error;
 mod euler;
-mod fit;
 pub mod export;
+mod fit;
 pub mod import;
 mod kabsch;
 pub mod names;
@@ -26,7 +26,10 @@ mod write;
 
 pub use error::{BvhError, BvhProblem};
 pub use euler::{euler_to_quat, quat_to_euler_zxy};
-pub use export::{bvh_from_joints, bvh_from_rotations, rotations_from_joints, ExportUnits};
+pub use export::{
+    bvh_from_joints, bvh_from_joints_with, bvh_from_rotations, fit_joints, rotations_from_joints,
+    ExportUnits, FittedJoints, Girdles, GIRDLE_CHILDREN,
+};
 pub use import::{import_bvh, ImportOptions, ImportedMotion};
 pub use names::{NameMap, STANDARD_NAMES};
 pub use parse::{parse_bvh, read_bvh};
