@@ -26,7 +26,7 @@ FIXTURE_SOURCE=testdata/bvh/blender_root_offset_source.npy
 ROOT_OFFSET="0 93 0"
 
 blender_run() { # MODE IN OUT
-    blender -b --factory-startup --python scripts/blender_bvh.py -- "$1" "$2" "$3" >"$3.log" 2>&1 \
+    blender -b --factory-startup --python-exit-code 1 --python scripts/blender_bvh.py -- "$1" "$2" "$3" >"$3.log" 2>&1 \
         || { cat "$3.log" >&2; exit 1; }
 }
 

@@ -105,7 +105,7 @@ fn root_position_channels_are_world_positions_whatever_the_root_offset() {
     // LAFAN1 and Blender's exporter write the root's rest position into its OFFSET and its world
     // position into the channels: the OFFSET must not be added on.
     let (text, joints) = synthetic_bvh(3, 1, ExportUnits::Centimetres);
-    let moved = text.replacen("OFFSET 0 0 0", "OFFSET 12.5 93 -7", 1);
+    let moved = text.replacen("OFFSET 0.000000 0.000000 0.000000", "OFFSET 12.5 93 -7", 1);
     assert_ne!(moved, text, "our root OFFSET is 0 0 0");
     let imported = import_bvh(&parse_bvh(&moved).unwrap(), &ImportOptions::default()).unwrap();
     assert!(max_error(&imported.joints, &joints) < ROUND_TRIP_M);

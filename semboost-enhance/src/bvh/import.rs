@@ -4,8 +4,8 @@
 //!
 //! Steps: map names ([`super::names`]), check that each mapped joint descends from its mapped
 //! parent, resample the local channels to the target rate (slerp / lerp), run the file's forward
-//! kinematics (the root's position channels are its world position, its OFFSET only the rest
-//! pose), scale to metres (given, or detected from the leg length), and fit rotations on the
+//! kinematics (position channels are a joint's whole translation — the root's world position —
+//! and its OFFSET only the rest pose), scale to metres (given, or detected from the leg length), and fit rotations on the
 //! T2M rest pose with each joint's own twist taken from the file.
 
 use glam::{Quat, Vec3};
@@ -188,13 +188,15 @@ fn local_frames(bvh: &Bvh) -> Vec<LocalFrame> {
                     let n = joint.channels.len();
                     let v = &values[k..k + n];
                     k += n;
-                    // The root's position channels are its world position and its OFFSET
-                    // only the rest pose (as Blender's importer and LAFAN1's loader read them;
-                    // LAFAN1 files repeat the first frame's position in the OFFSET, which added
-                    // on would double every coordinate). A root without position channels stays
-                    // at its OFFSET; other joints' channels add to their OFFSET.
+                    // Position channels are the joint's whole translation (the root's: its
+                    // world position) and its OFFSET only the rest pose, as Blender's importer
+                    // and exporter and LAFAN1's loader read them: LAFAN1 repeats the first
+                    // frame's position in the root OFFSET, and Blender writes position channels
+                    // (OFFSET included) on every bone not connected to its parent; added on, the
+                    // OFFSET would count twice. A joint without position channels sits at its
+                    // OFFSET.
                     let has_position = joint.channels.iter().any(|c| !c.is_rotation());
-                    let mut translation = if joint.parent.is_none() && has_position {
+                    let mut translation = if has_position {
                         Vec3::ZERO
                     } else {
                         joint.offset
