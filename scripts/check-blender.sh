@@ -48,14 +48,16 @@ if [ "${1:-}" = "--make-fixture" ]; then
 fi
 
 WORK=${1:-runs/check-blender}
-mkdir -p "$WORK"
-python3 scripts/bvh_cases.py "$WORK"
-cp testdata/bvh/generated_walk.npy "$WORK/generated_walk.npy"
+CASES="$WORK/cases"
+rm -rf "$CASES"
+mkdir -p "$CASES"
+python3 scripts/bvh_cases.py "$CASES"
+cp testdata/bvh/generated_walk.npy "$CASES/generated_walk.npy"
 echo "$(blender -b --version 2>/dev/null | head -1), import_anim.bvh defaults (axis_forward -Z, axis_up Y, scale 1)"
 echo "export: semboost bvh export --joints CASE.npy → Blender → bone heads vs CASE.npy"
 for girdles in rigid per-bone; do
     echo "--girdles $girdles"
-    for npy in "$WORK"/golden_*.npy "$WORK"/turn_180.npy "$WORK"/random_smooth.npy "$WORK"/generated_walk.npy; do
+    for npy in "$CASES"/golden_*.npy "$CASES"/turn_180.npy "$CASES"/random_smooth.npy "$CASES"/generated_walk.npy; do
         name=$(basename "$npy" .npy)
         bvh="$WORK/$name.$girdles.bvh"
         "$SEMBOOST" bvh export --joints "$npy" --girdles "$girdles" --out "$bvh" >/dev/null
