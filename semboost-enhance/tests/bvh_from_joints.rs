@@ -64,8 +64,8 @@ fn max_error(a: &[[Vec3; JOINTS]], b: &[[Vec3; JOINTS]]) -> (f32, usize, usize) 
 fn assert_no_flips(joints: &[[Vec3; JOINTS]], max_deg: f32) {
     let (rotations, _) = rotations_from_joints(joints);
     for t in 1..rotations.len() {
-        for j in 0..JOINTS {
-            let dot = rotations[t][j].dot(rotations[t - 1][j]);
+        for (j, (q, prev)) in rotations[t].iter().zip(&rotations[t - 1]).enumerate() {
+            let dot = q.dot(*prev);
             assert!(dot >= 0.0, "frame {t} joint {j}: dot {dot}");
             let step = 2.0 * dot.min(1.0).acos().to_degrees();
             assert!(step < max_deg, "frame {t} joint {j}: {step}° in one frame");
