@@ -7,9 +7,10 @@ use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use glam::Vec3;
 use semboost_enhance::bvh::{
-    bvh_from_features, bvh_from_joints, bvh_from_rotations, import_bvh, read_bvh, write_bvh_file, ExportUnits,
-    ImportOptions, NameMap,
+    bvh_from_features, bvh_from_joints_with, bvh_from_rotations, import_bvh, read_bvh,
+    write_bvh_file, ExportUnits, Girdles, ImportOptions, NameMap,
 };
+use semboost_enhance::features::recover_joints;
 use semboost_enhance::io::npy;
 use semboost_enhance::skeleton::{FPS, TARGET_OFFSETS};
 
@@ -34,6 +35,15 @@ pub enum Units {
     M,
 }
 
+/// How rotations fitted to joint positions move the girdles (pelvis, spine3).
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GirdleArg {
+    /// One rotation per joint, the 22-joint skeleton (least-squares where a girdle deforms).
+    Rigid,
+    /// An extra joint per girdle bone (28 joints): every joint lands where it was.
+    PerBone,
+}
+
 #[derive(Args, Debug)]
 pub struct ExportArgs {
     /// Joint positions .npy (T, 22, 3), metres.
@@ -55,6 +65,10 @@ pub struct ExportArgs {
     /// Length unit written to the file.
     #[arg(long, value_enum, default_value_t = Units::Cm)]
     pub units: Units,
+    /// With rotations fitted to positions: one rotation per girdle joint (22 joints) or a
+    /// rotation per girdle bone (28 joints, exact; docs/bvh.md).
+    #[arg(long, value_enum, default_value_t = GirdleArg::Rigid)]
+    pub girdles: GirdleArg,
 }
 
 #[derive(Args, Debug)]
@@ -86,6 +100,10 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
         Units::Cm => ExportUnits::Centimetres,
         Units::M => ExportUnits::Metres,
     };
+    let girdles = match args.girdles {
+        GirdleArg::Rigid => Girdles::Rigid,
+        GirdleArg::PerBone => Girdles::PerBone,
+    };
     let bvh = match (&args.joints, &args.features) {
         (Some(path), _) => {
             let joints = npy::read_joints(path)?;
@@ -104,13 +122,21 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
                     let root: Vec<Vec3> = joints.iter().map(|f| f[0]).collect();
                     bvh_from_rotations(&rotations, &root, &TARGET_OFFSETS, FPS, units)
                 }
-                None => bvh_from_joints(&joints, FPS, units),
+                None => bvh_from_joints_with(&joints, FPS, units, girdles),
             }
         }
         (None, Some(path)) => {
             let features = npy::read_features(path)?;
-            bvh_from_features(&features, FPS, units)
-                .with_context(|| format!("{}", path.display()))?
+            let context = || format!("{}", path.display());
+            match girdles {
+                // 269: the features' own rotations; 263: a fit to the recovered joints.
+                Girdles::Rigid => bvh_from_features(&features, FPS, units).with_context(context)?,
+                // An explicit per-bone fit asks for rotations fitted to the joints either way.
+                Girdles::PerBone => {
+                    let joints = recover_joints(&features).with_context(context)?;
+                    bvh_from_joints_with(&joints, FPS, units, girdles)
+                }
+            }
         }
         (None, None) => bail!("give --joints IN.npy or --features IN.npy"),
     };
@@ -121,9 +147,10 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
         "m"
     };
     println!(
-        "wrote {} ({} frames, 22 joints, {unit}, {FPS} fps, ZXY rotations)",
+        "wrote {} ({} frames, {} joints, {unit}, {FPS} fps, ZXY rotations)",
         args.out.display(),
-        bvh.frames()
+        bvh.frames(),
+        bvh.joints.len()
     );
     Ok(())
 }

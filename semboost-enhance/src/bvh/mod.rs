@@ -17,15 +17,20 @@
 mod error;
 mod euler;
 pub mod export;
+mod fit;
 mod from_features;
 pub mod import;
+mod kabsch;
 pub mod names;
 mod parse;
 mod write;
 
 pub use error::{BvhError, BvhProblem};
 pub use euler::{euler_to_quat, quat_to_euler_zxy};
-pub use export::{bvh_from_joints, bvh_from_rotations, rotations_from_joints, ExportUnits};
+pub use export::{
+    bvh_from_joints, bvh_from_joints_with, bvh_from_rotations, fit_joints, rotations_from_joints,
+    ExportUnits, FittedJoints, Girdles, GIRDLE_CHILDREN,
+};
 pub use from_features::bvh_from_features;
 pub use import::{import_bvh, ImportOptions, ImportedMotion};
 pub use names::{NameMap, STANDARD_NAMES};
