@@ -1,7 +1,8 @@
 //! `semboost eval --checkpoint DIR --evaluator DIR --dataset DIR`: generates for every sample
 //! of a split with one or more trained checkpoints, embeds real and generated motions and the
-//! captions with our evaluator, and writes the paper's Table 1 (+ Table 2's TS/HOS/LFS) as
-//! Markdown and JSON (`semboost_eval::report`).
+//! captions with an evaluator (one `semboost evaluator train` wrote, or the reference's official
+//! T2M evaluator files, told apart by `semboost_eval::data::EvaluatorSource`), and writes the
+//! paper's Table 1 (+ Table 2's TS/HOS/LFS) as Markdown and JSON (`semboost_eval::report`).
 
 use std::path::{Path, PathBuf};
 
@@ -13,7 +14,7 @@ use semboost_diffusion::checkpoint::LoadedModel;
 use semboost_diffusion::data::CaptionChoice;
 use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind};
 use semboost_enhance::dataset::Split;
-use semboost_eval::data::{DatasetEvaluator, EvalSet, EvalSetOptions};
+use semboost_eval::data::{EvalSet, EvalSetOptions, EvaluatorSource};
 use semboost_eval::metrics::DIVERSITY_TIMES;
 use semboost_eval::report::{
     paper_effects, run_evaluation, CheckpointGenerator, EvalRunOptions, ModelUnderTest,
@@ -63,9 +64,18 @@ pub struct EvalArgs {
     /// Row label per --checkpoint (default: the run's name).
     #[arg(long)]
     pub name: Vec<String>,
-    /// Evaluator directory (`semboost evaluator train`).
+    /// Evaluator: a directory `semboost evaluator train` wrote, or the official T2M evaluator
+    /// as text-to-motion lays it out: `checkpoints/t2m` with `text_mot_match/model/finest.tar`
+    /// and `Comp_v6_KLD01/meta/{mean,std}.npy` (a flat folder with `finest.tar`, `mean.npy`,
+    /// `std.npy` works too). The official one reads the POS tags of the dataset's
+    /// `texts/*.txt` lines.
     #[arg(long)]
     pub evaluator: PathBuf,
+    /// GloVe folder of the official evaluator (`our_vab_data.npy`, `our_vab_words.pkl`,
+    /// `our_vab_idx.pkl`); default: `glove/` beside `checkpoints/` (`--evaluator`'s `../../glove`)
+    /// or inside `--evaluator`.
+    #[arg(long)]
+    pub glove: Option<PathBuf>,
     /// HumanML3D-layout dataset directory.
     #[arg(long)]
     pub dataset: PathBuf,
@@ -162,8 +172,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         );
     }
     let device = crate::backend::device()?;
-    let evaluator = DatasetEvaluator::load(&args.evaluator, &device)
-        .with_context(|| format!("evaluator {}", args.evaluator.display()))?;
+    let source = EvaluatorSource::detect(&args.evaluator, args.glove.as_deref())
+        .with_context(|| format!("--evaluator {}", args.evaluator.display()))?;
+    let evaluator = source
+        .load(&device)
+        .with_context(|| format!("--evaluator {}", args.evaluator.display()))?;
     let set = EvalSet::load(
         &args.dataset,
         args.split.into(),
@@ -240,11 +253,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let settings = ReportSettings {
         dataset: args.dataset.display().to_string(),
         split: format!("{:?}", args.split).to_lowercase(),
-        evaluator: format!(
-            "{} (ours, contrastive; hashed {}-d word vectors instead of GloVe)",
-            args.evaluator.display(),
-            evaluator.words.dim()
-        ),
+        evaluator: format!("{}; {}", source.describe(), evaluator.words.describe()),
         generation: format!(
             "{:?} {} steps, guidance {}, prompts {:?}",
             args.sampler, args.steps, args.guidance, args.captions

@@ -14,7 +14,8 @@ use burn::tensor::{Device, Tensor, TensorData};
 use semboost_enhance::dataset::FeatureStats;
 use semboost_enhance::io::npy::{self, Features};
 
-use super::word_features::{HashedWordVectors, WordFeatureSpec};
+use super::evaluator_words::EvaluatorWords;
+use super::word_features::WordFeatureSpec;
 use crate::error::EvalError;
 use crate::evaluator::{
     load_evaluator, save_evaluator, CaptionFeaturizer, EvaluatorError, EvaluatorTrainingConfig,
@@ -73,8 +74,8 @@ pub struct DatasetEvaluator {
     pub config: EvaluatorTrainingConfig,
     /// Mean/Std motions are normalised with.
     pub stats: FeatureStats,
-    /// Word features of the text side.
-    pub words: WordFeatureSpec,
+    /// Word features of the text side (hashed for ours, GloVe for the official evaluator).
+    pub words: EvaluatorWords,
 }
 
 fn missing(path: PathBuf, what: &'static str) -> EvalError {
@@ -95,6 +96,7 @@ impl DatasetEvaluator {
     /// Writes the evaluator directory `dir` (atomically: temp sibling + rename; an existing
     /// evaluator there is replaced).
     pub fn save(&self, dir: &Path) -> Result<(), EvalError> {
+        self.hashed_words(dir)?;
         let parent = dir
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
@@ -132,8 +134,21 @@ impl DatasetEvaluator {
             npy::write_f32(&path, &[dim], values)
                 .map_err(|e| EvalError::Config(format!("{}: cannot write: {e}", path.display())))?;
         }
-        self.words.save(dir)?;
+        self.hashed_words(dir)?.save(dir)?;
         Ok(())
+    }
+
+    /// The hashed word features a saved evaluator describes; the official evaluator's GloVe
+    /// vectors are the reference's files, not something an evaluator directory holds.
+    fn hashed_words(&self, dir: &Path) -> Result<&WordFeatureSpec, EvalError> {
+        match &self.words {
+            EvaluatorWords::Hashed(spec) => Ok(spec),
+            EvaluatorWords::Glove(_) => Err(EvalError::Config(format!(
+                "{}: an evaluator with GloVe word vectors (the official one) is read from the \
+                 reference's files and cannot be saved as a semboost evaluator directory",
+                dir.display()
+            ))),
+        }
     }
 
     /// Loads a directory written by [`DatasetEvaluator::save`] onto `device`.
@@ -159,7 +174,7 @@ impl DatasetEvaluator {
             std: read(EVALUATOR_STD_FILE)?,
         };
         check_stats(&stats, config.pose_dim, &dir.display().to_string())?;
-        let words = WordFeatureSpec::load(dir)?;
+        let words = EvaluatorWords::Hashed(WordFeatureSpec::load(dir)?);
         if words.dim() != config.d_word {
             return Err(EvalError::DimMismatch {
                 what: format!("{} word features", dir.display()),
@@ -177,8 +192,8 @@ impl DatasetEvaluator {
     }
 
     /// The word featurizer of the text side.
-    pub fn featurizer(&self) -> HashedWordVectors {
-        self.words.featurizer()
+    pub fn featurizer(&self) -> &EvaluatorWords {
+        &self.words
     }
 
     /// Motion embeddings of raw (denormalised) feature clips, in input order. Each clip is cut

@@ -1,14 +1,19 @@
 //! Evaluation on a HumanML3D-layout dataset of our own (issue #8): the split's clips and
 //! captions ([`clips`]), word features without GloVe ([`word_features`]), an evaluator
-//! bundled with its statistics ([`dataset_evaluator`]) and its contrastive training from the
+//! bundled with its statistics ([`dataset_evaluator`]), ours or the reference's
+//! ([`official_evaluator`]) and its contrastive training from the
 //! dataset ([`train`]).
 
 pub mod clips;
 pub mod dataset_evaluator;
+pub mod evaluator_words;
+pub mod official_evaluator;
 pub mod train;
 pub mod word_features;
 
 pub use clips::{pair_captions, EvalCaption, EvalClip, EvalSet, EvalSetOptions};
+pub use evaluator_words::EvaluatorWords;
+pub use official_evaluator::EvaluatorSource;
 pub use dataset_evaluator::{
     check_stats, normalized, DatasetEvaluator, EMBED_BATCH, EVALUATOR_MEAN_FILE, EVALUATOR_STD_FILE,
 };

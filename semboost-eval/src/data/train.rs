@@ -19,6 +19,7 @@ use semboost_enhance::dataset::{Dataset, FeatureSet, Split};
 
 use super::clips::{EvalSet, EvalSetOptions};
 use super::dataset_evaluator::{check_stats, normalized, DatasetEvaluator};
+use super::evaluator_words::EvaluatorWords;
 use super::word_features::WordFeatureSpec;
 use crate::error::EvalError;
 use crate::evaluator::{
@@ -191,7 +192,7 @@ pub fn train_evaluator_on_dataset(
             evaluator: trainer.into_inference(),
             config,
             stats,
-            words,
+            words: EvaluatorWords::Hashed(words),
         },
         steps,
         samples: n,

@@ -4,7 +4,7 @@
 //! `checkpoints/t2m/Comp_v6_KLD01/meta/{mean,std}.npy`, and the GloVe files
 //! `glove/our_vab_{data.npy,words.pkl,idx.pkl}`. Nothing here downloads anything.
 
-use super::{read_npy_f32, EvaluatorError, T2mEvaluator, TensorMap, WordVectorizer};
+use super::{read_npy_f32, EvaluatorError, T2mEvaluator, TensorMap, WordVectorizer, POS_TAGS};
 use burn::tensor::Device;
 use std::path::{Path, PathBuf};
 
@@ -81,39 +81,57 @@ fn first_existing(candidates: &[PathBuf], what: &'static str) -> Result<PathBuf,
         })
 }
 
+/// Where the reference keeps the checkpoint, relative to `checkpoints/t2m`.
+const CHECKPOINT_IN_LAYOUT: &str = "text_mot_match/model/finest.tar";
+/// Where the reference keeps the evaluator's statistics, relative to `checkpoints/t2m`.
+const META_IN_LAYOUT: &str = "Comp_v6_KLD01/meta";
+
 impl OfficialEvaluatorFiles {
+    /// Whether `root` looks like the reference's evaluator folder (`checkpoints/t2m` or a flat
+    /// folder with `finest.tar`), as opposed to an evaluator `semboost evaluator train` wrote.
+    pub fn looks_official(root: &Path) -> bool {
+        root.join(CHECKPOINT_IN_LAYOUT).exists()
+            || root.join("finest.tar").exists()
+            || root.join("text_mot_match").is_dir()
+            || root.join(META_IN_LAYOUT).is_dir()
+    }
+
     /// Finds the files under `root`, accepting the reference's `checkpoints/t2m` layout
     /// (`text_mot_match/model/finest.tar`, `Comp_v6_KLD01/meta/*.npy`, `glove/` beside or
     /// inside) or a flat folder (`finest.tar`, `mean.npy`, `std.npy`, `our_vab_*`).
     pub fn locate(root: &Path) -> Result<Self, EvaluatorError> {
+        Self::locate_with_glove(root, None)
+    }
+
+    /// [`Self::locate`], with the GloVe folder given explicitly when `glove_dir` is set (it
+    /// must then hold `our_vab_data.npy`, `our_vab_words.pkl`, `our_vab_idx.pkl`).
+    pub fn locate_with_glove(
+        root: &Path,
+        glove_dir: Option<&Path>,
+    ) -> Result<Self, EvaluatorError> {
         let checkpoint = first_existing(
-            &[
-                root.join("text_mot_match/model/finest.tar"),
-                root.join("finest.tar"),
-            ],
-            "the official evaluator checkpoint (text_mot_match/model/finest.tar)",
+            &[root.join(CHECKPOINT_IN_LAYOUT), root.join("finest.tar")],
+            "the official evaluator checkpoint (checkpoints/t2m/text_mot_match/model/finest.tar)",
         )?;
         let meta = |name: &str| {
             [
-                root.join("Comp_v6_KLD01/meta").join(name),
+                root.join(META_IN_LAYOUT).join(name),
                 root.join("meta").join(name),
                 root.join(name),
             ]
         };
-        let mean = first_existing(&meta("mean.npy"), "the evaluator's mean.npy")?;
-        let std = first_existing(&meta("std.npy"), "the evaluator's std.npy")?;
-        let glove_file = format!("{GLOVE_PREFIX}_data.npy");
-        let glove_dir = [
-            root.join("glove"),
-            root.join("../../glove"),
-            root.to_path_buf(),
-        ]
-        .into_iter()
-        .find(|d| d.join(&glove_file).exists())
-        .ok_or_else(|| EvaluatorError::Missing {
-            path: root.join("glove").join(&glove_file),
-            what: "the GloVe vectors of the reference (glove/our_vab_data.npy)",
-        })?;
+        let mean = first_existing(
+            &meta("mean.npy"),
+            "the evaluator's mean.npy (checkpoints/t2m/Comp_v6_KLD01/meta/mean.npy)",
+        )?;
+        let std = first_existing(
+            &meta("std.npy"),
+            "the evaluator's std.npy (checkpoints/t2m/Comp_v6_KLD01/meta/std.npy)",
+        )?;
+        let glove_dir = match glove_dir {
+            Some(dir) => dir.to_path_buf(),
+            None => find_glove(root)?,
+        };
         Ok(Self {
             checkpoint,
             mean,
@@ -121,6 +139,24 @@ impl OfficialEvaluatorFiles {
             glove_dir,
         })
     }
+}
+
+/// The GloVe folder beside the reference's `checkpoints/` (`../../glove` of `checkpoints/t2m`),
+/// inside `root`, or `root` itself.
+fn find_glove(root: &Path) -> Result<PathBuf, EvaluatorError> {
+    let glove_file = format!("{GLOVE_PREFIX}_data.npy");
+    [
+        root.join("glove"),
+        root.join("../../glove"),
+        root.to_path_buf(),
+    ]
+    .into_iter()
+    .find(|d| d.join(&glove_file).exists())
+    .ok_or_else(|| EvaluatorError::Missing {
+        path: root.join("../../glove").join(&glove_file),
+        what: "the reference's GloVe vectors (text-to-motion's glove/our_vab_data.npy; \
+               give its folder with --glove)",
+    })
 }
 
 /// The official evaluator with everything it needs to embed raw features and captions.
@@ -135,11 +171,11 @@ pub struct OfficialEvaluator {
 }
 
 impl T2mEvaluator {
-    /// Loads `finest.tar` (the three state_dicts), sizes inferred and every tensor checked.
+    /// Loads `finest.tar` (the three state_dicts, read in one pass; the trainer's optimizer
+    /// states, `epoch` and `iter` are skipped), sizes inferred and every tensor checked.
     pub fn load_official_checkpoint(path: &Path, device: &Device) -> Result<Self, EvaluatorError> {
-        let [movement, motion, text] =
-            CHECKPOINT_KEYS.map(|key| TensorMap::from_pytorch(path, key));
-        Self::from_tensor_maps(movement?, motion?, text?, device)
+        let [movement, motion, text] = TensorMap::from_pytorch_keys(path, CHECKPOINT_KEYS)?;
+        Self::from_tensor_maps(movement, motion, text, device)
     }
 }
 
@@ -155,6 +191,16 @@ impl OfficialEvaluator {
                     "{} features, but the evaluator reads {}",
                     normalization.dim(),
                     evaluator.pose_dim()
+                ),
+            ));
+        }
+        if evaluator.text_encoder.d_pos() != POS_TAGS.len() {
+            return Err(EvaluatorError::malformed(
+                files.checkpoint.display().to_string(),
+                format!(
+                    "the text encoder reads {}-wide POS one-hots; the reference's tag set has {}",
+                    evaluator.text_encoder.d_pos(),
+                    POS_TAGS.len()
                 ),
             ));
         }

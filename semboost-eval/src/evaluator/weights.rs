@@ -11,10 +11,10 @@ use super::EvaluatorError;
 use burn::module::Param;
 use burn::nn::conv::{Conv1d, Conv1dConfig};
 use burn::nn::{LayerNorm, LayerNormConfig, Linear, LinearConfig, PaddingConfig1d};
-use burn::store::pytorch_reader::{DType, PytorchReader};
+use burn::store::pytorch_reader::{DType, PytorchReader, Tensor as PtTensor};
 use burn::tensor::{Device, Tensor, TensorData};
 use serde_json::Value;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 /// One tensor: shape and row-major float32 values.
@@ -80,40 +80,55 @@ impl TensorMap {
 
     /// Reads the state_dict stored under `top_level_key` of a PyTorch checkpoint.
     pub fn from_pytorch(path: &Path, top_level_key: &str) -> Result<Self, EvaluatorError> {
-        let source = format!("{} [{top_level_key}]", path.display());
-        if !path.exists() {
+        let [map] = Self::from_pytorch_keys(path, [top_level_key])?;
+        Ok(map)
+    }
+
+    /// Reads the state_dicts stored under `keys` of one `torch.save`d dict (zip or pre-1.6
+    /// legacy format), parsing the file once. Entries under other keys (optimizer states,
+    /// `epoch`) are ignored; a key that holds no tensor is an error naming the keys that do.
+    pub fn from_pytorch_keys<const N: usize>(
+        path: &Path,
+        keys: [&str; N],
+    ) -> Result<[Self; N], EvaluatorError> {
+        let file = path.display().to_string();
+        if !path.is_file() {
             return Err(EvaluatorError::Missing {
                 path: path.to_path_buf(),
                 what: "a PyTorch checkpoint",
             });
         }
-        let reader = PytorchReader::with_top_level_key(path, top_level_key)
-            .map_err(|e| EvaluatorError::malformed(&source, e.to_string()))?;
-        let mut tensors = BTreeMap::new();
+        let reader = PytorchReader::new(path).map_err(|e| {
+            EvaluatorError::malformed(&file, format!("not a readable torch.save file: {e}"))
+        })?;
+        let mut all = BTreeMap::new();
         for (name, tensor) in reader.into_tensors() {
-            let bytes = tensor
-                .read()
-                .map_err(|e| EvaluatorError::malformed(&source, e.to_string()))?;
-            let data: Vec<f32> = match tensor.dtype() {
-                DType::F32 => bytes
-                    .chunks_exact(4)
-                    .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
-                    .collect(),
-                DType::F64 => bytes
-                    .chunks_exact(8)
-                    .map(|b| f64::from_ne_bytes(b.try_into().expect("8 bytes")) as f32)
-                    .collect(),
-                other => {
-                    return Err(EvaluatorError::malformed(
-                        &source,
-                        format!("tensor `{name}` has dtype {other:?}; float32 expected"),
-                    ))
-                }
-            };
-            let shape = tensor.shape().to_vec();
-            tensors.insert(name, NamedTensor { shape, data });
+            let source = format!("{file} [{name}]");
+            all.insert(name, read_f32(&tensor, &source)?);
         }
-        Ok(Self { source, tensors })
+        if all.is_empty() {
+            return Err(EvaluatorError::malformed(
+                &file,
+                format!("the pickle holds no tensors (expected the state dicts {keys:?})"),
+            ));
+        }
+        let present: BTreeSet<String> = all
+            .keys()
+            .map(|name| name.split('.').next().unwrap_or(name).to_string())
+            .collect();
+        let mut maps = keys.map(|key| split_off_prefix(&mut all, key)).into_iter();
+        let maps = keys.map(|key| Self {
+            source: format!("{file} [{key}]"),
+            tensors: maps.next().unwrap_or_default(),
+        });
+        let empty = keys.iter().zip(&maps).find(|(_, m)| m.tensors.is_empty());
+        if let Some((key, _)) = empty {
+            return Err(EvaluatorError::malformed(
+                &file,
+                format!("no state dict under key `{key}` (tensors found under {present:?})"),
+            ));
+        }
+        Ok(maps)
     }
 
     /// Where the tensors came from.
@@ -239,4 +254,55 @@ impl TensorMap {
             })
         }
     }
+}
+
+/// Removes the tensors named `{key}.…` from `all`, returning them without the prefix.
+fn split_off_prefix(
+    all: &mut BTreeMap<String, NamedTensor>,
+    key: &str,
+) -> BTreeMap<String, NamedTensor> {
+    let prefix = format!("{key}.");
+    let names: Vec<String> = all
+        .keys()
+        .filter(|n| n.starts_with(&prefix))
+        .cloned()
+        .collect();
+    names
+        .into_iter()
+        .filter_map(|n| {
+            let tensor = all.remove(&n)?;
+            Some((n[prefix.len()..].to_string(), tensor))
+        })
+        .collect()
+}
+
+/// A float tensor of a PyTorch file as f32 (the evaluator is float32; float64 is narrowed).
+fn read_f32(tensor: &PtTensor, source: &str) -> Result<NamedTensor, EvaluatorError> {
+    let bytes = tensor
+        .read()
+        .map_err(|e| EvaluatorError::malformed(source, format!("cannot read tensor data: {e}")))?;
+    let data: Vec<f32> = match tensor.dtype() {
+        DType::F32 => bytes
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect(),
+        DType::F64 => bytes
+            .chunks_exact(8)
+            .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]) as f32)
+            .collect(),
+        other => {
+            return Err(EvaluatorError::malformed(
+                source,
+                format!("dtype {other:?}; float32 expected"),
+            ))
+        }
+    };
+    let shape = tensor.shape().to_vec();
+    if data.len() != shape.iter().product::<usize>() {
+        return Err(EvaluatorError::malformed(
+            source,
+            format!("{} values for shape {shape:?} (truncated file?)", data.len()),
+        ));
+    }
+    Ok(NamedTensor { shape, data })
 }
