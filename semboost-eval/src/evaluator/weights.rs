@@ -101,33 +101,39 @@ impl TensorMap {
         let reader = PytorchReader::new(path).map_err(|e| {
             EvaluatorError::malformed(&file, format!("not a readable torch.save file: {e}"))
         })?;
-        let mut all = BTreeMap::new();
-        for (name, tensor) in reader.into_tensors() {
-            let source = format!("{file} [{name}]");
-            all.insert(name, read_f32(&tensor, &source)?);
-        }
-        if all.is_empty() {
+        let tensors = reader.into_tensors();
+        if tensors.is_empty() {
             return Err(EvaluatorError::malformed(
                 &file,
                 format!("the pickle holds no tensors (expected the state dicts {keys:?})"),
             ));
         }
-        let present: BTreeSet<String> = all
+        let present: BTreeSet<&str> = tensors
             .keys()
-            .map(|name| name.split('.').next().unwrap_or(name).to_string())
+            .map(|name| name.split('.').next().unwrap_or(name))
             .collect();
-        let mut maps = keys.map(|key| split_off_prefix(&mut all, key)).into_iter();
-        let maps = keys.map(|key| Self {
-            source: format!("{file} [{key}]"),
-            tensors: maps.next().unwrap_or_default(),
-        });
-        let empty = keys.iter().zip(&maps).find(|(_, m)| m.tensors.is_empty());
-        if let Some((key, _)) = empty {
+        if let Some(key) = keys.iter().find(|k| !present.contains(*k)) {
             return Err(EvaluatorError::malformed(
                 &file,
                 format!("no state dict under key `{key}` (tensors found under {present:?})"),
             ));
         }
+        // Only the wanted state dicts are read: the trainer's optimizer states are as large.
+        let mut maps = keys.map(|_| BTreeMap::new());
+        for (name, tensor) in &tensors {
+            let Some((key, rest)) = name.split_once('.') else {
+                continue;
+            };
+            if let Some(i) = keys.iter().position(|k| *k == key) {
+                let source = format!("{file} [{name}]");
+                maps[i].insert(rest.to_string(), read_f32(tensor, &source)?);
+            }
+        }
+        let mut maps = maps.into_iter();
+        let maps = keys.map(|key| Self {
+            source: format!("{file} [{key}]"),
+            tensors: maps.next().unwrap_or_default(),
+        });
         Ok(maps)
     }
 
@@ -254,26 +260,6 @@ impl TensorMap {
             })
         }
     }
-}
-
-/// Removes the tensors named `{key}.…` from `all`, returning them without the prefix.
-fn split_off_prefix(
-    all: &mut BTreeMap<String, NamedTensor>,
-    key: &str,
-) -> BTreeMap<String, NamedTensor> {
-    let prefix = format!("{key}.");
-    let names: Vec<String> = all
-        .keys()
-        .filter(|n| n.starts_with(&prefix))
-        .cloned()
-        .collect();
-    names
-        .into_iter()
-        .filter_map(|n| {
-            let tensor = all.remove(&n)?;
-            Some((n[prefix.len()..].to_string(), tensor))
-        })
-        .collect()
 }
 
 /// A float tensor of a PyTorch file as f32 (the evaluator is float32; float64 is narrowed).
