@@ -55,7 +55,13 @@ fn dataset() -> &'static Path {
             let dir = tempfile::tempdir().unwrap();
             let data = dir.path().join("synth");
             ok(semboost(&[
-                "synth", "--out", s(&data), "--clips", CLIPS, "--seed", "1",
+                "synth",
+                "--out",
+                s(&data),
+                "--clips",
+                CLIPS,
+                "--seed",
+                "1",
             ]));
             (dir, data)
         })
@@ -144,7 +150,10 @@ fn glove_flag_and_missing_official_files() {
         eval(&t2m, &["--glove", s(&tmp.path().join("none"))], &stem),
         "none/our_vab_data.npy",
     );
-    assert!(!stem.with_extension("md").exists(), "no report after an error");
+    assert!(
+        !stem.with_extension("md").exists(),
+        "no report after an error"
+    );
     // Without finest.tar: its path in the reference layout is named.
     std::fs::remove_file(t2m.join("text_mot_match/model/finest.tar")).unwrap();
     fails_with(
@@ -153,10 +162,16 @@ fn glove_flag_and_missing_official_files() {
     );
     // A truncated finest.tar.
     let bytes = std::fs::read(t2m_dir_file("text_mot_match/model/finest.tar")).unwrap();
-    std::fs::write(t2m.join("text_mot_match/model/finest.tar"), &bytes[..bytes.len() / 3])
-        .unwrap();
+    std::fs::write(
+        t2m.join("text_mot_match/model/finest.tar"),
+        &bytes[..bytes.len() / 3],
+    )
+    .unwrap();
     fails_with(eval(&t2m, &["--glove", s(&glove)], &stem), "finest.tar");
-    assert!(!stem.with_extension("md").exists(), "no report after an error");
+    assert!(
+        !stem.with_extension("md").exists(),
+        "no report after an error"
+    );
 }
 
 fn t2m_dir_file(file: &str) -> PathBuf {

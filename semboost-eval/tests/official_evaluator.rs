@@ -104,7 +104,9 @@ fn official() -> OfficialEvaluator {
 #[test]
 fn locates_the_reference_layout() {
     let files = OfficialEvaluatorFiles::locate(&t2m_dir()).unwrap();
-    assert!(files.checkpoint.ends_with("text_mot_match/model/finest.tar"));
+    assert!(files
+        .checkpoint
+        .ends_with("text_mot_match/model/finest.tar"));
     assert!(files.mean.ends_with("Comp_v6_KLD01/meta/mean.npy"));
     assert!(files.glove_dir.join("our_vab_data.npy").is_file());
     assert!(OfficialEvaluatorFiles::looks_official(&t2m_dir()));
@@ -140,7 +142,11 @@ fn glove_and_pos_tags_match_the_reference_preparation() {
             .map(|t| t.as_str().unwrap())
             .collect();
         let enc = o.words.encode_caption(&tokens, MAX_TEXT_LEN);
-        assert_eq!(enc.sent_len, c["sent_len"].as_u64().unwrap() as usize, "caption {i}");
+        assert_eq!(
+            enc.sent_len,
+            c["sent_len"].as_u64().unwrap() as usize,
+            "caption {i}"
+        );
         let pos: Vec<&str> = enc
             .pos_onehot
             .chunks_exact(POS_TAGS.len())
@@ -153,7 +159,11 @@ fn glove_and_pos_tags_match_the_reference_preparation() {
             .map(|p| p.as_str().unwrap())
             .collect();
         assert_eq!(pos, want, "caption {i} POS one-hots");
-        assert_eq!(enc.word_embs, floats(&c["word_embs"]), "caption {i} vectors");
+        assert_eq!(
+            enc.word_embs,
+            floats(&c["word_embs"]),
+            "caption {i} vectors"
+        );
     }
 }
 
@@ -236,8 +246,7 @@ fn co_embeddings_keep_the_reference_order() {
 fn legacy_torch_save_format_reads_the_same() {
     let device = semboost_model::test_device();
     let legacy =
-        T2mEvaluator::load_official_checkpoint(&root().join("finest_legacy.tar"), &device)
-            .unwrap();
+        T2mEvaluator::load_official_checkpoint(&root().join("finest_legacy.tar"), &device).unwrap();
     co_embeddings_match(&legacy, &cases(), "legacy finest.tar");
 }
 
@@ -285,6 +294,7 @@ fn missing_files_are_named_with_their_path() {
     ] {
         let (_tmp, t2m) = layout_without(skip);
         let err = open_error(&t2m);
+        eprintln!("without {skip}: {err}");
         assert!(
             err.contains(needle) && err.contains("not found"),
             "without {skip}: {err}"
@@ -301,7 +311,11 @@ fn an_explicit_glove_folder_is_used() {
     let glove = tmp.path().join("elsewhere");
     copy_tree(&root().join("glove"), &glove, "");
     let source = EvaluatorSource::detect(&t2m, Some(&glove)).unwrap();
-    assert!(source.describe().contains("elsewhere"), "{}", source.describe());
+    assert!(
+        source.describe().contains("elsewhere"),
+        "{}",
+        source.describe()
+    );
     source.load(&device).unwrap();
 }
 
@@ -313,14 +327,27 @@ fn broken_checkpoints_are_errors_naming_the_file() {
     let glove_idx = t2m.join("../../glove/our_vab_idx.pkl");
     let cases: [(&str, Vec<u8>, &str); 4] = [
         // A pickle of a dict with no tensors (the vocabulary index).
-        ("no tensors", std::fs::read(&glove_idx).unwrap(), "holds no tensors"),
-        ("not a checkpoint", b"definitely not a torch file".to_vec(), "finest.tar"),
-        ("truncated", original[..original.len() / 2].to_vec(), "finest.tar"),
+        (
+            "no tensors",
+            std::fs::read(&glove_idx).unwrap(),
+            "holds no tensors",
+        ),
+        (
+            "not a checkpoint",
+            b"definitely not a torch file".to_vec(),
+            "finest.tar",
+        ),
+        (
+            "truncated",
+            original[..original.len() / 2].to_vec(),
+            "finest.tar",
+        ),
         ("empty", Vec::new(), "finest.tar"),
     ];
     for (what, bytes, needle) in cases {
         std::fs::write(&finest, &bytes).unwrap();
         let err = open_error(&t2m);
+        eprintln!("{what}: {err}");
         assert!(
             err.contains(needle) && err.contains("finest.tar"),
             "{what}: {err}"
@@ -334,8 +361,11 @@ fn a_checkpoint_without_the_evaluator_keys_names_the_missing_key() {
     let finest = t2m.join("text_mot_match/model/finest.tar");
     std::fs::copy(root().join("finest_text_encoder_only.tar"), &finest).unwrap();
     let err = open_error(&t2m);
+    eprintln!("text encoder only: {err}");
     assert!(
-        err.contains("finest.tar") && err.contains("`movement_encoder`") && err.contains("text_encoder"),
+        err.contains("finest.tar")
+            && err.contains("`movement_encoder`")
+            && err.contains("text_encoder"),
         "{err}"
     );
     // A pickle whose root is a list (the vocabulary), not a dict of state dicts.

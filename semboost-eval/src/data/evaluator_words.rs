@@ -55,7 +55,9 @@ impl CaptionFeaturizer for EvaluatorWords {
                 let with_tokens: Vec<(&str, &[String])> = captions
                     .iter()
                     .zip(&owned)
-                    .map(|(&(text, tokens), fallback)| (text, fallback.as_deref().unwrap_or(tokens)))
+                    .map(|(&(text, tokens), fallback)| {
+                        (text, fallback.as_deref().unwrap_or(tokens))
+                    })
                     .collect();
                 glove.featurize(&with_tokens)
             }

@@ -287,7 +287,10 @@ fn read_f32(tensor: &PtTensor, source: &str) -> Result<NamedTensor, EvaluatorErr
     if data.len() != shape.iter().product::<usize>() {
         return Err(EvaluatorError::malformed(
             source,
-            format!("{} values for shape {shape:?} (truncated file?)", data.len()),
+            format!(
+                "{} values for shape {shape:?} (truncated file?)",
+                data.len()
+            ),
         ));
     }
     Ok(NamedTensor { shape, data })
