@@ -101,7 +101,11 @@ fn eval_runs_with_the_official_evaluator_files() {
         .unwrap()
         .path();
     let line = std::fs::read_to_string(first_text).unwrap();
-    assert!(line.split('#').nth(1).unwrap().contains("/NOUN"), "{line}");
+    let tokens = line.split('#').nth(1).unwrap();
+    assert!(
+        tokens.split(' ').all(|t| t.contains('/')) && tokens.contains("/VERB"),
+        "{line}"
+    );
 
     let tmp = tempfile::tempdir().unwrap();
     let stem = tmp.path().join("report");
