@@ -46,8 +46,19 @@ fn import_sb(mode: &str, weights: &str, clip: Option<&str>, out: &Path) -> Outpu
         released("Std_smr.npy"),
     );
     let mut args = vec![
-        "import", "semanticboost", "--mode", mode, "--weights", &w, "--config", &c, "--mean", &m,
-        "--std", &s, "--out",
+        "import",
+        "semanticboost",
+        "--mode",
+        mode,
+        "--weights",
+        &w,
+        "--config",
+        &c,
+        "--mean",
+        &m,
+        "--std",
+        &s,
+        "--out",
     ];
     let out = out.to_str().unwrap().to_string();
     args.push(&out);
@@ -68,8 +79,20 @@ fn import_mdm(weights: &str, clip: &str, mean: &str, out: &Path) -> Output {
     );
     let out = out.to_str().unwrap();
     semboost(&[
-        "import", "mdm", "--weights", &w, "--config", &c, "--clip", &cl, "--mean", &m, "--std",
-        &s, "--out", out,
+        "import",
+        "mdm",
+        "--weights",
+        &w,
+        "--config",
+        &c,
+        "--clip",
+        &cl,
+        "--mean",
+        &m,
+        "--std",
+        &s,
+        "--out",
+        out,
     ])
 }
 
@@ -112,7 +135,12 @@ fn config_toml(dir: &Path) -> toml::Table {
 fn camd_with_a_referenced_torchscript_clip_imports_and_generates() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("camd");
-    let said = ok(&import_sb("camd", "denoisers/camd_text64.pth", Some("clip/tiny_vit.pt"), &out));
+    let said = ok(&import_sb(
+        "camd",
+        "denoisers/camd_text64.pth",
+        Some("clip/tiny_vit.pt"),
+        &out,
+    ));
     assert!(said.contains("CLIP referenced"), "{said}");
     let config = config_toml(&out);
     assert_eq!(config["model"]["arch"].as_str(), Some("camd"));
@@ -122,7 +150,11 @@ fn camd_with_a_referenced_torchscript_clip_imports_and_generates() {
     let weights = config["text"]["weights"].as_str().unwrap();
     assert!(Path::new(weights).is_absolute() && weights.ends_with("tiny_vit.pt"));
     generate_from(&out, 30);
-    let info = ok(&semboost(&["model-info", "--config", out.join("config.toml").to_str().unwrap()]));
+    let info = ok(&semboost(&[
+        "model-info",
+        "--config",
+        out.join("config.toml").to_str().unwrap(),
+    ]));
     assert!(info.contains("camd") || info.contains("Camd"), "{info}");
 }
 
@@ -130,7 +162,12 @@ fn camd_with_a_referenced_torchscript_clip_imports_and_generates() {
 fn ncamd_carrying_its_clip_needs_no_clip_file() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("ncamd");
-    let said = ok(&import_sb("ncamd", "denoisers/ncamd_text64_with_clip.pth", None, &out));
+    let said = ok(&import_sb(
+        "ncamd",
+        "denoisers/ncamd_text64_with_clip.pth",
+        None,
+        &out,
+    ));
     assert!(said.contains("clip_model"), "{said}");
     assert!(out.join("clip.safetensors").is_file());
     assert_eq!(config_toml(&out)["model"]["arch"].as_str(), Some("ncamd"));
@@ -149,8 +186,21 @@ fn mdm_with_a_state_dict_clip_copied_imports_and_generates() {
         released("Std.npy"),
     );
     let said = ok(&semboost(&[
-        "import", "mdm", "--weights", &w, "--config", &c, "--clip", &cl, "--copy-clip", "--mean",
-        &m, "--std", &s, "--out", out.to_str().unwrap(),
+        "import",
+        "mdm",
+        "--weights",
+        &w,
+        "--config",
+        &c,
+        "--clip",
+        &cl,
+        "--copy-clip",
+        "--mean",
+        &m,
+        "--std",
+        &s,
+        "--out",
+        out.to_str().unwrap(),
     ]));
     assert!(said.contains("CLIP copied"), "{said}");
     assert!(out.join("clip/tiny_state_dict.pt").is_file());
@@ -181,19 +231,34 @@ fn refused_imports_name_the_file_and_key_and_write_nothing() {
     let out = dir.join("ckpt");
     // Wrong mode for the weights: the names that do not fit are listed.
     refused(
-        import_sb("ncamd", "denoisers/camd_text64.pth", Some("clip/tiny_vit.pt"), &out),
+        import_sb(
+            "ncamd",
+            "denoisers/camd_text64.pth",
+            Some("clip/tiny_vit.pt"),
+            &out,
+        ),
         dir,
         &["camd_text64.pth"],
     );
     // A CLIP whose width is not the model's text width (the 512-wide fixture weights).
     refused(
-        import_sb("camd", "denoisers/camd_ema.pth", Some("clip/tiny_vit.pt"), &out),
+        import_sb(
+            "camd",
+            "denoisers/camd_ema.pth",
+            Some("clip/tiny_vit.pt"),
+            &out,
+        ),
         dir,
         &["tiny_vit.pt", "64", "512"],
     );
     // A missing CLIP file, and none inside the checkpoint.
     refused(
-        import_sb("camd", "denoisers/camd_text64.pth", Some("clip/nope.pt"), &out),
+        import_sb(
+            "camd",
+            "denoisers/camd_text64.pth",
+            Some("clip/nope.pt"),
+            &out,
+        ),
         dir,
         &["nope.pt", "not found"],
     );
@@ -204,7 +269,12 @@ fn refused_imports_name_the_file_and_key_and_write_nothing() {
     );
     // Statistics of the other representation (263 for a 269 model).
     refused(
-        import_mdm("denoisers/mdm_text64.pt", "clip/tiny_vit.pt", "Mean_smr.npy", &out),
+        import_mdm(
+            "denoisers/mdm_text64.pt",
+            "clip/tiny_vit.pt",
+            "Mean_smr.npy",
+            &out,
+        ),
         dir,
         &["Mean_smr.npy", "263"],
     );
@@ -232,9 +302,24 @@ fn unsupported_config_values_are_named() {
     );
     let out = tmp.path().join("ckpt");
     let err = failed(&semboost(&[
-        "import", "mdm", "--weights", &w, "--config", config.to_str().unwrap(), "--clip", &cl,
-        "--mean", &m, "--std", &s, "--out", out.to_str().unwrap(),
+        "import",
+        "mdm",
+        "--weights",
+        &w,
+        "--config",
+        config.to_str().unwrap(),
+        "--clip",
+        &cl,
+        "--mean",
+        &m,
+        "--std",
+        &s,
+        "--out",
+        out.to_str().unwrap(),
     ]));
-    assert!(err.contains("arch") && err.contains("trans_dec") && err.contains("args.json"), "{err}");
+    assert!(
+        err.contains("arch") && err.contains("trans_dec") && err.contains("args.json"),
+        "{err}"
+    );
     assert!(!out.exists());
 }

@@ -74,8 +74,16 @@ fn heading_restoration_is_a_turn_about_y_of_the_references_joints() {
     for (k, p) in got.iter().flatten().enumerate() {
         let r = Vec3::new(want[3 * k], want[3 * k + 1], want[3 * k + 2]);
         // Same height, same horizontal distance from the vertical axis through the origin.
-        assert!((p.y - r.y).abs() <= TOLERANCE, "joint {k}: y {} vs {}", p.y, r.y);
-        let (hp, hr) = (Vec3::new(p.x, 0.0, p.z).length(), Vec3::new(r.x, 0.0, r.z).length());
+        assert!(
+            (p.y - r.y).abs() <= TOLERANCE,
+            "joint {k}: y {} vs {}",
+            p.y,
+            r.y
+        );
+        let (hp, hr) = (
+            Vec3::new(p.x, 0.0, p.z).length(),
+            Vec3::new(r.x, 0.0, r.z).length(),
+        );
         assert!((hp - hr).abs() <= 1e-4, "joint {k}: radius {hp} vs {hr}");
     }
     // One angle for all joints and frames.
@@ -87,7 +95,11 @@ fn heading_restoration_is_a_turn_about_y_of_the_references_joints() {
         if Vec3::new(r.x, 0.0, r.z).length() > 0.05 {
             let d = (angle(r, *p) - turn + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU)
                 - std::f32::consts::PI;
-            assert!(d.abs() < 1e-3, "joint {k}: turned by {} not {turn}", angle(r, *p));
+            assert!(
+                d.abs() < 1e-3,
+                "joint {k}: turned by {} not {turn}",
+                angle(r, *p)
+            );
         }
     }
 }

@@ -308,7 +308,11 @@ impl Fixture {
 impl Fixture {
     /// Runs `model` on every case and returns each output's largest absolute difference from
     /// `outputs.safetensors` (NaN when an output is NaN where the reference is not).
-    pub fn max_abs_errors(&self, model: &AnyDenoiser, device: &Device) -> Result<Vec<(String, f32)>> {
+    pub fn max_abs_errors(
+        &self,
+        model: &AnyDenoiser,
+        device: &Device,
+    ) -> Result<Vec<(String, f32)>> {
         let expected = read_outputs(&self.dir)?;
         let path = self.dir.join("outputs.safetensors");
         self.run(model, device)?

@@ -27,10 +27,9 @@ fn reference(name: &str) -> PathBuf {
 }
 
 fn expected_clip() -> (Vec<String>, Vec<f32>, Vec<f32>) {
-    let captions: Vec<String> = serde_json::from_str(
-        &std::fs::read_to_string(released("clip/captions.json")).unwrap(),
-    )
-    .unwrap();
+    let captions: Vec<String> =
+        serde_json::from_str(&std::fs::read_to_string(released("clip/captions.json")).unwrap())
+            .unwrap();
     let bytes = std::fs::read(released("clip/expected.safetensors")).unwrap();
     let file = safetensors::SafeTensors::deserialize(&bytes).unwrap();
     let floats = |name: &str| -> Vec<f32> {
@@ -54,8 +53,8 @@ fn max_abs(a: &[f32], b: &[f32]) -> f32 {
 
 fn check_clip_against_openai(file: &str) {
     let device = semboost_model::test_device();
-    let encoder = ClipEncoder::load(&released(file), &device)
-        .unwrap_or_else(|e| panic!("{file}: {e}"));
+    let encoder =
+        ClipEncoder::load(&released(file), &device).unwrap_or_else(|e| panic!("{file}: {e}"));
     // Sizes come from the weights, as clip.model.build_model infers them.
     let config = encoder.config();
     assert_eq!(config.hidden_size, 64, "{file}: width");
@@ -71,13 +70,29 @@ fn check_clip_against_openai(file: &str) {
         .take_while(|c| !c.is_empty())
         .collect();
     assert!(texts.len() >= 2, "the fixture's non-empty captions");
-    let (sentence, words) = (&sentence[..texts.len() * 64], &words[..texts.len() * 77 * 64]);
+    let (sentence, words) = (
+        &sentence[..texts.len() * 64],
+        &words[..texts.len() * 77 * 64],
+    );
     let encoded = encoder.encode(&texts).unwrap();
-    let got_sentence = encoded.condition.sentence.into_data().try_to_vec::<f32>().unwrap();
-    let got_words = encoded.condition.words.into_data().try_to_vec::<f32>().unwrap();
+    let got_sentence = encoded
+        .condition
+        .sentence
+        .into_data()
+        .try_to_vec::<f32>()
+        .unwrap();
+    let got_words = encoded
+        .condition
+        .words
+        .into_data()
+        .try_to_vec::<f32>()
+        .unwrap();
     let (es, ew) = (max_abs(&got_sentence, sentence), max_abs(&got_words, words));
     eprintln!("{file}: sentence {es:.2e}, all 77 word rows {ew:.2e}");
-    assert!(es <= TOLERANCE && ew <= TOLERANCE, "{file}: sentence {es}, words {ew}");
+    assert!(
+        es <= TOLERANCE && ew <= TOLERANCE,
+        "{file}: sentence {es}, words {ew}"
+    );
 }
 
 #[test]
@@ -97,7 +112,10 @@ fn check_fixture_from(fixture: &str, weights: &str) {
         .load_model_from(&released(weights), &device)
         .unwrap_or_else(|e| panic!("{weights}: {e}"));
     let errors = fixture.max_abs_errors(&model, &device).unwrap();
-    assert!(errors.len() >= 3, "{weights}: every case's cond/uncond/guided");
+    assert!(
+        errors.len() >= 3,
+        "{weights}: every case's cond/uncond/guided"
+    );
     for (name, err) in errors {
         eprintln!("{weights} {name}: max abs err {err:.2e}");
         assert!(err <= TOLERANCE, "{weights} {name}: {err}");

@@ -14,7 +14,6 @@ use semboost_enhance::features::recover_joints;
 use semboost_enhance::io::npy;
 use semboost_enhance::skeleton::{FPS, TARGET_OFFSETS};
 
-
 #[derive(Args, Debug)]
 pub struct BvhArgs {
     #[command(subcommand)]

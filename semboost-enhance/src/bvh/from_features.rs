@@ -29,7 +29,13 @@ pub fn bvh_from_features(
             let joints = recover_from_269(features)?;
             let rotations = recover_rotations_269(features)?;
             let root: Vec<_> = joints.iter().map(|frame| frame[0]).collect();
-            Ok(bvh_from_rotations(&rotations, &root, &TARGET_OFFSETS, fps, units))
+            Ok(bvh_from_rotations(
+                &rotations,
+                &root,
+                &TARGET_OFFSETS,
+                fps,
+                units,
+            ))
         }
         FEATURE_DIM_263 => Ok(bvh_from_joints(&recover_from_ric(features)?, fps, units)),
         found => Err(FeatureError::WrongWidth {
@@ -58,14 +64,18 @@ mod tests {
                 r
             })
             .collect();
-        let root: Vec<Vec3> = (0..frames).map(|t| Vec3::new(0.0, 0.95, 0.02 * t as f32)).collect();
+        let root: Vec<Vec3> = (0..frames)
+            .map(|t| Vec3::new(0.0, 0.95, 0.02 * t as f32))
+            .collect();
         let joints = forward_kinematics(&rotations, &root, &TARGET_OFFSETS);
         let features = features_269(&joints, &rotations).unwrap();
         let bvh = bvh_from_features(&features, 20.0, ExportUnits::Metres).unwrap();
         assert_eq!(bvh.frames(), features.frames());
         // The left knee's ZXY Euler channels are those of the rotation the motion was made with
         // (an IK fit to the joints would not reproduce a bent knee's exact twist-free angles).
-        let knee = bvh.joint_index("left_knee").expect("left_knee in the hierarchy");
+        let knee = bvh
+            .joint_index("left_knee")
+            .expect("left_knee in the hierarchy");
         let channel = 6 + 3 * (knee - 1);
         let want = crate::bvh::quat_to_euler_zxy(rotations[5][4]);
         for (got, want) in bvh.frame(5)[channel..channel + 3].iter().zip(want) {

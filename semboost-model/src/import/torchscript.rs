@@ -120,9 +120,9 @@ pub fn is_torchscript_archive(path: &Path) -> bool {
     let Ok(zip) = zip::ZipArchive::new(file) else {
         return false;
     };
-    let found = zip.file_names().any(|name| {
-        name.is_ok_and(|n| n.ends_with("/constants.pkl") || n.contains("/code/"))
-    });
+    let found = zip
+        .file_names()
+        .any(|name| name.is_ok_and(|n| n.ends_with("/constants.pkl") || n.contains("/code/")));
     found
 }
 
@@ -146,9 +146,7 @@ impl TorchScriptArchive {
         let bytes = read_entry(&mut zip, &data_pkl, MAX_PICKLE_BYTES)
             .map_err(|m| err(format!("{data_pkl}: {m}")))?;
         let mut machine = Machine::new(&bytes);
-        let root = machine
-            .run()
-            .map_err(|m| err(format!("{data_pkl}: {m}")))?;
+        let root = machine.run().map_err(|m| err(format!("{data_pkl}: {m}")))?;
         let mut tensors = BTreeMap::new();
         let found = collect_tensors(&root, &mut tensors);
         dismantle(vec![root]);
@@ -219,11 +217,7 @@ impl TorchScriptArchive {
     }
 }
 
-fn read_entry(
-    zip: &mut zip::ZipArchive<File>,
-    name: &str,
-    limit: u64,
-) -> Result<Vec<u8>, String> {
+fn read_entry(zip: &mut zip::ZipArchive<File>, name: &str, limit: u64) -> Result<Vec<u8>, String> {
     let file = zip.by_name(name).map_err(|e| e.to_string())?;
     let size = file.size();
     if size > limit {
@@ -244,7 +238,9 @@ fn extent(shape: &[usize], stride: &[usize], offset: usize) -> Option<usize> {
     shape
         .iter()
         .zip(stride)
-        .try_fold(offset, |acc, (&n, &s)| acc.checked_add((n - 1).checked_mul(s)?))?
+        .try_fold(offset, |acc, (&n, &s)| {
+            acc.checked_add((n - 1).checked_mul(s)?)
+        })?
         .checked_add(1)
 }
 
@@ -377,7 +373,9 @@ impl<'a> Machine<'a> {
     }
 
     fn u32(&mut self) -> Result<u32, String> {
-        Ok(u32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().expect("4 bytes"),
+        ))
     }
 
     fn line(&mut self) -> Result<String, String> {
@@ -405,7 +403,9 @@ impl<'a> Machine<'a> {
     }
 
     fn pop(&mut self) -> Result<Value, String> {
-        self.stack.pop().ok_or_else(|| "pickle stack underflow".into())
+        self.stack
+            .pop()
+            .ok_or_else(|| "pickle stack underflow".into())
     }
 
     fn pop_mark(&mut self) -> Result<Vec<Value>, String> {
@@ -420,7 +420,9 @@ impl<'a> Machine<'a> {
     }
 
     fn top(&mut self) -> Result<&mut Value, String> {
-        self.stack.last_mut().ok_or_else(|| "empty pickle stack".into())
+        self.stack
+            .last_mut()
+            .ok_or_else(|| "empty pickle stack".into())
     }
 
     fn memo_put(&mut self, idx: u32) -> Result<(), String> {
@@ -797,15 +799,14 @@ fn long_value(raw: &[u8]) -> Value {
 }
 
 /// Names every tensor reachable from `root` by its attribute path, iteratively.
-fn collect_tensors(
-    root: &Value,
-    out: &mut BTreeMap<String, ArchiveTensor>,
-) -> Result<(), String> {
+fn collect_tensors(root: &Value, out: &mut BTreeMap<String, ArchiveTensor>) -> Result<(), String> {
     let mut seen: HashSet<usize> = HashSet::new();
     let mut pending: Vec<(String, Value, usize)> = vec![(String::new(), root.clone(), 0)];
     while let Some((name, value, depth)) = pending.pop() {
         if depth > MAX_DEPTH {
-            return Err(format!("modules nested deeper than {MAX_DEPTH} at `{name}`"));
+            return Err(format!(
+                "modules nested deeper than {MAX_DEPTH} at `{name}`"
+            ));
         }
         let join = |key: &str| {
             if name.is_empty() {
@@ -874,7 +875,13 @@ mod tests {
 
     #[test]
     fn truncated_and_unknown_pickles_are_errors_not_panics() {
-        for bytes in [&b"\x80\x02X\xff\xff\xff\x7f"[..], b"\x80\x02}q", b"\xfe", b"", b"t."] {
+        for bytes in [
+            &b"\x80\x02X\xff\xff\xff\x7f"[..],
+            b"\x80\x02}q",
+            b"\xfe",
+            b"",
+            b"t.",
+        ] {
             assert!(Machine::new(bytes).run().is_err(), "{bytes:?}");
         }
     }

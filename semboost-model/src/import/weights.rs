@@ -219,8 +219,7 @@ pub fn read_pytorch(path: &Path) -> Result<BTreeMap<String, RawTensor>> {
 
 /// Every float tensor of a TorchScript archive by its state-dict name.
 fn read_torchscript(path: &Path) -> Result<BTreeMap<String, RawTensor>> {
-    let archive =
-        TorchScriptArchive::open(path).map_err(|e| format_error(path, e.message))?;
+    let archive = TorchScriptArchive::open(path).map_err(|e| format_error(path, e.message))?;
     let mut out = BTreeMap::new();
     for (name, tensor) in &archive.tensors {
         let decode_with: fn(&[u8]) -> f32 = match tensor.dtype {

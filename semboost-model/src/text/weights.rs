@@ -125,8 +125,8 @@ impl WeightFile {
     /// OpenAI's `ViT-B-32.pt` form: a TorchScript archive, tensors named as
     /// `torch.jit.load(f).state_dict()` names them.
     fn open_torchscript(path: &Path) -> Result<Self, TextError> {
-        let archive = TorchScriptArchive::open(path)
-            .map_err(|e| TextError::bad_weights(path, e.message))?;
+        let archive =
+            TorchScriptArchive::open(path).map_err(|e| TextError::bad_weights(path, e.message))?;
         let archive = std::rc::Rc::new(archive);
         let mut entries = HashMap::new();
         for (name, tensor) in &archive.tensors {

@@ -27,7 +27,9 @@ use semboost_model::import::{RawTensor, WeightMap};
 use semboost_model::text::{ClipEncoder, TextEncoder};
 use serde::{Deserialize, Serialize};
 
-pub use released_config::{read_released_config, ReleasedConfig, ReleasedFamily, SemanticBoostMode};
+pub use released_config::{
+    read_released_config, ReleasedConfig, ReleasedFamily, SemanticBoostMode,
+};
 
 use crate::checkpoint::config::{ExperimentConfig, TextEncoderKind};
 use crate::checkpoint::files::{write_bytes, write_stats, CheckpointMeta, CONFIG_FILE, META_FILE};
@@ -151,7 +153,12 @@ pub fn import_released(request: &ImportRequest, device: &Device) -> Result<Impor
         place_clip(tmp, request, &clip, embedded_clip)?;
         if matches!(clip, ClipPlacement::FromCheckpoint(_)) {
             // Checked inside the temporary directory, so a bad one leaves nothing behind.
-            check_clip(&tmp.join(EMBEDDED_CLIP_FILE), text_dim, &request.weights, device)?;
+            check_clip(
+                &tmp.join(EMBEDDED_CLIP_FILE),
+                text_dim,
+                &request.weights,
+                device,
+            )?;
         }
         Ok(())
     })?;
@@ -189,7 +196,12 @@ fn model_error(e: semboost_model::ModelError) -> DiffusionError {
 /// The first names of a list (the whole list can run to hundreds).
 fn preview(names: &[String]) -> String {
     const SHOWN: usize = 8;
-    let mut text = names.iter().take(SHOWN).cloned().collect::<Vec<_>>().join(", ");
+    let mut text = names
+        .iter()
+        .take(SHOWN)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(", ");
     if names.len() > SHOWN {
         text.push_str(&format!(", … {} more", names.len() - SHOWN));
     }
@@ -324,7 +336,10 @@ fn clip_placement(
 }
 
 fn relative_copy(path: &Path) -> PathBuf {
-    let name = path.file_name().map(PathBuf::from).unwrap_or_else(|| "clip.pt".into());
+    let name = path
+        .file_name()
+        .map(PathBuf::from)
+        .unwrap_or_else(|| "clip.pt".into());
     Path::new(COPIED_CLIP_DIR).join(name)
 }
 
@@ -363,7 +378,9 @@ fn place_clip(
             std::fs::copy(source, &target).map_err(io)?;
             Ok(())
         }
-        ClipPlacement::FromCheckpoint(_) => write_safetensors(&dir.join(EMBEDDED_CLIP_FILE), &embedded),
+        ClipPlacement::FromCheckpoint(_) => {
+            write_safetensors(&dir.join(EMBEDDED_CLIP_FILE), &embedded)
+        }
     }
 }
 
@@ -377,12 +394,13 @@ fn write_safetensors(path: &Path, tensors: &BTreeMap<String, RawTensor>) -> Resu
         .collect();
     let mut views = Vec::with_capacity(bytes.len());
     for (name, shape, raw) in &bytes {
-        let view = safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), raw)
-            .map_err(|e| DiffusionError::checkpoint(path, format!("tensor {name}: {e}")))?;
+        let view =
+            safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), raw)
+                .map_err(|e| DiffusionError::checkpoint(path, format!("tensor {name}: {e}")))?;
         views.push((name.clone(), view));
     }
-    let data = safetensors::serialize(views, None)
-        .map_err(|e| DiffusionError::checkpoint(path, e))?;
+    let data =
+        safetensors::serialize(views, None).map_err(|e| DiffusionError::checkpoint(path, e))?;
     crate::checkpoint::files::write_bytes(path, &data)
 }
 
@@ -447,7 +465,9 @@ fn experiment_config(
         sha256: sha256_file(&request.weights)?,
         config: released_config::absolute(&request.config),
         clip: match clip {
-            ClipPlacement::FromCheckpoint(n) => format!("{n} clip_model.* tensors of the checkpoint"),
+            ClipPlacement::FromCheckpoint(n) => {
+                format!("{n} clip_model.* tensors of the checkpoint")
+            }
             _ => request
                 .clip
                 .as_ref()

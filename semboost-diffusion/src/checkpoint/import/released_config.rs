@@ -119,7 +119,13 @@ impl Keys<'_> {
                 v.as_u64()
                     .filter(|&n| n > 0)
                     .and_then(|n| usize::try_from(n).ok())
-                    .ok_or_else(|| bad(self.path, key, format!("expected a positive integer, got {v}")))
+                    .ok_or_else(|| {
+                        bad(
+                            self.path,
+                            key,
+                            format!("expected a positive integer, got {v}"),
+                        )
+                    })
             })
             .transpose()
     }
@@ -163,7 +169,10 @@ impl Keys<'_> {
             Some(v) if !allowed.contains(&v) => Err(bad(
                 self.path,
                 key,
-                format!("unsupported value \"{v}\" (supported: {})", allowed.join(", ")),
+                format!(
+                    "unsupported value \"{v}\" (supported: {})",
+                    allowed.join(", ")
+                ),
             )),
             other => Ok(other),
         }
@@ -211,7 +220,11 @@ fn diffusion(keys: &Keys) -> Result<(usize, BetaSchedule, f64)> {
     )?;
     let cond_mask_prob = keys.f64("cond_mask_prob")?.unwrap_or(0.1);
     if !(0.0..1.0).contains(&cond_mask_prob) {
-        return Err(bad(keys.path, "cond_mask_prob", "expected a value in [0, 1)"));
+        return Err(bad(
+            keys.path,
+            "cond_mask_prob",
+            "expected a value in [0, 1)",
+        ));
     }
     keys.require(
         "unconstrained",
@@ -235,7 +248,11 @@ fn semanticboost(keys: &Keys, mode: SemanticBoostMode) -> Result<ReleasedConfig>
     keys.require("control_signal", &Value::Null, "no control signals")?;
     let (diffusion_steps, schedule, cond_mask_prob) = diffusion(keys)?;
     let num_frames = keys.usize("num_frames")?.unwrap_or(196);
-    let mut model = DenoiserSpec::preset(if mode.is_rope() { Arch::Ncamd } else { Arch::Camd });
+    let mut model = DenoiserSpec::preset(if mode.is_rope() {
+        Arch::Ncamd
+    } else {
+        Arch::Camd
+    });
     model.latent_dim = Some(keys.required_usize("latent_dim")?);
     model.num_layers = Some(keys.required_usize("layers")?);
     model.num_heads = Some(keys.required_usize("heads")?);
@@ -270,12 +287,24 @@ fn mdm(keys: &Keys) -> Result<ReleasedConfig> {
     keys.one_of("dataset", &["humanml"])?;
     keys.one_of("text_encoder_type", &["clip"])?;
     keys.one_of("emb_policy", &["add"])?;
-    keys.require("emb_trans_dec", &Value::Bool(false), "trans_enc has no decoder")?;
-    keys.require("pos_embed_max_len", &Value::from(PE_MAX_LEN), "the 5000-row pe table")?;
+    keys.require(
+        "emb_trans_dec",
+        &Value::Bool(false),
+        "trans_enc has no decoder",
+    )?;
+    keys.require(
+        "pos_embed_max_len",
+        &Value::from(PE_MAX_LEN),
+        "the 5000-row pe table",
+    )?;
     for key in ["pred_len", "context_len"] {
         keys.require(key, &Value::from(0), "prefix completion is not supported")?;
     }
-    keys.require("multi_target_cond", &Value::Bool(false), "no target conditions")?;
+    keys.require(
+        "multi_target_cond",
+        &Value::Bool(false),
+        "no target conditions",
+    )?;
     let (diffusion_steps, schedule, cond_mask_prob) = diffusion(keys)?;
     let mut model = DenoiserSpec::preset(Arch::Mdm);
     model.latent_dim = Some(keys.required_usize("latent_dim")?);
@@ -331,24 +360,40 @@ mod tests {
     #[test]
     fn unsupported_values_name_the_key_and_value() {
         let sb = ReleasedFamily::SemanticBoost(SemanticBoostMode::Camd);
-        let err = parse(sb, &SB.replace("\"cosine\"", "\"sqrt\"")).unwrap_err().to_string();
-        assert!(err.contains("noise_schedule") && err.contains("sqrt"), "{err}");
-        let err = parse(ReleasedFamily::Mdm, r#"{"arch": "trans_dec", "layers": 8, "latent_dim": 512}"#)
+        let err = parse(sb, &SB.replace("\"cosine\"", "\"sqrt\""))
             .unwrap_err()
             .to_string();
+        assert!(
+            err.contains("noise_schedule") && err.contains("sqrt"),
+            "{err}"
+        );
+        let err = parse(
+            ReleasedFamily::Mdm,
+            r#"{"arch": "trans_dec", "layers": 8, "latent_dim": 512}"#,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(err.contains("`arch`") && err.contains("trans_dec"), "{err}");
-        let err = parse(ReleasedFamily::Mdm, r#"{"dataset": "kit", "layers": 8, "latent_dim": 512}"#)
+        let err = parse(
+            ReleasedFamily::Mdm,
+            r#"{"dataset": "kit", "layers": 8, "latent_dim": 512}"#,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("dataset") && err.contains("kit"), "{err}");
+        let err = parse(sb, &SB.replace("\"layers\": 8", "\"layers\": 0"))
             .unwrap_err()
             .to_string();
-        assert!(err.contains("dataset") && err.contains("kit"), "{err}");
-        let err = parse(sb, &SB.replace("\"layers\": 8", "\"layers\": 0")).unwrap_err().to_string();
         assert!(err.contains("`layers`"), "{err}");
     }
 
     #[test]
     fn mdm_sizes_default_as_get_model_args() {
-        let m = parse(ReleasedFamily::Mdm, r#"{"arch": "trans_enc", "layers": 8, "latent_dim": 512}"#)
-            .unwrap();
+        let m = parse(
+            ReleasedFamily::Mdm,
+            r#"{"arch": "trans_enc", "layers": 8, "latent_dim": 512}"#,
+        )
+        .unwrap();
         assert_eq!(m.model.ff_size, Some(1024));
         assert_eq!(m.model.num_heads, Some(4));
         assert_eq!(m.features, 263);
