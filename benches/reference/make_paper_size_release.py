@@ -41,6 +41,13 @@ def main():
     repo = sys.argv[sys.argv.index("--semanticboost") + 1]
     os.makedirs(OUT, exist_ok=True)
     torch.manual_seed(0)
+    clip_path = os.path.join(OUT, "ViT-B-32.pt")
+    if not os.path.exists(clip_path):
+        write_clip(clip_path)
+    build_semanticboost(repo)
+
+
+def write_clip(path):
     clip_model = vit_b_32()
     tokens = torch.zeros(1, 77, dtype=torch.long)
     tokens[0, :3] = torch.tensor([49406, 320, 49407])
@@ -48,8 +55,12 @@ def main():
     traced = torch.jit.trace_module(
         clip_model, {"forward": (image, tokens), "encode_text": tokens, "encode_image": image}
     )
-    traced.save(os.path.join(OUT, "ViT-B-32.pt"))
+    traced.save(path)
 
+
+def build_semanticboost(repo):
+    """The repo's MDM in mode camd; `activation` is what create_model_and_diffusion passes as
+    `trans_activate` (swiglu)."""
     sys.path.insert(0, repo)
     import mdm.model.clip as sb_clip
     from mdm.model.mdm import MDM
@@ -59,7 +70,7 @@ def main():
         config = json.load(f)
     model = MDM(
         njoints=269, nfeats=1, latent_dim=512, ff_size=1024, num_layers=8, num_heads=4,
-        dropout=0.1, activation="gelu", dataset="humanml", clip_dim=512,
+        dropout=0.1, activation="swiglu", dataset="humanml", clip_dim=512,
         arch="llama_decoder_static", clip_version="ViT-B/32", local=False, encode_full=2,
         txt_tokens=1, num_frames=196, json_dict={"clip": None}, conv_bias=False,
         conv_norm="rmsnorm", conv_activate="silu", trans_activate="swiglu", quantization=False,
