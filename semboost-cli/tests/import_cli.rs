@@ -323,3 +323,54 @@ fn unsupported_config_values_are_named() {
     );
     assert!(!out.exists());
 }
+
+/// Largest absolute difference between two safetensors files' float32 tensors of equal names.
+fn max_abs_diff(ours: &Path, reference: &Path) -> (usize, f32) {
+    let (a, b) = (
+        std::fs::read(ours).unwrap(),
+        std::fs::read(reference).unwrap(),
+    );
+    let (a, b) = (
+        safetensors::SafeTensors::deserialize(&a).unwrap(),
+        safetensors::SafeTensors::deserialize(&b).unwrap(),
+    );
+    let floats = |v: safetensors::tensor::TensorView<'_>| -> Vec<f32> {
+        v.data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+            .collect()
+    };
+    let mut worst = 0.0f32;
+    for (name, view) in a.tensors() {
+        let want = floats(b.tensor(&name).unwrap());
+        for (x, y) in floats(view).iter().zip(&want) {
+            worst = worst.max((x - y).abs());
+        }
+    }
+    (a.len(), worst)
+}
+
+#[test]
+fn forward_with_released_weights_reproduces_the_reference_fixtures() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/reference/denoisers");
+    for (fixture, weights) in [
+        ("mdm", "denoisers/mdm_ema.pt"),
+        ("ncamd", "denoisers/ncamd_packed.pth"),
+    ] {
+        let dir = fixtures.join(fixture);
+        let out = tmp.path().join(format!("{fixture}.safetensors"));
+        ok(&semboost(&[
+            "forward",
+            "--fixture",
+            dir.to_str().unwrap(),
+            "--weights",
+            &released(weights),
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        let (outputs, worst) = max_abs_diff(&out, &dir.join("outputs.safetensors"));
+        assert!(outputs >= 6, "{weights}: {outputs} outputs");
+        assert!(worst <= 1e-4, "{weights}: max abs err {worst}");
+    }
+}
