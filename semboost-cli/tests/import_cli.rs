@@ -69,22 +69,28 @@ fn import_sb(mode: &str, weights: &str, clip: Option<&str>, out: &Path) -> Outpu
     semboost(&args)
 }
 
-fn import_mdm(weights: &str, clip: &str, mean: &str, out: &Path) -> Output {
-    let (w, c, cl, m, s) = (
+/// `import mdm` with the fixture statistics' std, `config` (absolute) and any `extra` flags.
+fn import_mdm_with(
+    weights: &str,
+    config: &str,
+    clip: &str,
+    mean: &str,
+    extra: &[&str],
+    out: &Path,
+) -> Output {
+    let (w, cl, m, s) = (
         released(weights),
-        released("args_mdm.json"),
         released(clip),
         released(mean),
         released("Std.npy"),
     );
-    let out = out.to_str().unwrap();
-    semboost(&[
+    let mut args = vec![
         "import",
         "mdm",
         "--weights",
         &w,
         "--config",
-        &c,
+        config,
         "--clip",
         &cl,
         "--mean",
@@ -92,8 +98,14 @@ fn import_mdm(weights: &str, clip: &str, mean: &str, out: &Path) -> Output {
         "--std",
         &s,
         "--out",
-        out,
-    ])
+    ];
+    args.push(out.to_str().unwrap());
+    args.extend_from_slice(extra);
+    semboost(&args)
+}
+
+fn import_mdm(weights: &str, clip: &str, mean: &str, out: &Path) -> Output {
+    import_mdm_with(weights, &released("args_mdm.json"), clip, mean, &[], out)
 }
 
 /// Generates from `checkpoint` and checks the joints are finite and the BVH parses.
@@ -178,30 +190,14 @@ fn ncamd_carrying_its_clip_needs_no_clip_file() {
 fn mdm_with_a_state_dict_clip_copied_imports_and_generates() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("mdm");
-    let (w, c, cl, m, s) = (
-        released("denoisers/mdm_text64.pt"),
-        released("args_mdm.json"),
-        released("clip/tiny_state_dict.pt"),
-        released("Mean.npy"),
-        released("Std.npy"),
-    );
-    let said = ok(&semboost(&[
-        "import",
-        "mdm",
-        "--weights",
-        &w,
-        "--config",
-        &c,
-        "--clip",
-        &cl,
-        "--copy-clip",
-        "--mean",
-        &m,
-        "--std",
-        &s,
-        "--out",
-        out.to_str().unwrap(),
-    ]));
+    let said = ok(&import_mdm_with(
+        "denoisers/mdm_text64.pt",
+        &released("args_mdm.json"),
+        "clip/tiny_state_dict.pt",
+        "Mean.npy",
+        &["--copy-clip"],
+        &out,
+    ));
     assert!(said.contains("CLIP copied"), "{said}");
     assert!(out.join("clip/tiny_state_dict.pt").is_file());
     let config = config_toml(&out);
@@ -294,29 +290,15 @@ fn unsupported_config_values_are_named() {
         serde_json::from_str(&std::fs::read_to_string(released("args_mdm.json")).unwrap()).unwrap();
     args["arch"] = "trans_dec".into();
     std::fs::write(&config, args.to_string()).unwrap();
-    let (w, cl, m, s) = (
-        released("denoisers/mdm_text64.pt"),
-        released("clip/tiny_vit.pt"),
-        released("Mean.npy"),
-        released("Std.npy"),
-    );
     let out = tmp.path().join("ckpt");
-    let err = failed(&semboost(&[
-        "import",
-        "mdm",
-        "--weights",
-        &w,
-        "--config",
+    let err = failed(&import_mdm_with(
+        "denoisers/mdm_text64.pt",
         config.to_str().unwrap(),
-        "--clip",
-        &cl,
-        "--mean",
-        &m,
-        "--std",
-        &s,
-        "--out",
-        out.to_str().unwrap(),
-    ]));
+        "clip/tiny_vit.pt",
+        "Mean.npy",
+        &[],
+        &out,
+    ));
     assert!(
         err.contains("arch") && err.contains("trans_dec") && err.contains("args.json"),
         "{err}"
