@@ -117,7 +117,8 @@ pub fn import_released(request: &ImportRequest, device: &Device) -> Result<Impor
     check_output(&request.out)?;
     let released = read_released_config(&request.config, request.family)?;
     let stats = read_stats(&request.mean, &request.std, released.features)?;
-    let mut map = WeightMap::open(&request.weights).map_err(model_error)?;
+    let mut map =
+        WeightMap::open(&request.weights).map_err(|e| model_error(e, &request.weights))?;
     let embedded_clip = take_prefixed(&mut map, CLIP_PREFIX);
     let text_dim = text_width(&map)?;
     let clip = clip_placement(request, &embedded_clip)?;
@@ -135,7 +136,7 @@ pub fn import_released(request: &ImportRequest, device: &Device) -> Result<Impor
         .resolve()
         .map_err(|e| DiffusionError::checkpoint(&request.config, e))?
         .load_reference_map(map, device)
-        .map_err(model_error)?;
+        .map_err(|e| model_error(e, &request.weights))?;
     let parameters = denoiser.num_params();
     let model = TextDenoiser {
         denoiser,
@@ -170,7 +171,9 @@ pub fn import_released(request: &ImportRequest, device: &Device) -> Result<Impor
     })
 }
 
-fn model_error(e: semboost_model::ModelError) -> DiffusionError {
+/// A model error as a checkpoint error naming `weights` once (the model's format errors carry
+/// the path themselves).
+fn model_error(e: semboost_model::ModelError, weights: &Path) -> DiffusionError {
     match e {
         semboost_model::ModelError::KeyMismatch {
             path,
@@ -186,10 +189,10 @@ fn model_error(e: semboost_model::ModelError) -> DiffusionError {
                 preview(&unknown)
             ),
         ),
-        other => DiffusionError::Checkpoint {
-            path: PathBuf::new(),
-            message: other.to_string(),
-        },
+        semboost_model::ModelError::Format { path, message } => {
+            DiffusionError::checkpoint(path, message)
+        }
+        other => DiffusionError::checkpoint(weights, other),
     }
 }
 
