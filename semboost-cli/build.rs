@@ -19,7 +19,11 @@ const FILES: [&str; 6] = [
 ];
 
 fn main() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/demo");
+    // Read at run time, not with `env!`: a build script compiled in one checkout is reused by
+    // a clone elsewhere that shares the target directory, and `env!` would point it back at
+    // the first checkout (seen when CI's clone and a working tree shared one target dir).
+    let manifest_dir = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
+    let dir = Path::new(&manifest_dir).join("../models/demo");
     let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
     for name in FILES {
         let path = dir.join(name);
