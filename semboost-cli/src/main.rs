@@ -57,6 +57,9 @@ enum Command {
     Eval(commands::eval::EvalArgs),
     /// Generate motions from text with a checkpoint (the shipped demo model by default).
     Generate(commands::generate::GenerateArgs),
+    /// Edit a motion: regenerate what --keep-frames / --keep-joints leave free (in-betweening,
+    /// body-part editing).
+    Edit(commands::edit::EditArgs),
     /// T2M metrics (FID, R-precision, MM-Dist, Diversity, MultiModality) from embeddings.
     Metrics(commands::metrics::MetricsArgs),
     /// Headline timings (denoiser forwards, sampler, generation, training step, GEMM) vs PyTorch.

@@ -9,6 +9,11 @@ pub enum DiffusionError {
     #[error("invalid diffusion configuration: {0}")]
     InvalidConfig(String),
 
+    /// A generation or editing request is impossible (segment lengths, keep ranges, joints,
+    /// input width); checked before any sampling.
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
+
     /// A tensor handed to the sampler or the loss has the wrong shape.
     #[error("shape mismatch in {what}: expected {expected}, got {got:?}")]
     Shape {
@@ -63,6 +68,10 @@ pub type Result<T> = std::result::Result<T, DiffusionError>;
 impl DiffusionError {
     pub(crate) fn config(message: impl Into<String>) -> Self {
         Self::InvalidConfig(message.into())
+    }
+
+    pub(crate) fn input(message: impl Into<String>) -> Self {
+        Self::InvalidInput(message.into())
     }
 
     pub(crate) fn checkpoint(path: impl Into<PathBuf>, message: impl ToString) -> Self {

@@ -92,7 +92,7 @@ impl LoadedModel {
             .collect()
     }
 
-    fn to_motion(&self, text: &str, rows: Vec<f32>) -> Result<GeneratedMotion> {
+    pub(crate) fn to_motion(&self, text: &str, rows: Vec<f32>) -> Result<GeneratedMotion> {
         let mut features = Features {
             dim: self.stats.mean.len(),
             data: rows,

@@ -81,6 +81,22 @@ impl<'a, M: Denoiser + ?Sized> GuidedDenoiser<'a, M> {
         })
     }
 
+    /// Binds `model` to `text` with the condition dropped for every row: the unconditional
+    /// model alone, one forward of B per step. DoubleTake's second take samples this way (the
+    /// reference sets `uncond = 1` and guidance scale 0, i.e. x̂0 = u).
+    ///
+    /// # Shapes
+    /// - `text`: batch B (its content is ignored); `frame_mask`: optional `(B, N)`
+    pub fn unconditional(
+        model: &'a M,
+        text: &TextCondition,
+        frame_mask: Option<Tensor<2, Bool>>,
+    ) -> Result<Self> {
+        let mut guided = Self::new(model, text, None, frame_mask)?;
+        guided.drop_condition = bool_tensor(&vec![true; guided.batch], &guided.device);
+        Ok(guided)
+    }
+
     /// Batch size B of the motions this denoiser accepts.
     pub fn batch(&self) -> usize {
         self.batch
@@ -151,4 +167,17 @@ fn check_text_batch(text: &TextCondition, batch: usize) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// Rows `rows` of a text condition (e.g. the first B − 1 captions).
+///
+/// # Shapes
+/// - `text`: batch B ≥ `rows.end`; output batch `rows.len()`
+pub fn text_rows(text: &TextCondition, rows: std::ops::Range<usize>) -> TextCondition {
+    let (start, len) = (rows.start, rows.len());
+    TextCondition {
+        sentence: text.sentence.clone().narrow(0, start, len),
+        words: text.words.clone().narrow(0, start, len),
+        word_mask: text.word_mask.clone().narrow(0, start, len),
+    }
 }

@@ -4,17 +4,22 @@
 //! improved-diffusion / MDM: noise [schedules](schedule) (cosine, linear), timestep
 //! [respacing](respace), the Gaussian forward process and posterior ([`gaussian`]),
 //! [samplers](sampler) (DDPM, DDIM with η) with classifier-free [guidance], and reproducible
-//! seeded [noise], the masked-L2 x0 [loss], [EMA](ema) and a resumable
+//! seeded [noise], [inpainting](inpaint) for [editing](edit), DoubleTake
+//! [long motions](long_motion), the masked-L2 x0 [loss], [EMA](ema) and a resumable
 //! [training loop](train). Everything works through the [`semboost_model::Denoiser`] trait, so MDM,
 //! DEFE-only, SAD-only and CAMD are interchangeable.
 
 pub mod checkpoint;
 pub mod data;
+pub mod edit;
 pub mod ema;
 pub mod error;
 pub mod gaussian;
 pub mod generate;
 pub mod guidance;
+mod host;
+pub mod inpaint;
+pub mod long_motion;
 pub mod loss;
 pub mod noise;
 pub mod respace;
@@ -25,6 +30,8 @@ pub mod train;
 pub use ema::{Ema, EmaConfig};
 pub use error::{DiffusionError, Result};
 pub use guidance::GuidedDenoiser;
+pub use inpaint::{Inpainting, KeepMask};
+pub use long_motion::{DoubleTake, LongMotion, LongPlan};
 pub use loss::{diffusion_loss, masked_l2, DiffusionBatch};
 pub use noise::{RngState, SeededRng};
 pub use respace::{Respacing, SpacedSchedule};

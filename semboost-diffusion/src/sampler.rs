@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{DiffusionError, Result};
 use crate::gaussian::{eps_from_x0, posterior_mean};
 use crate::guidance::GuidedDenoiser;
+use crate::inpaint::Inpainting;
 use crate::noise::SeededRng;
 use crate::respace::{Respacing, SpacedSchedule};
 use crate::schedule::NoiseSchedule;
@@ -155,10 +156,30 @@ impl Sampler {
     ) -> Result<Tensor<3>> {
         check_motion(model, &x_end, text)?;
         let guided = GuidedDenoiser::new(model, text, self.config.guidance_scale, frame_mask)?;
+        self.sample_loop(&guided, x_end, rng, None, &mut |x| x, progress)
+    }
+
+    /// The reverse loop from x_T with the two hooks long motions and editing need: `inpaint`
+    /// imposes a known motion on x̂0 at every step (MDM's `inpainting_mask`), and `after_step`
+    /// rewrites each x_{t−1} (DoubleTake's handshake blend, done after every `p_sample` in the
+    /// reference's `p_sample_loop(unfolding_handshake=…)`). With neither it is [`Sampler::sample_from`].
+    ///
+    /// # Shapes
+    /// - `x_end`: `(B, N, F)` with B = `guided.batch()`; output `(B, N, F)`
+    pub fn sample_loop<M: Denoiser + ?Sized>(
+        &self,
+        guided: &GuidedDenoiser<'_, M>,
+        x_end: Tensor<3>,
+        rng: &mut SeededRng,
+        inpaint: Option<&Inpainting>,
+        after_step: &mut dyn FnMut(Tensor<3>) -> Tensor<3>,
+        progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+    ) -> Result<Tensor<3>> {
+        check_batch(guided, &x_end, inpaint)?;
         let total = self.num_steps();
         let mut x = x_end;
         for (done, i) in (0..total).rev().enumerate() {
-            x = self.step(&guided, x, i, rng);
+            x = after_step(self.step_with(guided, x, i, rng, inpaint));
             let report = SampleProgress {
                 done: done + 1,
                 total,
@@ -182,7 +203,26 @@ impl Sampler {
         i: usize,
         rng: &mut SeededRng,
     ) -> Tensor<3> {
+        self.step_with(guided, x_t, i, rng, None)
+    }
+
+    /// [`Sampler::step`] with a known motion imposed on x̂0 before the update (MDM's
+    /// `p_mean_variance`: the model output is replaced where the inpainting mask is set).
+    ///
+    /// # Shapes
+    /// - `x_t`: `(B, N, F)`; output `(B, N, F)`
+    pub fn step_with<M: Denoiser + ?Sized>(
+        &self,
+        guided: &GuidedDenoiser<'_, M>,
+        x_t: Tensor<3>,
+        i: usize,
+        rng: &mut SeededRng,
+        inpaint: Option<&Inpainting>,
+    ) -> Tensor<3> {
         let mut x0 = guided.predict_x0(x_t.clone(), self.spaced.timestep_map[i]);
+        if let Some(known) = inpaint {
+            x0 = known.apply(x0);
+        }
         if self.config.clip_denoised {
             x0 = x0.clamp(-1.0, 1.0);
         }
@@ -244,4 +284,34 @@ fn check_motion<M: Denoiser + ?Sized>(
         )));
     }
     Ok(())
+}
+
+fn check_batch<M: Denoiser + ?Sized>(
+    guided: &GuidedDenoiser<'_, M>,
+    x: &Tensor<3>,
+    inpaint: Option<&Inpainting>,
+) -> Result<()> {
+    let [batch, frames, features] = x.dims();
+    let model = guided.model();
+    if batch != guided.batch() || features != model.feature_dim() || frames == 0 {
+        return Err(DiffusionError::shape(
+            "x_T",
+            format!("({}, N ≥ 1, {})", guided.batch(), model.feature_dim()),
+            &x.dims(),
+        ));
+    }
+    if frames > model.max_frames() {
+        return Err(DiffusionError::config(format!(
+            "{frames} frames requested but the model accepts at most {}",
+            model.max_frames()
+        )));
+    }
+    match inpaint {
+        Some(known) if known.dims() != x.dims() => Err(DiffusionError::shape(
+            "inpainting",
+            format!("{:?} like x_T", x.dims()),
+            &known.dims(),
+        )),
+        _ => Ok(()),
+    }
 }

@@ -1,5 +1,6 @@
 //! `semboost bench`: the headline timings of issue #9 in under a minute — denoiser forwards at
-//! the paper's size, one guided sampler step, whole 20- and 50-step generations, a training step
+//! the paper's size, one guided sampler step, whole 20- and 50-step generations, a 3-caption
+//! DoubleTake long motion (`long_3x196_20`, issue #19), a training step
 //! and the backend's matmul rate — as a table or as JSON
 //! (`{"backend", "threads", "results": [{"name", "ms", "gflops"}]}`, `ms` = median), on the
 //! global `--device`.
@@ -19,9 +20,10 @@ use anyhow::Context;
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::tensor::{Bool, Device, Distribution, Int, Tensor, TensorData};
 use clap::Args;
+use semboost_diffusion::long_motion::double_take_sample;
 use semboost_diffusion::{
-    BetaSchedule, GuidedDenoiser, NoiseSchedule, Respacing, Sampler, SamplerConfig, SamplerKind,
-    SeededRng,
+    BetaSchedule, DoubleTake, GuidedDenoiser, LongPlan, NoiseSchedule, Respacing, Sampler,
+    SamplerConfig, SamplerKind, SeededRng,
 };
 use semboost_model::params::{forward_flops, matmul_flops, train_step_flops};
 use semboost_model::{
@@ -41,6 +43,10 @@ const TEXT_DIM: usize = 512;
 const SCHEDULE_STEPS: usize = 1000;
 /// Guidance scale of the sampler benches (SemanticBoost's default).
 const GUIDANCE: f32 = 2.5;
+/// Captions of the long-motion timing (the issue's three-part story).
+const LONG_SEGMENTS: usize = 3;
+/// Name of the long-motion timing: 3 segments of 196 frames, 20 steps.
+const LONG_NAME: &str = "long_3x196_20";
 /// Matmuls timed back to back per GEMM sample, so one read-back is amortised.
 const GEMM_CALLS: usize = 20;
 
@@ -130,6 +136,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             let ms = time_generate(&camd_model, steps, reps, &device)?;
             results.push(BenchResult::new(&name, ms, Some(steps as f64 * flops)));
         }
+    }
+    if args.wants(LONG_NAME) {
+        let ms = time_long_motion(&camd_model, LONG_SEGMENTS, 20, args.reps.min(3), &device)?;
+        results.push(BenchResult::new(LONG_NAME, ms, None));
     }
     if args.wants("train_step") {
         let ms = time_train_step(&camd, args.reps.min(3), &device)?;
@@ -345,6 +355,32 @@ fn time_generate(
     });
     match failure {
         Some(e) => Err(e).context("sampling"),
+        None => Ok(ms),
+    }
+}
+
+/// A DoubleTake long motion of [`LONG_SEGMENTS`] 196-frame captions, 20 guided DDIM steps per
+/// take (issue #19: at most 3.5 × `generate_20`, one segment of the same length and steps).
+fn time_long_motion(
+    model: &AnyDenoiser,
+    segments: usize,
+    steps: usize,
+    reps: usize,
+    device: &Device,
+) -> anyhow::Result<f64> {
+    let sampler = sampler(steps, SamplerKind::Ddim)?;
+    let text = text_condition(segments, device);
+    let plan = LongPlan::new(&vec![FRAMES; segments], DoubleTake::default(), FRAMES)?;
+    let mut failure = None;
+    let ms = median_ms_cold(reps, || {
+        if let Err(e) = double_take_sample(model, &sampler, &text, &plan, &mut |_| {
+            ControlFlow::Continue(())
+        }) {
+            failure = Some(e);
+        }
+    });
+    match failure {
+        Some(e) => Err(e).context("long motion"),
         None => Ok(ms),
     }
 }

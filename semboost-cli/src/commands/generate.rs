@@ -15,6 +15,7 @@ use semboost_enhance::bvh::{bvh_from_joints, write_bvh_file, ExportUnits};
 use semboost_enhance::io::npy;
 use semboost_enhance::skeleton::FPS;
 
+use super::long_motion::{self, FrameList, LongMotionArgs, SecondsList};
 use crate::render::{render_gif, render_strip, RenderOptions};
 
 /// The shipped demo model, found relative to this crate so a fresh clone needs no flag.
@@ -36,18 +37,19 @@ pub enum SamplerArg {
 /// Generate motions from text.
 #[derive(Args, Debug)]
 pub struct GenerateArgs {
-    /// The caption (or use --prompts).
+    /// The caption (or use --prompts). Several captions — `"A.|B.|C."` or --text repeated —
+    /// make one long motion (DoubleTake), one segment per caption.
     #[arg(long, conflicts_with = "prompts")]
-    pub text: Option<String>,
+    pub text: Vec<String>,
     /// A text file with one caption per line (blank lines skipped).
     #[arg(long)]
     pub prompts: Option<PathBuf>,
-    /// Length in frames (20 fps).
-    #[arg(long, conflicts_with = "seconds")]
-    pub length: Option<usize>,
-    /// Length in seconds.
-    #[arg(long)]
-    pub seconds: Option<f64>,
+    /// Length in frames (20 fps); `"120|100|120"` for a long motion's segments.
+    #[arg(long, conflicts_with = "seconds", allow_hyphen_values = true)]
+    pub length: Option<FrameList>,
+    /// Length in seconds; `"6|5|6"` for a long motion's segments.
+    #[arg(long, allow_hyphen_values = true)]
+    pub seconds: Option<SecondsList>,
     /// Denoising steps (respaced from the model's T).
     #[arg(long, default_value_t = 50)]
     pub steps: usize,
@@ -76,9 +78,15 @@ pub struct GenerateArgs {
     /// Checkpoint directory (default: the shipped demo model).
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
+    #[command(flatten)]
+    pub long: LongMotionArgs,
 }
 
 pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
+    if let Some(captions) = long_motion::long_captions(&args)? {
+        return long_motion::run(&args, captions);
+    }
+    long_motion::check_single(&args)?;
     let texts = prompts(&args)?;
     for out in &args.out {
         output_kind(out)?;
@@ -93,8 +101,8 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     // The error names the checkpoint file that is missing or wrong.
     let model = LoadedModel::load(&dir, &crate::backend::device()?)?;
     let frames = match (args.length, args.seconds) {
-        (Some(n), _) => n,
-        (None, Some(s)) => frames_for_seconds(s)?,
+        (Some(n), _) => n.single()?,
+        (None, Some(s)) => frames_for_seconds(s.single()?)?,
         (None, None) => frames_for_seconds(DEFAULT_SECONDS)?.min(model.max_frames()),
     };
     if frames == 0 || frames > model.max_frames() {
@@ -154,7 +162,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
 }
 
 fn prompts(args: &GenerateArgs) -> anyhow::Result<Vec<String>> {
-    let texts: Vec<String> = match (&args.text, &args.prompts) {
+    let texts: Vec<String> = match (args.text.first(), &args.prompts) {
         (Some(t), _) => vec![t.clone()],
         (None, Some(path)) => std::fs::read_to_string(path)
             .with_context(|| format!("cannot read {}", path.display()))?

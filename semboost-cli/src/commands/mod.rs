@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod bvh;
 pub mod dataset;
+pub mod edit;
 pub mod encode;
 pub mod enhance;
 pub mod eval;
@@ -12,10 +13,13 @@ pub mod forward;
 pub mod generate;
 pub mod interrupt;
 pub mod joints;
+pub mod long_motion;
 pub mod metrics;
 pub mod model_info;
 pub mod motion_input;
+pub mod motion_output;
 pub mod render;
+pub mod sampling_args;
 pub mod synth;
 pub mod train;
 
@@ -38,6 +42,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Evaluator(args) => evaluator::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Generate(args) => generate::run(args),
+        Command::Edit(args) => edit::run(args),
         Command::Metrics(args) => metrics::run(args),
         Command::Bench(args) => bench::run(args),
     }

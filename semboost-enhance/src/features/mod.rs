@@ -2,12 +2,14 @@
 //! Motions from Text", §3 motion representation; reference `motion_representation.ipynb`) and
 //! the SemanticBoost 269-dimensional variant (DESIGN.md §Motion conventions).
 
+mod body_parts;
 mod error;
 mod hml263;
 mod recover;
 mod rot269;
 mod soa;
 
+pub use body_parts::{JointSelectionError, JointSet, FOOT_CONTACT_JOINTS, LOWER_BODY_JOINTS};
 pub use error::FeatureError;
 pub use hml263::{
     features_263, hml_forward_kinematics, inverse_kinematics, offsets_of_pose, process_file,

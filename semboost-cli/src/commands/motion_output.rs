@@ -1,0 +1,146 @@
+//! Writes one motion to every `--out` of `edit` and long-motion `generate` as a group: each file
+//! goes to a hidden temp sibling first and all are renamed only when every one was written
+//! (DESIGN.md §Errors: no output unless all outputs can be). Formats as `generate`'s: `.npy`
+//! joints (T, 22, 3) or features with `--features`, `.bvh`, `.gif`, `.png` keyframe strip, plus
+//! an optional JSON side report.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use glam::Vec3;
+use semboost_enhance::bvh::{bvh_from_joints, write_bvh_file, ExportUnits};
+use semboost_enhance::io::npy::{self, Features};
+use semboost_enhance::skeleton::{FPS, JOINTS};
+
+use crate::render::{render_gif, render_strip, RenderOptions};
+
+/// Side of a GIF frame / strip panel (as `generate`).
+const RENDER_SIZE: u32 = 320;
+/// Panels of a keyframe strip (as `generate`).
+const STRIP_PANELS: usize = 8;
+
+/// What one `--out` path becomes.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum OutputKind {
+    Npy,
+    Bvh,
+    Gif,
+    Png,
+}
+
+/// The kind of `path` by extension; an unknown one or a missing directory is an error.
+pub fn output_kind(path: &Path) -> anyhow::Result<OutputKind> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let kind = match ext.as_deref() {
+        Some("npy") => OutputKind::Npy,
+        Some("bvh") => OutputKind::Bvh,
+        Some("gif") => OutputKind::Gif,
+        Some("png") => OutputKind::Png,
+        _ => bail!(
+            "{}: unknown output format (use .npy, .bvh, .gif or .png)",
+            path.display()
+        ),
+    };
+    check_directory(path)?;
+    Ok(kind)
+}
+
+/// The directory `path` would be written in exists.
+pub fn check_directory(path: &Path) -> anyhow::Result<()> {
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
+            bail!(
+                "{}: directory {} does not exist",
+                path.display(),
+                dir.display()
+            )
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The motion to write.
+pub struct MotionOutput<'a> {
+    pub joints: &'a [[Vec3; JOINTS]],
+    pub features: &'a Features,
+    /// GIF / strip title.
+    pub caption: String,
+    /// `.npy` gets features instead of joints.
+    pub write_features: bool,
+}
+
+/// Writes `motion` to every path of `outs` and `report` (JSON text) to `report_path`, all or
+/// nothing.
+pub fn write_all(
+    outs: &[PathBuf],
+    motion: &MotionOutput<'_>,
+    report: Option<(&Path, &str)>,
+) -> anyhow::Result<()> {
+    let mut written: Vec<(PathBuf, PathBuf)> = Vec::new();
+    let result = (|| {
+        for out in outs {
+            let tmp = temp_sibling(out);
+            written.push((tmp.clone(), out.clone()));
+            write_one(&tmp, output_kind(out)?, motion)
+                .with_context(|| format!("writing {}", out.display()))?;
+        }
+        if let Some((path, text)) = report {
+            let tmp = temp_sibling(path);
+            written.push((tmp.clone(), path.to_path_buf()));
+            std::fs::write(&tmp, text).with_context(|| format!("writing {}", path.display()))?;
+        }
+        Ok(())
+    })();
+    if let Err(e) = result {
+        for (tmp, _) in &written {
+            let _ = std::fs::remove_file(tmp);
+        }
+        return Err(e);
+    }
+    for (tmp, out) in &written {
+        std::fs::rename(tmp, out)
+            .with_context(|| format!("renaming {} to {}", tmp.display(), out.display()))?;
+    }
+    Ok(())
+}
+
+fn write_one(path: &Path, kind: OutputKind, motion: &MotionOutput<'_>) -> anyhow::Result<()> {
+    match kind {
+        OutputKind::Npy if motion.write_features => npy::write_features(path, motion.features)?,
+        OutputKind::Npy => npy::write_joints(path, motion.joints)?,
+        OutputKind::Bvh => {
+            let bvh = bvh_from_joints(motion.joints, FPS, ExportUnits::Centimetres);
+            write_bvh_file(path, &bvh)?;
+        }
+        OutputKind::Gif | OutputKind::Png => {
+            let options = RenderOptions {
+                size: RENDER_SIZE,
+                fps: FPS,
+                caption: Some(motion.caption.clone()),
+            };
+            if kind == OutputKind::Gif {
+                render_gif(motion.joints, &options, path)?;
+            } else {
+                render_strip(motion.joints, &options, STRIP_PANELS, path)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `dir/.name.partial-PID.ext`: hidden, same directory (so the rename stays on one filesystem),
+/// same extension.
+fn temp_sibling(path: &Path) -> PathBuf {
+    let name = path
+        .file_stem()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.partial-{}.{ext}", std::process::id()))
+}

@@ -1,0 +1,533 @@
+//! Long motions from a sequence of captions with DoubleTake (PriorMDM, Shafir et al. 2023), as
+//! SemanticBoost's demo runs it: `mdm/double_take.py`, called from `mdm/sample.py` with
+//! `handshake_size = 20` and `blend_size = 10` ([`DoubleTake::default`]). One caption makes one
+//! segment of at most the model's window; the result is one continuous motion of any length.
+//!
+//! **First take** (`double_take_arb_len`'s first `p_sample_loop(unfolding_handshake=h)`): the
+//! n segments are sampled as ONE guided batch, each row padded to the window with a frame mask.
+//! After every denoising step the last h frames of segment i−1 and the first h frames of
+//! segment i (the *handshake*) are replaced in x_t by their cross-fade `suffix·(1−α) + prefix·α`,
+//! α = k/h for handshake frame k, so neighbours agree on their shared frames at every step.
+//! Unfolding (`unfold_sample_arb_len`) keeps segment 0 whole and appends segment i from frame h
+//! on: the output has Σ lengths − (n−1)·h frames and segment i ends at the reference's
+//! `step_sizes[i]`.
+//!
+//! **Second take** (the second `p_sample_loop`): the seams are refined unconditionally
+//! (`uncond = 1`, guidance 0) by inpainting: the motion around each handshake is imposed on x̂0
+//! with weight 1 except the `blend` frames on each side of the handshake, whose weights ramp
+//! from 0.85 (far side) to 0 (next to the handshake) as `torch.arange(0.85, 0, -0.85/b)`;
+//! the run starts from the first take noised to the last step (`init_image` → `q_sample`). The
+//! handshake and both blends are then copied back. Skipped when `blend < 2` (the reference's
+//! ramps need two frames) or with one segment.
+//!
+//! **One deviation**: the reference gives each seam's second take the interiors of both
+//! neighbours (`len_i + len_{i+1} − 3h` frames), longer than our models' window. Every frame
+//! outside the blends is imposed with weight 1 anyway, so we crop that context to
+//! [`DoubleTake::context`] frames on each side of the blends (h by default: 80 frames per
+//! seam with the defaults) and sample a tensor only that long (frame-masked like any padded
+//! batch); it changes what the model sees around the seam, not which frames are kept, and
+//! makes the second take cost a fraction of the first.
+//!
+//! Segments shorter than the reference's `min_arb_len = 2h + 2b + 10` are an error here (the
+//! reference silently lengthens them).
+
+use std::ops::{ControlFlow, Range};
+
+use burn::tensor::{Device, Tensor, TensorData};
+use semboost_enhance::skeleton::FPS;
+use semboost_model::text::validate_captions;
+use semboost_model::{Denoiser, TextCondition};
+use serde::Serialize;
+
+use crate::checkpoint::LoadedModel;
+use crate::error::{DiffusionError, Result};
+use crate::gaussian::q_sample;
+use crate::generate::GeneratedMotion;
+use crate::guidance::{text_rows, GuidedDenoiser};
+use crate::host::{frame_mask, read_back};
+use crate::inpaint::Inpainting;
+use crate::noise::SeededRng;
+use crate::sampler::{SampleProgress, Sampler, SamplerConfig};
+
+/// `handshake_size` of SemanticBoost's `mdm/sample.py`.
+pub const DEFAULT_HANDSHAKE: usize = 20;
+/// `blend_size` of SemanticBoost's `mdm/sample.py`.
+pub const DEFAULT_BLEND: usize = 10;
+/// Most captions in one long motion: the first take samples them all in one batch.
+pub const MAX_SEGMENTS: usize = 64;
+/// Longest long motion: 10 minutes at 20 fps.
+pub const MAX_TOTAL_FRAMES: usize = 12_000;
+/// The `+ 10` of the reference's `min_arb_len = 2h + 2b + 10`: frames of a segment that belong
+/// to no handshake and no blend.
+const MIN_OWN_FRAMES: usize = 10;
+/// The reference's inpainting weight at the far end of a blend.
+const BLEND_PEAK: f32 = 0.85;
+/// Second-take weight of the handshake frames. The reference keeps them (1), next to blend
+/// frames of weight ≈ 0: on the demo model that step in the mask left a velocity hitch at the
+/// handshake's edges (root 5.4 → 0.5 cm/frame from one frame to the next) which the first take
+/// did not have. Re-generating the handshake with the blends (0) makes the weights fall
+/// continuously from the kept motion into the transition.
+const HANDSHAKE_WEIGHT: f32 = 0.0;
+
+/// DoubleTake's two parameters (frames at 20 fps).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct DoubleTake {
+    /// Frames neighbouring segments share (first take).
+    pub handshake: usize,
+    /// Frames re-generated on each side of a handshake (second take).
+    pub blend: usize,
+}
+
+impl Default for DoubleTake {
+    fn default() -> Self {
+        Self {
+            handshake: DEFAULT_HANDSHAKE,
+            blend: DEFAULT_BLEND,
+        }
+    }
+}
+
+impl DoubleTake {
+    /// Shortest segment: the reference's `min_arb_len = 2h + 2b + 10`.
+    pub fn min_segment(&self) -> usize {
+        2 * self.handshake + 2 * self.blend + MIN_OWN_FRAMES
+    }
+
+    /// Imposed frames the second take shows on each side of the blends (within `window`).
+    pub fn context(&self, window: usize) -> usize {
+        let room = window.saturating_sub(self.handshake + 2 * self.blend) / 2;
+        self.handshake.min(room)
+    }
+
+    fn has_second_take(&self, segments: usize) -> bool {
+        segments > 1 && self.blend >= 2
+    }
+}
+
+/// A validated long-motion layout: segment lengths (each with its handshakes) in a window.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct LongPlan {
+    /// Frames of each segment, handshakes included.
+    pub lengths: Vec<usize>,
+    /// Handshake and blend.
+    pub double_take: DoubleTake,
+    /// The model's window (longest segment).
+    pub window: usize,
+}
+
+impl LongPlan {
+    /// Checks every limit before any work: 1..=[`MAX_SEGMENTS`] segments, each of
+    /// [`DoubleTake::min_segment`]..=`window` frames (any positive length for one segment),
+    /// at most [`MAX_TOTAL_FRAMES`] in all.
+    pub fn new(lengths: &[usize], double_take: DoubleTake, window: usize) -> Result<Self> {
+        let n = lengths.len();
+        if n == 0 || n > MAX_SEGMENTS {
+            return Err(DiffusionError::input(format!(
+                "a long motion needs 1..={MAX_SEGMENTS} segments, got {n}"
+            )));
+        }
+        if n > 1 && double_take.handshake == 0 {
+            return Err(DiffusionError::input(
+                "the handshake must be at least 1 frame",
+            ));
+        }
+        let min = if n > 1 { double_take.min_segment() } else { 1 };
+        if min > window {
+            return Err(DiffusionError::input(format!(
+                "handshake {} and blend {} need segments of {min} frames (2·handshake + 2·blend + {MIN_OWN_FRAMES}), longer than the model's window of {window}",
+                double_take.handshake, double_take.blend
+            )));
+        }
+        for (i, &len) in lengths.iter().enumerate() {
+            if len < min || len > window {
+                return Err(DiffusionError::input(format!(
+                    "segment {} has {len} frames ({:.2} s); each must have {min}..={window} frames ({:.2}..={:.2} s: at least 2·handshake + 2·blend + {MIN_OWN_FRAMES}, at most the model's window)",
+                    i + 1,
+                    len as f64 / FPS as f64,
+                    min as f64 / FPS as f64,
+                    window as f64 / FPS as f64
+                )));
+            }
+        }
+        let plan = Self {
+            lengths: lengths.to_vec(),
+            double_take,
+            window,
+        };
+        if plan.total_frames() > MAX_TOTAL_FRAMES {
+            return Err(DiffusionError::input(format!(
+                "the long motion would have {} frames, over the limit of {MAX_TOTAL_FRAMES} ({} s)",
+                plan.total_frames(),
+                MAX_TOTAL_FRAMES as f32 / FPS
+            )));
+        }
+        Ok(plan)
+    }
+
+    /// Frames of the whole motion: Σ lengths − (n − 1)·handshake.
+    pub fn total_frames(&self) -> usize {
+        self.ends().last().copied().unwrap_or(0)
+    }
+
+    /// The reference's `step_sizes`: where each segment ends in the output (exclusive).
+    pub fn ends(&self) -> Vec<usize> {
+        let h = self.double_take.handshake;
+        let mut end = 0;
+        self.lengths
+            .iter()
+            .enumerate()
+            .map(|(i, &len)| {
+                end += if i == 0 { len } else { len - h };
+                end
+            })
+            .collect()
+    }
+
+    /// Output frames of each segment, handshakes included (neighbours overlap by h).
+    pub fn segments(&self) -> Vec<Range<usize>> {
+        self.ends()
+            .iter()
+            .zip(&self.lengths)
+            .map(|(&end, &len)| end - len..end)
+            .collect()
+    }
+
+    /// Output frames each pair of neighbours shares (the handshakes).
+    pub fn seams(&self) -> Vec<Range<usize>> {
+        let h = self.double_take.handshake;
+        let ends = self.ends();
+        ends[..ends.len() - 1].iter().map(|&e| e - h..e).collect()
+    }
+
+    /// Output frames the second take shows for seam `k`: the reference's context (both
+    /// neighbours without their outer handshakes) cut to [`DoubleTake::context`] around the
+    /// blends.
+    fn second_take_crop(&self, k: usize) -> Range<usize> {
+        let DoubleTake {
+            handshake: h,
+            blend: b,
+        } = self.double_take;
+        let segments = self.segments();
+        let seam = &self.seams()[k];
+        let context = self.double_take.context(self.window);
+        let start = (segments[k].start + h).max(seam.start - b - context);
+        let end = (segments[k + 1].end - h).min(seam.end + b + context);
+        start..end
+    }
+}
+
+/// One caption's place in a long motion.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct SegmentSpan {
+    /// The caption.
+    pub text: String,
+    /// First output frame (inclusive), handshake with the previous segment included.
+    pub start: usize,
+    /// Last output frame (exclusive), handshake with the next segment included.
+    pub end: usize,
+}
+
+/// A generated long motion and where its captions are.
+#[derive(Clone, Debug)]
+pub struct LongMotion {
+    /// The whole motion; `text` joins the captions with " | ".
+    pub motion: GeneratedMotion,
+    /// Each caption's frames.
+    pub segments: Vec<SegmentSpan>,
+    /// The handshakes (output frames shared by neighbours).
+    pub seams: Vec<Range<usize>>,
+    /// The parameters used.
+    pub double_take: DoubleTake,
+}
+
+impl LoadedModel {
+    /// One continuous motion through `segments` (caption, frames) in order, with DoubleTake.
+    /// Limits are checked before any work ([`LongPlan::new`]); the same `sampler.seed` gives
+    /// the same motion on the same backend.
+    ///
+    /// # Shapes
+    /// - `segments`: n captions → one motion of Σ frames − (n − 1)·handshake rows
+    pub fn generate_long(
+        &self,
+        segments: &[(&str, usize)],
+        double_take: DoubleTake,
+        sampler: &SamplerConfig,
+        progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+    ) -> Result<LongMotion> {
+        let texts: Vec<&str> = segments.iter().map(|s| s.0).collect();
+        let lengths: Vec<usize> = segments.iter().map(|s| s.1).collect();
+        validate_captions(&texts).map_err(|e| DiffusionError::Data(Box::new(e)))?;
+        let plan = LongPlan::new(&lengths, double_take, self.max_frames())?;
+        let schedule = self.config.diffusion.build()?;
+        let sampler = Sampler::new(&schedule, sampler.clone())?;
+        let condition = self.encode_texts(&texts)?;
+        let rows = double_take_sample(&self.model, &sampler, &condition, &plan, progress)?;
+        let motion = self.to_motion(&texts.join(" | "), rows)?;
+        let segments = plan
+            .segments()
+            .into_iter()
+            .zip(&texts)
+            .map(|(r, t)| SegmentSpan {
+                text: t.to_string(),
+                start: r.start,
+                end: r.end,
+            })
+            .collect();
+        Ok(LongMotion {
+            motion,
+            segments,
+            seams: plan.seams(),
+            double_take,
+        })
+    }
+}
+
+/// DoubleTake on any denoiser: `text` holds one caption per segment of `plan`; returns the
+/// normalised features of the whole motion, row-major.
+///
+/// # Shapes
+/// - `text`: batch n = `plan.lengths.len()`; output `plan.total_frames() · F` values
+pub fn double_take_sample<M: Denoiser + ?Sized>(
+    model: &M,
+    sampler: &Sampler,
+    text: &TextCondition,
+    plan: &LongPlan,
+    progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+) -> Result<Vec<f32>> {
+    let n = plan.lengths.len();
+    if text.sentence.dims()[0] != n || plan.window > model.max_frames() {
+        return Err(DiffusionError::shape(
+            "double take text",
+            format!("{n} captions, window ≤ {}", model.max_frames()),
+            &[text.sentence.dims()[0], plan.window],
+        ));
+    }
+    let takes = 1 + usize::from(plan.double_take.has_second_take(n));
+    let mut rng = SeededRng::new(sampler.config().seed);
+    let first = first_take(model, sampler, text, plan, &mut rng, &mut |p| {
+        progress(overall(p, 0, takes))
+    })?;
+    let long = unfold(&read_back(first)?, plan, model.feature_dim());
+    if takes == 1 {
+        return Ok(long);
+    }
+    second_take(model, sampler, text, plan, long, &mut rng, &mut |p| {
+        progress(overall(p, 1, takes))
+    })
+}
+
+/// Progress of take `take` of `takes` as steps of the whole run.
+fn overall(p: SampleProgress, take: usize, takes: usize) -> SampleProgress {
+    SampleProgress {
+        done: take * p.total + p.done,
+        total: takes * p.total,
+        timestep: p.timestep,
+    }
+}
+
+fn first_take<M: Denoiser + ?Sized>(
+    model: &M,
+    sampler: &Sampler,
+    text: &TextCondition,
+    plan: &LongPlan,
+    rng: &mut SeededRng,
+    progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+) -> Result<Tensor<3>> {
+    let (n, window, dim) = (plan.lengths.len(), plan.window, model.feature_dim());
+    let device = text.sentence.device();
+    let mask = frame_mask(&plan.lengths, window, &device);
+    let guided = GuidedDenoiser::new(model, text, sampler.config().guidance_scale, Some(mask))?;
+    let x_end = rng.normal([n, window, dim], &device);
+    if n == 1 {
+        return sampler.sample_loop(&guided, x_end, rng, None, &mut |x| x, progress);
+    }
+    let alpha = handshake_alpha(plan.double_take.handshake, dim, &device);
+    let mut blend = |x: Tensor<3>| handshake_blend(x, &plan.lengths, &alpha);
+    sampler.sample_loop(&guided, x_end, rng, None, &mut blend, progress)
+}
+
+/// α = k/h for handshake frame k, as a `(1, h, F)` tensor.
+fn handshake_alpha(h: usize, dim: usize, device: &Device) -> Tensor<3> {
+    let values: Vec<f32> = (0..h)
+        .flat_map(|k| std::iter::repeat_n(k as f32 / h as f32, dim))
+        .collect();
+    Tensor::from_data(TensorData::new(values, [1, h, dim]), device)
+}
+
+/// The reference's unfolding blend: both copies of every handshake become
+/// `suffix·(1−α) + prefix·α`.
+///
+/// # Shapes
+/// - `x`: `(n, window, F)`; `alpha`: `(1, h, F)`; output `(n, window, F)`
+fn handshake_blend(x: Tensor<3>, lengths: &[usize], alpha: &Tensor<3>) -> Tensor<3> {
+    let [_, h, dim] = alpha.dims();
+    let mut x = x;
+    for i in 1..lengths.len() {
+        let len = lengths[i - 1];
+        let suffix = x.clone().slice([i - 1..i, len - h..len, 0..dim]);
+        let prefix = x.clone().slice([i..i + 1, 0..h, 0..dim]);
+        let blend =
+            suffix * (alpha.clone().mul_scalar(-1.0).add_scalar(1.0)) + prefix * alpha.clone();
+        x = x.slice_assign([i - 1..i, len - h..len, 0..dim], blend.clone());
+        x = x.slice_assign([i..i + 1, 0..h, 0..dim], blend);
+    }
+    x
+}
+
+/// `unfold_sample_arb_len`: segment 0 whole, then segment i from frame h on.
+fn unfold(rows: &[f32], plan: &LongPlan, dim: usize) -> Vec<f32> {
+    let (window, h) = (plan.window, plan.double_take.handshake);
+    let mut out = Vec::with_capacity(plan.total_frames() * dim);
+    for (i, &len) in plan.lengths.iter().enumerate() {
+        let skip = if i == 0 { 0 } else { h };
+        let base = i * window * dim;
+        out.extend_from_slice(&rows[base + skip * dim..base + len * dim]);
+    }
+    out
+}
+
+/// Inpainting weights of seam `k`'s crop: 1, with the blends ramping down to the handshake.
+fn seam_weights(plan: &LongPlan, k: usize) -> Vec<f32> {
+    let crop = plan.second_take_crop(k);
+    let seam = &plan.seams()[k];
+    let b = plan.double_take.blend;
+    crop.map(|t| {
+        if (seam.start - b..seam.start).contains(&t) {
+            let j = t - (seam.start - b);
+            BLEND_PEAK * (1.0 - j as f32 / b as f32)
+        } else if (seam.end..seam.end + b).contains(&t) {
+            BLEND_PEAK * (t - seam.end) as f32 / b as f32
+        } else if seam.contains(&t) {
+            HANDSHAKE_WEIGHT
+        } else {
+            1.0
+        }
+    })
+    .collect()
+}
+
+fn second_take<M: Denoiser + ?Sized>(
+    model: &M,
+    sampler: &Sampler,
+    text: &TextCondition,
+    plan: &LongPlan,
+    mut long: Vec<f32>,
+    rng: &mut SeededRng,
+    progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+) -> Result<Vec<f32>> {
+    let (seams, dim) = (plan.seams().len(), model.feature_dim());
+    let crops: Vec<Range<usize>> = (0..seams).map(|k| plan.second_take_crop(k)).collect();
+    let lengths: Vec<usize> = crops.iter().map(|c| c.len()).collect();
+    // Only as wide as the longest crop: the seams cost a fraction of a full-window sample.
+    let window = lengths.iter().copied().max().unwrap_or(1);
+    let device = text.sentence.device();
+    let mut known = vec![0.0f32; seams * window * dim];
+    let mut weights = vec![0.0f32; seams * window * dim];
+    for (k, crop) in crops.iter().enumerate() {
+        let base = k * window * dim;
+        known[base..base + crop.len() * dim]
+            .copy_from_slice(&long[crop.start * dim..crop.end * dim]);
+        for (t, w) in seam_weights(plan, k).into_iter().enumerate() {
+            weights[base + t * dim..base + (t + 1) * dim].fill(w);
+        }
+    }
+    let shape = [seams, window, dim];
+    let inpaint = Inpainting::from_host(known.clone(), weights, shape, &device)?;
+    let mask = frame_mask(&lengths, window, &device);
+    let guided = GuidedDenoiser::unconditional(model, &text_rows(text, 0..seams), Some(mask))?;
+    // `init_image`: the first take noised to the first step of the (respaced) reverse process.
+    let last = sampler.num_steps() - 1;
+    let known = Tensor::from_data(TensorData::new(known, shape), &device);
+    let noise = rng.normal(shape, &device);
+    let x_end = q_sample(
+        &sampler.schedule().schedule,
+        known,
+        &vec![last; seams],
+        noise,
+    );
+    let out = read_back(sampler.sample_loop(
+        &guided,
+        x_end,
+        rng,
+        Some(&inpaint),
+        &mut |x| x,
+        progress,
+    )?)?;
+    let b = plan.double_take.blend;
+    for (k, (seam, crop)) in plan.seams().iter().zip(&crops).enumerate() {
+        let refined = seam.start - b..seam.end + b;
+        let local = (refined.start - crop.start) * dim + k * window * dim;
+        long[refined.start * dim..refined.end * dim]
+            .copy_from_slice(&out[local..local + refined.len() * dim]);
+    }
+    Ok(long)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(lengths: &[usize]) -> LongPlan {
+        LongPlan::new(lengths, DoubleTake::default(), 120).unwrap()
+    }
+
+    #[test]
+    fn layout_follows_the_reference_step_sizes() {
+        let p = plan(&[120, 100, 120]);
+        assert_eq!(p.ends(), vec![120, 200, 300]);
+        assert_eq!(p.total_frames(), 300);
+        assert_eq!(p.segments(), vec![0..120, 100..200, 180..300]);
+        assert_eq!(p.seams(), vec![100..120, 180..200]);
+        // Context 20 each side of the 10-frame blends around the 20-frame handshake.
+        assert_eq!(p.second_take_crop(0), 70..150);
+        assert_eq!(p.second_take_crop(1), 150..230);
+        let w = seam_weights(&p, 0);
+        assert_eq!(w.len(), 80);
+        assert_eq!(w[20], BLEND_PEAK); // first blend frame, far from the handshake
+        assert!(w[29] < 0.1 && w[30] == 1.0 && w[49] == 1.0 && w[50] == 0.0);
+        assert!((w[59] - 0.765).abs() < 1e-6 && w[60] == 1.0);
+    }
+
+    #[test]
+    fn unfold_keeps_segment_zero_and_skips_later_handshakes() {
+        let p = LongPlan::new(
+            &[3, 4],
+            DoubleTake {
+                handshake: 1,
+                blend: 0,
+            },
+            4,
+        );
+        assert!(p.is_err(), "3 < min 2+0+10");
+        let p = LongPlan {
+            lengths: vec![3, 4],
+            double_take: DoubleTake {
+                handshake: 1,
+                blend: 0,
+            },
+            window: 4,
+        };
+        let rows: Vec<f32> = (0..8).map(|v| v as f32).collect();
+        assert_eq!(unfold(&rows, &p, 1), vec![0.0, 1.0, 2.0, 5.0, 6.0, 7.0]);
+    }
+
+    #[test]
+    fn bad_layouts_are_refused() {
+        let dt = DoubleTake::default();
+        assert!(LongPlan::new(&[], dt, 120).is_err());
+        assert!(LongPlan::new(&[120, 0], dt, 120).is_err());
+        assert!(LongPlan::new(&[120, 69], dt, 120).is_err());
+        assert!(LongPlan::new(&[120, 121], dt, 120).is_err());
+        assert!(LongPlan::new(&[50], dt, 120).is_ok());
+        assert!(LongPlan::new(&vec![120; 65], dt, 120).is_err());
+        assert!(
+            LongPlan::new(&vec![250; 63], dt, 250).is_err(),
+            "over 12000 frames"
+        );
+        let wide = DoubleTake {
+            handshake: 40,
+            blend: 10,
+        };
+        assert!(LongPlan::new(&[120, 120], wide, 120).is_err());
+    }
+}
