@@ -20,7 +20,10 @@
 //! handshake and both blends are then copied back. Skipped when `blend < 2` (the reference's
 //! ramps need two frames) or with one segment.
 //!
-//! **One deviation**: the reference gives each seam's second take the interiors of both
+//! **Deviation 1**: the reference keeps the handshake itself at weight 1 in the second take;
+//! we re-generate it with the blends (weight [`HANDSHAKE_WEIGHT`] = 0), see that constant.
+//!
+//! **Deviation 2**: the reference gives each seam's second take the interiors of both
 //! neighbours (`len_i + len_{i+1} − 3h` frames), longer than our models' window. Every frame
 //! outside the blends is imposed with weight 1 anyway, so we crop that context to
 //! [`DoubleTake::context`] frames on each side of the blends (h by default: 80 frames per
@@ -484,7 +487,8 @@ mod tests {
         let w = seam_weights(&p, 0);
         assert_eq!(w.len(), 80);
         assert_eq!(w[20], BLEND_PEAK); // first blend frame, far from the handshake
-        assert!(w[29] < 0.1 && w[30] == 1.0 && w[49] == 1.0 && w[50] == 0.0);
+        assert!(w[29] < 0.1 && w[30] == HANDSHAKE_WEIGHT && w[49] == HANDSHAKE_WEIGHT);
+        assert!(w[19] == 1.0 && w[50] == 0.0);
         assert!((w[59] - 0.765).abs() < 1e-6 && w[60] == 1.0);
     }
 

@@ -100,7 +100,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| PathBuf::from(DEFAULT_CHECKPOINT));
     // The error names the checkpoint file that is missing or wrong.
     let model = LoadedModel::load(&dir, &crate::backend::device()?)?;
-    let frames = match (args.length, args.seconds) {
+    let frames = match (&args.length, &args.seconds) {
         (Some(n), _) => n.single()?,
         (None, Some(s)) => frames_for_seconds(s.single()?)?,
         (None, None) => frames_for_seconds(DEFAULT_SECONDS)?.min(model.max_frames()),

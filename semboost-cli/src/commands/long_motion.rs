@@ -165,7 +165,7 @@ fn segment_frames(
         .iter()
         .enumerate()
         .map(|(i, &v)| {
-            if !(v > 0.0) {
+            if v.is_nan() || v <= 0.0 {
                 bail!(
                     "{flag}: segment {} has length {v}; each must be positive",
                     i + 1
