@@ -529,7 +529,7 @@ mod tests {
             "over 12000 frames"
         );
         let wide = DoubleTake {
-            handshake: 40,
+            handshake: 50,
             blend: 10,
         };
         assert!(LongPlan::new(&[120, 120], wide, 120).is_err());
