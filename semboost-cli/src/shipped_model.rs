@@ -53,6 +53,14 @@ pub fn default_checkpoint() -> anyhow::Result<PathBuf> {
     }
 }
 
+/// `--checkpoint DIR` when given, else [`default_checkpoint`].
+pub fn checkpoint_or_default(checkpoint: Option<&Path>) -> anyhow::Result<PathBuf> {
+    match checkpoint {
+        Some(dir) => Ok(dir.to_path_buf()),
+        None => default_checkpoint(),
+    }
+}
+
 /// `$XDG_CACHE_HOME/semboost`, else `$HOME/.cache/semboost`, else `<temp>/semboost`.
 fn cache_root() -> PathBuf {
     let absolute = |v: Option<std::ffi::OsString>| v.map(PathBuf::from).filter(|p| p.is_absolute());

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod bvh;
 pub mod dataset;
+pub mod edit;
 pub mod encode;
 pub mod enhance;
 pub mod eval;
@@ -13,10 +14,13 @@ pub mod generate;
 pub mod import;
 pub mod interrupt;
 pub mod joints;
+pub mod long_motion;
 pub mod metrics;
 pub mod model_info;
 pub mod motion_input;
+pub mod motion_output;
 pub mod render;
+pub mod sampling_args;
 pub mod synth;
 pub mod train;
 
@@ -39,6 +43,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Evaluator(args) => evaluator::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Generate(args) => generate::run(args),
+        Command::Edit(args) => edit::run(args),
         Command::Metrics(args) => metrics::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Import(args) => import::run(args),
