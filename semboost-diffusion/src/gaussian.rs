@@ -63,41 +63,50 @@ mod tests {
     use crate::noise::SeededRng;
     use crate::schedule::BetaSchedule;
 
-    /// Sampling error of a mean/variance over 40k values plus f32 rounding: > 5σ.
-    const STAT_TOLERANCE: f64 = 0.03;
     /// f32 round-off of dividing by √(1/ᾱ − 1), which is small near t = 0.
     const INVERSE_TOLERANCE: f32 = 1e-3;
 
-    fn moments(t: Tensor<3>) -> (f64, f64) {
-        let v: Vec<f32> = t.into_data().try_to_vec::<f32>().unwrap();
-        let n = v.len() as f64;
-        let mean = v.iter().map(|x| *x as f64).sum::<f64>() / n;
-        let var = v.iter().map(|x| (*x as f64 - mean).powi(2)).sum::<f64>() / n;
-        (mean, var)
+    fn host(t: Tensor<3>) -> Vec<f32> {
+        t.into_data().try_to_vec::<f32>().unwrap()
     }
 
     #[test]
-    fn q_sample_has_the_forward_process_statistics() {
+    fn q_sample_is_the_forward_process_element_by_element() {
         let device = semboost_model::test_device();
         let schedule = NoiseSchedule::new(BetaSchedule::Cosine, 1000).unwrap();
         let mut rng = SeededRng::new(11);
-        let shape = [2, 100, 200];
-        for t in [0usize, 250, 500, 999] {
-            // x0 = 1 everywhere: x_t ~ N(√ᾱ_t, 1 − ᾱ_t).
-            let x0 = Tensor::<3>::ones(shape, &device);
-            let noise = rng.normal(shape, &device);
-            let x_t = q_sample(&schedule, x0, &[t, t], noise);
-            let (mean, var) = moments(x_t);
-            let ab = schedule.alphas_cumprod[t];
+        // One timestep per sample, the edges included: the gather must pick each sample's own.
+        let timesteps = [0usize, 250, 500, 999];
+        let shape = [timesteps.len(), 30, 20];
+        let x0 = rng.normal(shape, &device);
+        let noise = rng.normal(shape, &device);
+        let x_t = host(q_sample(&schedule, x0.clone(), &timesteps, noise.clone()));
+        let (x0, noise) = (host(x0), host(noise));
+        let per_sample = x_t.len() / timesteps.len();
+        let expected = |t: usize, i: usize| {
+            schedule.sqrt_alphas_cumprod[t] * f64::from(x0[i])
+                + schedule.sqrt_one_minus_alphas_cumprod[t] * f64::from(noise[i])
+        };
+        let mut off_by_one_fails = [false; 4];
+        for (i, &got) in x_t.iter().enumerate() {
+            let t = timesteps[i / per_sample];
+            let want = expected(t, i);
+            // Two coefficients rounded to f32, two products and a sum: ≤ 3 half-ulps of the
+            // larger term each.
+            let scale = (schedule.sqrt_alphas_cumprod[t] * f64::from(x0[i])).abs()
+                + (schedule.sqrt_one_minus_alphas_cumprod[t] * f64::from(noise[i])).abs();
+            let tolerance = 3.0 * f64::from(f32::EPSILON) * scale;
             assert!(
-                (mean - ab.sqrt()).abs() < STAT_TOLERANCE,
-                "t={t}: mean {mean}"
+                (f64::from(got) - want).abs() <= tolerance,
+                "sample {} (t={t}), element {i}: {got} vs {want}",
+                i / per_sample
             );
-            assert!(
-                (var - (1.0 - ab)).abs() < STAT_TOLERANCE,
-                "t={t}: var {var}"
-            );
+            // The tolerance is tight enough that the neighbouring timestep's coefficients
+            // would fail it (so an off-by-one in the gather cannot pass).
+            let neighbour = if t == 0 { 1 } else { t - 1 };
+            off_by_one_fails[i / per_sample] |= (expected(neighbour, i) - want).abs() > tolerance;
         }
+        assert_eq!(off_by_one_fails, [true; 4]);
     }
 
     #[test]

@@ -290,20 +290,38 @@ fn readers_round_trip_what_the_writer_wrote() {
         ds.rotations("000001").unwrap().len(),
         ds.joints("000001").unwrap().len()
     );
+    // Mean.npy / Std.npy come back bit for bit as the statistics of the clips written.
     let stats = ds.stats(FeatureSet::Hml263).unwrap();
-    assert_eq!(stats.mean.len(), 263);
-    assert!(stats.std.iter().all(|&s| s.is_finite() && s >= 0.0));
-    let mut f = ds.features(FeatureSet::Hml263, "000000").unwrap();
+    let clips: Vec<Features> = ["000000", "000001"]
+        .iter()
+        .map(|id| ds.features(FeatureSet::Hml263, id).unwrap())
+        .collect();
+    assert_eq!(stats, FeatureStats::from_clips(&clips).unwrap());
+    assert!(
+        stats.std.iter().filter(|&&s| s > 1e-3).count() > 100,
+        "a walk moves most features: the std must not be ~0 everywhere"
+    );
+    let mut f = clips[0].clone();
     let orig = f.clone();
     let safe = FeatureStats {
         mean: stats.mean.clone(),
         std: stats.std.iter().map(|&s| s.max(1e-6)).collect(),
     };
     safe.normalize(&mut f);
+    for (t, row) in f.rows().enumerate() {
+        for (c, &z) in row.iter().enumerate() {
+            // One subtraction and one division: within 2 ulp of the f64 quotient.
+            let want = (f64::from(orig.row(t)[c]) - f64::from(safe.mean[c])) / f64::from(safe.std[c]);
+            let tolerance = 2.0 * f64::from(f32::EPSILON) * want.abs() + 1e-30;
+            assert!((f64::from(z) - want).abs() <= tolerance, "normalised ({t}, {c}): {z} vs {want}");
+        }
+    }
     safe.denormalize(&mut f);
-    assert!(f
-        .data
-        .iter()
-        .zip(&orig.data)
-        .all(|(a, b)| (a - b).abs() < 1e-3));
+    for (i, (a, b)) in f.data.iter().zip(&orig.data).enumerate() {
+        // x → (x − m)/s → ·s + m: four f32 roundings, each at most half an ulp of a value no
+        // larger than |x| + |m|.
+        let c = i % 263;
+        let tolerance = 2.0 * f32::EPSILON * (b.abs() + safe.mean[c].abs());
+        assert!((a - b).abs() <= tolerance, "round trip [{i}]: {a} vs {b}");
+    }
 }

@@ -53,15 +53,50 @@ fn tiny_batch(config: &EvaluatorTrainingConfig, device: &Device) -> EvaluatorBat
     .unwrap()
 }
 
+/// `torch.nn.functional.pairwise_distance`'s default eps, added to every difference.
+const PAIRWISE_EPS: f64 = 1e-6;
+
+/// T2M's contrastive loss by its definition, in f64: the mean over pairs of d² (matching
+/// pairs) or max(0, margin − d)² (mismatched ones), d = ‖a − b + eps‖.
+fn contrastive_by_definition(a: &[[f64; 3]], b: &[[f64; 3]], negative: bool, margin: f64) -> f64 {
+    let per_pair = a.iter().zip(b).map(|(a, b)| {
+        let d = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y + PAIRWISE_EPS).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if negative {
+            (margin - d).max(0.0).powi(2)
+        } else {
+            d * d
+        }
+    });
+    per_pair.sum::<f64>() / a.len() as f64
+}
+
 #[test]
 fn contrastive_loss_matches_its_definition() {
     let device = semboost_model::test_device();
-    let a = Tensor::<2>::from_floats([[0.0, 0.0], [1.0, 1.0]], &device);
-    let b = Tensor::<2>::from_floats([[3.0, 4.0], [1.0, 1.0]], &device);
-    let pos: f32 = contrastive_loss(a.clone(), b.clone(), false, 10.0).into_scalar();
-    assert!((pos - 12.5).abs() < 1e-3, "{pos}");
-    let neg: f32 = contrastive_loss(a, b, true, 10.0).into_scalar();
-    assert!((neg - (25.0 + 100.0) / 2.0).abs() < 1e-2, "{neg}");
+    // Pairs inside and outside the margin (the second one is clamped to 0 when negative),
+    // and one at distance ~eps.
+    let a = [[0.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.5, -2.0, 0.25], [2.0, 2.0, 2.0]];
+    let b = [[3.0, 4.0, 1.0], [7.0, -7.0, 9.0], [1.5, -1.0, 0.75], [2.0, 2.0, 2.0]];
+    let tensor = |rows: &[[f64; 3]]| {
+        let flat: Vec<f32> = rows.iter().flatten().map(|&v| v as f32).collect();
+        Tensor::<1>::from_floats(flat.as_slice(), &device).reshape([rows.len(), 3])
+    };
+    for negative in [false, true] {
+        let got: f32 = contrastive_loss(tensor(&a), tensor(&b), negative, 10.0).into_scalar();
+        let want = contrastive_by_definition(&a, &b, negative, 10.0);
+        // Inputs are exact in f32; the difference is a few f32 roundings of values ≤ 200
+        // (squares, a sqrt and a sum of four), i.e. a few ulp relative to the result.
+        let tolerance = 8.0 * f64::from(f32::EPSILON) * want.abs().max(1.0);
+        assert!(
+            (f64::from(got) - want).abs() <= tolerance,
+            "negative {negative}: {got} vs {want} (tolerance {tolerance:e})"
+        );
+    }
 }
 
 #[test]

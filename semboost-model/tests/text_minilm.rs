@@ -1,4 +1,5 @@
-//! all-MiniLM-L6-v2 with the real weights (skipped, with a notice, when they are absent):
+//! all-MiniLM-L6-v2 with the real weights (skipped, with a notice, when they are absent, and
+//! a failure then under `SEMBOOST_NO_SKIP=1`, as in CI):
 //! sentence-transformers' cosine similarities, the Python tokenizer's ids, mask handling,
 //! truncation and clear errors.
 //!
@@ -50,6 +51,10 @@ const REFERENCE_IDS: &[(&str, &[u32])] = &[
     ),
 ];
 
+/// `.ci/run` sets this to 1 after fetching the weights: a missing-weights skip is then a
+/// failure, so CI cannot report these tests as passed without running them.
+const NO_SKIP_ENV: &str = "SEMBOOST_NO_SKIP";
+
 fn minilm_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("SEMBOOST_MINILM_DIR")
         .map(PathBuf::from)
@@ -58,6 +63,11 @@ fn minilm_dir() -> Option<PathBuf> {
         })?;
     if dir.join("model.safetensors").is_file() {
         Some(dir)
+    } else if std::env::var_os(NO_SKIP_ENV).is_some_and(|v| v == "1") {
+        panic!(
+            "{NO_SKIP_ENV}=1 but there are no MiniLM weights in {} (run scripts/fetch-minilm.sh or set SEMBOOST_MINILM_DIR)",
+            dir.display()
+        );
     } else {
         eprintln!(
             "NOTICE: skipping MiniLM test: no weights in {} (run scripts/fetch-minilm.sh or set SEMBOOST_MINILM_DIR)",

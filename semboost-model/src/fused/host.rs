@@ -225,7 +225,8 @@ mod tests {
         let model = LinearConfig::new(64, 48).init(&device);
         let first = HostLinear::borrow(&model).expect("flex linear");
         let Some(packed) = packed_of(&first) else {
-            return; // no packed kernels on this CPU: nothing is cached
+            eprintln!("NOTICE: no packed kernels on this CPU: nothing is cached, nothing to test");
+            return;
         };
         let again = HostLinear::borrow(&model).expect("flex linear");
         assert!(Arc::ptr_eq(packed, packed_of(&again).expect("cached")));

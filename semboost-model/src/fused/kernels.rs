@@ -272,26 +272,52 @@ mod tests {
         assert_eq!(all, vec![0.0, 0.0]);
     }
 
+    /// Every compiled variant of the exp kernel this CPU can run, by name. Machines differ
+    /// (AVX-512 on one, AVX2 only on another), so each variant is checked where it can run,
+    /// not only the one `exp_in_place` dispatches to; the ones skipped are printed.
+    fn exp_variants() -> Vec<(&'static str, fn(&mut [f32]))> {
+        let mut variants: Vec<(&'static str, fn(&mut [f32]))> = vec![("scalar loop", exp_loop)];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                // SAFETY: only called on this CPU, which has AVX2 and FMA.
+                variants.push(("avx2+fma", |x| unsafe { exp_avx2(x) }));
+            } else {
+                eprintln!("NOTICE: CPU lacks AVX2+FMA: the avx2 exp kernel is not tested here");
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: only called on this CPU, which has AVX-512F.
+                variants.push(("avx512f", |x| unsafe { exp_avx512(x) }));
+            } else {
+                eprintln!("NOTICE: CPU lacks AVX-512F: the avx512 exp kernel is not tested here");
+            }
+        }
+        variants.push(("dispatch", exp_in_place));
+        variants
+    }
+
     #[test]
     fn exp_matches_libm_over_the_whole_range() {
         let mut xs: Vec<f32> = (-8800..=8800).map(|i| i as f32 * 0.01).collect();
         xs.extend([-200.0, -87.5, f32::NEG_INFINITY, 0.0, -0.0, 1e-8, 88.0]);
-        let mut got = xs.clone();
-        exp_in_place(&mut got);
-        for (&x, &e) in xs.iter().zip(&got) {
-            let want = x.exp();
-            if x < -87.3 {
+        for (name, exp) in exp_variants() {
+            let mut got = xs.clone();
+            exp(&mut got);
+            for (&x, &e) in xs.iter().zip(&got) {
+                let want = x.exp();
+                if x < -87.3 {
+                    assert!(
+                        e == 0.0 && want <= (-87.3f32).exp(),
+                        "{name}: exp({x}) = {e}: flushed to 0"
+                    );
+                    continue;
+                }
+                let gap = (e - want).abs();
                 assert!(
-                    e == 0.0 && want <= (-87.3f32).exp(),
-                    "exp({x}) = {e}: flushed to 0"
+                    gap <= 4.0 * f32::EPSILON * want,
+                    "{name}: exp({x}) = {e}, libm {want}"
                 );
-                continue;
             }
-            let gap = (e - want).abs();
-            assert!(
-                gap <= 4.0 * f32::EPSILON * want,
-                "exp({x}) = {e}, libm {want}"
-            );
         }
         let mut silu_x = vec![-3.0f32, 0.0, 2.5];
         silu(&mut silu_x);

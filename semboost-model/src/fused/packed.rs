@@ -317,10 +317,42 @@ mod tests {
         (0..n).map(|v| (v as f32 * seed).sin()).collect()
     }
 
+    /// Every kernel set this CPU has, asserted present where the CPU has its feature (so a
+    /// broken detection cannot turn these tests into loops over nothing); the sets the CPU
+    /// lacks are printed. Off x86-64 there are none and callers use the gemm crate.
+    fn kernel_sets() -> Vec<Kernels> {
+        #[cfg(target_arch = "x86_64")]
+        let cpu = [
+            ("avx512f", std::is_x86_feature_detected!("avx512f"), avx512_kernels()),
+            (
+                "avx2+fma",
+                std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"),
+                fma_kernels(),
+            ),
+        ];
+        #[cfg(not(target_arch = "x86_64"))]
+        let cpu: [(&str, bool, Option<Kernels>); 0] = [];
+        let mut sets = Vec::new();
+        for (name, has_feature, kernels) in cpu {
+            assert_eq!(
+                kernels.is_some(),
+                has_feature,
+                "{name} kernels vs the CPU's feature flag"
+            );
+            match kernels {
+                Some(k) => sets.push(k),
+                None => eprintln!("NOTICE: CPU lacks {name}: its packed kernels are not tested here"),
+            }
+        }
+        if sets.is_empty() {
+            eprintln!("NOTICE: no packed kernel set on this CPU: nothing to test");
+        }
+        sets
+    }
+
     #[test]
     fn packed_products_match_the_definition_for_ragged_shapes() {
-        // Every kernel set this CPU runs (none elsewhere: callers then use the gemm crate).
-        for kernels in [avx512_kernels(), fma_kernels()].into_iter().flatten() {
+        for kernels in kernel_sets() {
             // Ragged everything: rows not a multiple of the tile, d_out not of the panel.
             for (rows, d_in, d_out) in [(13, 300, 75), (1, 7, 3), (6, 128, 64), (197, 260, 130)] {
                 check_product(kernels, rows, d_in, d_out);
@@ -353,9 +385,12 @@ mod tests {
 
     #[test]
     fn a_block_of_weight_rows_against_a_column_block_of_x() {
-        let Some(kernels) = kernels() else {
-            return;
-        };
+        for kernels in kernel_sets() {
+            check_column_block(kernels);
+        }
+    }
+
+    fn check_column_block(kernels: Kernels) {
         let (rows, stride, d_in, d_out) = (9, 40, 30, 70);
         let x = values(rows * stride, 0.29);
         let w = values(d_in * d_out, 0.13);
