@@ -286,10 +286,38 @@ mod tests {
 
     #[test]
     fn rejects_bad_schedules() {
-        assert!(NoiseSchedule::new(BetaSchedule::Cosine, 0).is_err());
-        assert!(NoiseSchedule::from_betas(vec![0.1, 0.0]).is_err());
-        assert!(NoiseSchedule::from_betas(vec![0.1, f64::NAN]).is_err());
-        assert!(NoiseSchedule::from_betas(vec![1.5]).is_err());
+        {
+            let result = NoiseSchedule::new(BetaSchedule::Cosine, 0);
+            assert!(
+                matches!(&result, Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("the number of diffusion steps must be ≥ 1")),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
+        {
+            let result = NoiseSchedule::from_betas(vec![0.1, 0.0]);
+            assert!(
+                matches!(&result, Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("every β must lie in (0, 1], found 0")),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
+        {
+            let result = NoiseSchedule::from_betas(vec![0.1, f64::NAN]);
+            assert!(
+                matches!(&result, Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("every β must lie in (0, 1], found NaN")),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
+        {
+            let result = NoiseSchedule::from_betas(vec![1.5]);
+            assert!(
+                matches!(&result, Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("every β must lie in (0, 1], found 1.5")),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
     }
 
     #[test]

@@ -201,7 +201,14 @@ fn bad_configs_and_checkpoints_are_rejected() {
         },
         ..config(3, false)
     };
-    assert!(bad_lr.validate().is_err());
+    {
+        let result = bad_lr.validate();
+        assert!(
+            matches!(&result, Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("lr must be > 0, got -1")),
+            "{:?}",
+            result.as_ref().err()
+        );
+    }
 
     let device = semboost_model::test_device().autodiff();
     let model = ToyDenoiserConfig::new(FEATURES).init(&device);

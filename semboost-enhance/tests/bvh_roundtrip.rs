@@ -312,9 +312,48 @@ fn truncated_files_are_errors_never_panics() {
             let _ = import_bvh(&bvh, &ImportOptions::default());
         }
     }
-    assert!(parse_bvh("").is_err());
-    assert!(parse_bvh("HIERARCHY\nROOT Hips\n{\n").is_err());
-    assert!(parse_bvh("\u{0}\u{1}garbage MOTION").is_err());
+    {
+        let result = parse_bvh("");
+        assert!(
+            matches!(
+                &result,
+                Err(semboost_enhance::bvh::BvhError {
+                    problem: semboost_enhance::bvh::BvhProblem::UnexpectedEnd { .. },
+                    ..
+                })
+            ),
+            "{:?}",
+            result.as_ref().err()
+        );
+    }
+    {
+        let result = parse_bvh("HIERARCHY\nROOT Hips\n{\n");
+        assert!(
+            matches!(
+                &result,
+                Err(semboost_enhance::bvh::BvhError {
+                    problem: semboost_enhance::bvh::BvhProblem::UnexpectedEnd { .. },
+                    ..
+                })
+            ),
+            "{:?}",
+            result.as_ref().err()
+        );
+    }
+    {
+        let result = parse_bvh("\u{0}\u{1}garbage MOTION");
+        assert!(
+            matches!(
+                &result,
+                Err(semboost_enhance::bvh::BvhError {
+                    problem: semboost_enhance::bvh::BvhProblem::UnexpectedEnd { .. },
+                    ..
+                })
+            ),
+            "{:?}",
+            result.as_ref().err()
+        );
+    }
 }
 
 #[test]

@@ -158,7 +158,17 @@ fn every_problem_is_reported_with_its_file() {
 
 #[test]
 fn missing_root_is_an_error_and_empty_dir_lists_problems() {
-    assert!(check_dataset(Path::new("/nonexistent/semboost/dataset")).is_err());
+    {
+        let result = check_dataset(Path::new("/nonexistent/semboost/dataset"));
+        assert!(
+            matches!(
+                &result,
+                Err(semboost_enhance::dataset::DatasetError::Invalid { .. })
+            ),
+            "{:?}",
+            result.as_ref().err()
+        );
+    }
     let dir = tempfile::tempdir().unwrap();
     let report = check_dataset(dir.path()).unwrap();
     assert_eq!(report.clips, 0);
@@ -311,9 +321,13 @@ fn readers_round_trip_what_the_writer_wrote() {
     for (t, row) in f.rows().enumerate() {
         for (c, &z) in row.iter().enumerate() {
             // One subtraction and one division: within 2 ulp of the f64 quotient.
-            let want = (f64::from(orig.row(t)[c]) - f64::from(safe.mean[c])) / f64::from(safe.std[c]);
+            let want =
+                (f64::from(orig.row(t)[c]) - f64::from(safe.mean[c])) / f64::from(safe.std[c]);
             let tolerance = 2.0 * f64::from(f32::EPSILON) * want.abs() + 1e-30;
-            assert!((f64::from(z) - want).abs() <= tolerance, "normalised ({t}, {c}): {z} vs {want}");
+            assert!(
+                (f64::from(z) - want).abs() <= tolerance,
+                "normalised ({t}, {c}): {z} vs {want}"
+            );
         }
     }
     safe.denormalize(&mut f);

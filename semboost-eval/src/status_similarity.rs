@@ -183,6 +183,13 @@ mod tests {
         let set = vec![s.clone(), s[..1].to_vec()];
         let sim = status_similarity(&set, &set).unwrap();
         assert!((sim.paired - 1.0).abs() < 1e-9 && (sim.pooled - 1.0).abs() < 1e-9);
-        assert!(status_similarity(&set, &set[..1]).is_err());
+        {
+            let result = status_similarity(&set, &set[..1]);
+            assert!(
+                matches!(&result, Err(StatusSimilarityError::CountMismatch { .. })),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
     }
 }

@@ -80,8 +80,18 @@ fn contrastive_loss_matches_its_definition() {
     let device = semboost_model::test_device();
     // Pairs inside and outside the margin (the second one is clamped to 0 when negative),
     // and one at distance ~eps.
-    let a = [[0.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.5, -2.0, 0.25], [2.0, 2.0, 2.0]];
-    let b = [[3.0, 4.0, 1.0], [7.0, -7.0, 9.0], [1.5, -1.0, 0.75], [2.0, 2.0, 2.0]];
+    let a = [
+        [0.0, 0.0, 1.0],
+        [1.0, 1.0, 1.0],
+        [0.5, -2.0, 0.25],
+        [2.0, 2.0, 2.0],
+    ];
+    let b = [
+        [3.0, 4.0, 1.0],
+        [7.0, -7.0, 9.0],
+        [1.5, -1.0, 0.75],
+        [2.0, 2.0, 2.0],
+    ];
     let tensor = |rows: &[[f64; 3]]| {
         let flat: Vec<f32> = rows.iter().flatten().map(|&v| v as f32).collect();
         Tensor::<1>::from_floats(flat.as_slice(), &device).reshape([rows.len(), 3])

@@ -87,23 +87,41 @@ mod tests {
             warmup_steps: 0,
             cycle_steps: 10,
         };
-        assert!(LrScheduleConfig {
-            lr: 0.0,
-            ..ok.clone()
+        {
+            let result = LrScheduleConfig {
+                lr: 0.0,
+                ..ok.clone()
+            }
+            .validate();
+            assert!(
+                matches!(&result, Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("lr must be > 0, got 0")),
+                "{:?}",
+                result.as_ref().err()
+            );
         }
-        .validate()
-        .is_err());
-        assert!(LrScheduleConfig {
-            min_lr: 1.0,
-            ..ok.clone()
+        {
+            let result = LrScheduleConfig {
+                min_lr: 1.0,
+                ..ok.clone()
+            }
+            .validate();
+            assert!(
+                matches!(&result, Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("min_lr must lie in [0, lr], got 1")),
+                "{:?}",
+                result.as_ref().err()
+            );
         }
-        .validate()
-        .is_err());
-        assert!(LrScheduleConfig {
-            cycle_steps: 0,
-            ..ok
+        {
+            let result = LrScheduleConfig {
+                cycle_steps: 0,
+                ..ok
+            }
+            .validate();
+            assert!(
+                matches!(&result, Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("cycle_steps must be ≥ 1")),
+                "{:?}",
+                result.as_ref().err()
+            );
         }
-        .validate()
-        .is_err());
     }
 }

@@ -229,8 +229,25 @@ mod tests {
             JointSet::parse("left_tail"),
             Err(JointSelectionError::UnknownJoint(_))
         ));
-        assert!(JointSet::parse("22").is_err());
+        {
+            let result = JointSet::parse("22");
+            assert!(
+                matches!(&result, Err(JointSelectionError::UnknownJoint(m)) if m.contains("22")),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
         assert_eq!(JointSet::parse(" , "), Err(JointSelectionError::Empty));
-        assert!(JointSet::lower_body().feature_columns(100).is_err());
+        {
+            let result = JointSet::lower_body().feature_columns(100);
+            assert!(
+                matches!(
+                    &result,
+                    Err(crate::features::FeatureError::WrongWidth { .. })
+                ),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
     }
 }

@@ -60,7 +60,14 @@ mod tests {
             w.write_all(b"partial")?;
             Err(std::io::Error::other("boom"))
         });
-        assert!(result.is_err());
+        {
+            let result = result;
+            assert!(
+                matches!(&result, Err(e) if e.to_string().contains("boom")),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
         assert!(!target.exists());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }

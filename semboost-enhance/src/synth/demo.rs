@@ -268,7 +268,14 @@ mod tests {
 
     #[test]
     fn bad_window_is_reported() {
-        assert!(Mix::Demo { max_frames: 10 }.check().is_err());
+        {
+            let result = Mix::Demo { max_frames: 10 }.check();
+            assert!(
+                matches!(&result, Err(m) if m.contains("demo mix: max_frames must lie in 40..=199, got 10")),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
         assert!(Mix::Demo { max_frames: 120 }.check().is_ok());
         assert!(Mix::Full.check().is_ok());
     }

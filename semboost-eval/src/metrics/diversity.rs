@@ -136,7 +136,17 @@ mod tests {
         f.sort_unstable();
         f.dedup();
         assert_eq!(f.len(), 30);
-        assert!(PairIndices::sample(30, 30, 7, "x").is_err());
+        {
+            let result = PairIndices::sample(30, 30, 7, "x");
+            assert!(
+                matches!(
+                    &result,
+                    Err(crate::metrics::MetricsError::TooFewSamples { .. })
+                ),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
     }
 
     #[test]
@@ -151,6 +161,16 @@ mod tests {
             first: vec![5],
             second: vec![0],
         };
-        assert!(diversity(&e, &bad).is_err());
+        {
+            let result = diversity(&e, &bad);
+            assert!(
+                matches!(
+                    &result,
+                    Err(crate::metrics::MetricsError::IndexOutOfRange { .. })
+                ),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
     }
 }

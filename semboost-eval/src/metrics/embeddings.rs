@@ -200,7 +200,27 @@ mod tests {
 
     #[test]
     fn rejects_bad_length() {
-        assert!(Embeddings::new("x", 2, 3, vec![0.0; 5]).is_err());
-        assert!(Embeddings::new("x", 0, 0, vec![]).is_err());
+        {
+            let result = Embeddings::new("x", 2, 3, vec![0.0; 5]);
+            assert!(
+                matches!(
+                    &result,
+                    Err(crate::metrics::MetricsError::ShapeMismatch { .. })
+                ),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
+        {
+            let result = Embeddings::new("x", 0, 0, vec![]);
+            assert!(
+                matches!(
+                    &result,
+                    Err(crate::metrics::MetricsError::ShapeMismatch { .. })
+                ),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
     }
 }

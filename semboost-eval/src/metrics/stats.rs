@@ -75,6 +75,13 @@ mod tests {
         let s = ReplicationStats::from_values(&[2.0; 5]).unwrap();
         assert_eq!(s.mean, 2.0);
         assert_eq!(s.conf_interval, 0.0);
-        assert!(ReplicationStats::from_values(&[]).is_err());
+        {
+            let result = ReplicationStats::from_values(&[]);
+            assert!(
+                matches!(&result, Err(crate::metrics::MetricsError::NoReplications)),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
     }
 }

@@ -293,6 +293,13 @@ mod tests {
         assert_eq!(EvalReport::read_json(&json).unwrap(), report());
         let text = std::fs::read_to_string(md).unwrap();
         assert!(text.contains("over 3 replication(s)"), "{text}");
-        assert!(EvalReport::read_json(&dir.path().join("missing.json")).is_err());
+        {
+            let result = EvalReport::read_json(&dir.path().join("missing.json"));
+            assert!(
+                matches!(&result, Err(EvalError::Io { .. })),
+                "{:?}",
+                result.as_ref().err()
+            );
+        }
     }
 }

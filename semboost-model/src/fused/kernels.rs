@@ -279,7 +279,9 @@ mod tests {
         let mut variants: Vec<(&'static str, fn(&mut [f32]))> = vec![("scalar loop", exp_loop)];
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
                 // SAFETY: only called on this CPU, which has AVX2 and FMA.
                 variants.push(("avx2+fma", |x| unsafe { exp_avx2(x) }));
             } else {

@@ -323,7 +323,11 @@ mod tests {
     fn kernel_sets() -> Vec<Kernels> {
         #[cfg(target_arch = "x86_64")]
         let cpu = [
-            ("avx512f", std::is_x86_feature_detected!("avx512f"), avx512_kernels()),
+            (
+                "avx512f",
+                std::is_x86_feature_detected!("avx512f"),
+                avx512_kernels(),
+            ),
             (
                 "avx2+fma",
                 std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"),
@@ -341,7 +345,9 @@ mod tests {
             );
             match kernels {
                 Some(k) => sets.push(k),
-                None => eprintln!("NOTICE: CPU lacks {name}: its packed kernels are not tested here"),
+                None => {
+                    eprintln!("NOTICE: CPU lacks {name}: its packed kernels are not tested here")
+                }
             }
         }
         if sets.is_empty() {
