@@ -15,6 +15,10 @@ use semboost_diffusion::{
 const F32_CHAIN_TOLERANCE: f32 = 1e-4;
 /// f32 round-off of one guided combination u + s(c − u).
 const F32_STEP_TOLERANCE: f32 = 1e-5;
+/// f32 round-off of one DDIM step on O(1) values: ε recovered from x_t (a product and a
+/// division by √(1/ᾱ − 1) ≈ 1 at this step), then two products and a sum — a few ulp of
+/// values ≤ 4, far below the 1e-3-sized change an off-by-one ᾱ_{t−1} makes.
+const F32_DDIM_STEP_TOLERANCE: f32 = 4e-6;
 
 fn cosine(steps: usize) -> NoiseSchedule {
     NoiseSchedule::new(BetaSchedule::Cosine, steps).unwrap()
@@ -225,7 +229,7 @@ fn one_ddim_step_matches_its_closed_form() {
     let got = s.step(&guided, x_t, i, &mut SeededRng::new(0));
     let ab_prev = sch.alphas_cumprod_prev[i];
     let want = x0.mul_scalar(ab_prev.sqrt() as f32) + eps.mul_scalar((1.0 - ab_prev).sqrt() as f32);
-    assert!(max_abs_diff(got, want) < F32_CHAIN_TOLERANCE);
+    assert!(max_abs_diff(got, want) < F32_DDIM_STEP_TOLERANCE);
 }
 
 #[test]

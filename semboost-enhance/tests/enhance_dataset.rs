@@ -9,8 +9,8 @@ use semboost_enhance::dataset::{
     parse_captions, Caption, ClipFiles, Dataset, DatasetWriter, FeatureSet, FeatureStats, Split,
 };
 use semboost_enhance::enhance::dataset::{enhance_dataset, DatasetEnhanceError, DatasetOptions};
-use semboost_enhance::features::{combine_263_and_rotations, layout_269};
-use semboost_enhance::io::npy::{self, Features};
+use semboost_enhance::features::{combine_263_and_rotations, features_263, layout_269};
+use semboost_enhance::io::npy;
 
 fn caption(text: &str, start: f64, end: f64) -> Caption {
     let tokens = text.split_whitespace().map(|w| format!("{w}/X")).collect();
@@ -51,7 +51,8 @@ fn write_source(root: &std::path::Path) {
     ];
     for (id, clip, captions) in &clips {
         let joints = clip.joints();
-        let features = Features::zeros(joints.len() - 1, 263);
+        // Real features (not zeros), so a copy taken from the wrong clip, frame or file shows.
+        let features = features_263(&joints).unwrap();
         let f269 = combine_263_and_rotations(&features, &clip.local);
         let files = ClipFiles {
             joints: &joints,
@@ -188,6 +189,51 @@ fn rotated_copies_get_their_own_compass_words() {
     let report = check_dataset(&out).unwrap();
     assert!(report.is_ok(), "{:?}", report.problems);
     assert_eq!(report.clips, 12);
+    turned_copies_are_the_source_turned(&dataset);
+}
+
+/// Every rotated copy's joints are the source's turned about +Y by its angle (positions of a
+/// few metres: f32 rotation error ≪ 1e-5 m), and its 263 features are the source's bit for bit,
+/// which are also what the turned joints give (HumanML3D's features do not depend on heading).
+fn turned_copies_are_the_source_turned(dataset: &Dataset) {
+    let source = dataset.joints("000001").unwrap();
+    let source_263 = dataset.features(FeatureSet::Hml263, "000001").unwrap();
+    for degrees in [90u32, 180, 270] {
+        let id = format!("000001_rot{degrees}");
+        let turn = glam::Quat::from_rotation_y((degrees as f32).to_radians());
+        let turned = dataset.joints(&id).unwrap();
+        assert_eq!(turned.len(), source.len());
+        for (t, (a, b)) in source.iter().zip(&turned).enumerate() {
+            for (j, (p, q)) in a.iter().zip(b).enumerate() {
+                let gap = (turn * *p - *q).length();
+                assert!(
+                    gap < 1e-5,
+                    "{id} frame {t} joint {j}: {q} vs turned {}",
+                    turn * *p
+                );
+            }
+        }
+        let copied = dataset.features(FeatureSet::Hml263, &id).unwrap();
+        assert_eq!(copied, source_263, "{id}: 263 features");
+        if degrees == 180 {
+            // This clip faces exactly +Z; turned by 180° it faces exactly −Z, where HumanML3D's
+            // qbetween (the root turned onto +Z) is undefined and features_263 refuses the clip.
+            assert!(features_263(&turned).is_err_and(|e| e.to_string().contains("facing")));
+            continue;
+        }
+        let recomputed = features_263(&turned).unwrap();
+        let worst = recomputed
+            .data
+            .iter()
+            .zip(&source_263.data)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max);
+        // Same motion, turned: the features agree up to f32 round-off of the turn.
+        assert!(
+            worst < 1e-4,
+            "{id}: features of the turned joints differ by {worst}"
+        );
+    }
 }
 
 #[test]

@@ -176,6 +176,29 @@ mod tests {
     }
 
     #[test]
+    fn different_status_sets_score_their_hand_computed_cosines() {
+        let [a, b, c] = [0, 1, 2].map(|i| TrajectoryStatus::from_index(i).unwrap());
+        let real = vec![vec![a, a, b], vec![c]];
+        let generated = vec![vec![a, b, b], vec![a]];
+        let sim = status_similarity(&real, &generated).unwrap();
+        // Clip 0: (2, 1, 0)/3 vs (1, 2, 0)/3 → 4/5; clip 1: c vs a → 0; paired = mean = 0.4.
+        // Pooled: (2, 1, 1)/4 vs (2, 2, 0)/4 → 6/√48. Histograms are f32 frequencies (1/3 is
+        // rounded), so the cosines are exact to ~1e-7.
+        assert!((sim.paired - 0.4).abs() < 1e-6, "{}", sim.paired);
+        assert!(
+            (sim.pooled - 6.0 / 48f64.sqrt()).abs() < 1e-6,
+            "{}",
+            sim.pooled
+        );
+        // Pairing matters: the same clips paired the other way round score differently.
+        let swapped = vec![generated[1].clone(), generated[0].clone()];
+        let sim_swapped = status_similarity(&real, &swapped).unwrap();
+        // (2, 1, 0) vs (1, 0, 0) → 2/√5, c vs (1, 2, 0) → 0.
+        assert!((sim_swapped.paired - (2.0 / 5f64.sqrt() + 0.0) / 2.0).abs() < 1e-6);
+        assert_eq!(sim_swapped.pooled, sim.pooled);
+    }
+
+    #[test]
     fn identical_status_sets_score_one() {
         let s: Vec<TrajectoryStatus> = (0..TrajectoryStatus::COUNT)
             .filter_map(TrajectoryStatus::from_index)

@@ -114,7 +114,11 @@ fn checkpoint_round_trips_and_mismatches_are_rejected() {
     encoder.save(dir.path()).unwrap();
     let loaded = LearnedEncoder::load(dir.path(), &device).unwrap();
     let sentence = |e: &LearnedEncoder| e.encode(&CAPTIONS).unwrap().condition.sentence.into_data();
-    sentence(&encoder).assert_approx_eq::<f32>(&sentence(&loaded), Default::default());
+    // Weights are stored as f32 and read back as f32: the same computation, bit for bit.
+    assert_eq!(
+        sentence(&encoder).try_to_vec::<f32>().unwrap(),
+        sentence(&loaded).try_to_vec::<f32>().unwrap()
+    );
 
     let config_path = dir.path().join("text_encoder.json");
     let json = std::fs::read_to_string(&config_path).unwrap();
