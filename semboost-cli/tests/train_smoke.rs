@@ -85,6 +85,10 @@ fn config(dir: &Path, data: &Path, max_steps: u64, checkpoint_every: u64, lr: &s
     path
 }
 
+/// Last quarter's mean loss over the first quarter's, at most, for the smoke run to count as
+/// learning.
+const LEARNED_RATIO: f32 = 0.8;
+
 fn mean(values: &[(u64, f32)]) -> f32 {
     values.iter().map(|v| v.1).sum::<f32>() / values.len() as f32
 }
@@ -102,12 +106,35 @@ fn smoke_config_loss_decreases() {
         "--quiet",
     ]));
     let log = losses(&run);
-    assert!(log.len() >= 20, "too few log lines: {}", log.len());
+    // smoke.toml: 60 steps, a log line per step, a checkpoint every 20.
+    assert_eq!(
+        log.iter().map(|l| l.0).collect::<Vec<_>>(),
+        (1..=60).collect::<Vec<u64>>()
+    );
     let window = log.len() / 4;
     let (first, last) = (mean(&log[..window]), mean(&log[log.len() - window..]));
+    // The smoke run learns: ≈ 0.65 of the first quarter's loss by the last one on the machines
+    // it was tried on; 0.8 leaves room for other CPUs' rounding, and a run that does not learn
+    // (or a drifting one) stays near 1.
     assert!(
-        last < first,
-        "loss did not decrease: first quarter {first}, last quarter {last}"
+        last < LEARNED_RATIO * first,
+        "loss did not fall enough: first quarter {first}, last quarter {last}"
+    );
+    // best/ is the checkpoint with the lowest mean loss over its 20 steps.
+    let means: Vec<(u64, f32)> = log
+        .chunks(20)
+        .map(|c| (c[c.len() - 1].0, mean(c)))
+        .collect();
+    let &(best_step, best_mean) = means.iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("best/meta.json")).unwrap())
+            .unwrap();
+    assert_eq!(meta["step"].as_u64(), Some(best_step), "means {means:?}");
+    let kept_mean = meta["mean_loss"].as_f64().unwrap() as f32;
+    // The log prints each loss as f32; the trainer sums the same values.
+    assert!(
+        (kept_mean - best_mean).abs() <= 1e-5 * best_mean,
+        "best mean loss {kept_mean} vs {best_mean} from the log"
     );
     let best = run.join("best");
     for file in [
@@ -226,6 +253,38 @@ fn resume_without_a_checkpoint_and_rerun_over_one_are_errors() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("no checkpoint"));
+    assert!(
+        !run.join("checkpoints").exists(),
+        "a failed --resume started a run"
+    );
+
+    // A finished run, then the same --out again without --resume: refused, run untouched.
+    let done = tmp.path().join("done");
+    let train = |extra: &[&str]| {
+        let mut args = vec![
+            "train",
+            "--config",
+            SMOKE,
+            "--out",
+            done.to_str().unwrap(),
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        semboost(&args)
+    };
+    ok(&train(&[]));
+    let log_before = std::fs::read(done.join("log.jsonl")).unwrap();
+    let out = train(&[]);
+    assert!(
+        !out.status.success(),
+        "a second run over a finished one must fail"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("already holds a checkpoint") && err.contains("--resume"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(done.join("log.jsonl")).unwrap(), log_before);
 }
 
 #[test]
@@ -248,6 +307,31 @@ fn nan_loss_stops_with_the_step_and_keeps_the_last_good_checkpoint() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("non-finite") && err.contains("step"), "{err}");
     assert!(err.contains("last good checkpoint"), "{err}");
-    let kept = std::fs::read_dir(run.join("checkpoints")).unwrap().count();
-    assert!(kept >= 1, "no checkpoint kept");
+    // checkpoint_every = 1: the kept checkpoints are the steps before the failing one.
+    let failed_at: u64 = err
+        .split("training step ")
+        .nth(1)
+        .and_then(|rest| rest.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no step number in {err}"));
+    let mut kept: Vec<String> = std::fs::read_dir(run.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    kept.sort();
+    assert_eq!(
+        kept.last(),
+        Some(&format!("step-{:08}", failed_at - 1)),
+        "kept {kept:?}, failed at step {failed_at}: {err}"
+    );
+    let meta: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            run.join("checkpoints")
+                .join(kept.last().unwrap())
+                .join("meta.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    assert!(meta["loss"].as_f64().unwrap().is_finite());
 }

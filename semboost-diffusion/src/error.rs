@@ -26,18 +26,19 @@ pub enum DiffusionError {
     },
 
     /// The loss became NaN or infinite; training stops so the last good checkpoint survives.
-    #[error("non-finite loss {loss} at training step {step}")]
+    #[error("non-finite loss {loss} at training step {}", step + 1)]
     NonFiniteLoss {
-        /// The optimiser step (0-based) whose loss was not finite.
+        /// The optimiser step (0-based) whose loss was not finite. The message counts from 1,
+        /// as `log.jsonl` and the checkpoint names do (a run's first step is step 1).
         step: u64,
         /// The offending value.
         loss: f32,
     },
 
     /// The gradient norm became NaN or infinite although the loss was finite.
-    #[error("non-finite gradient norm at training step {step}")]
+    #[error("non-finite gradient norm at training step {}", step + 1)]
     NonFiniteGradient {
-        /// The optimiser step (0-based).
+        /// The optimiser step (0-based; the message counts from 1, as `NonFiniteLoss`'s).
         step: u64,
     },
 

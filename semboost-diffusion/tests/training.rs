@@ -184,6 +184,8 @@ fn nan_loss_stops_with_the_step_and_keeps_the_state() {
         matches!(err, DiffusionError::NonFiniteLoss { step: 1, .. }),
         "{err}"
     );
+    // The second step: step 2 as the log and the checkpoint names count.
+    assert!(err.to_string().contains("at training step 2"), "{err}");
     assert_eq!(t.state(), before, "a failed step must not advance the run");
 }
 
