@@ -192,10 +192,41 @@ fn replayed_real_motion_beats_a_frozen_pose_and_bad_inputs_are_typed() {
     assert!(report.real.fid.mean < frozen_row.fid.mean, "{report:#?}");
     assert!(replay_row.fid.mean < frozen_row.fid.mean, "{report:#?}");
     assert!(replay_row.ts.mean > frozen_row.ts.mean, "{report:#?}");
-    // 269 features reach the 263-feature evaluator (re-derived from their joints).
-    assert!(frozen269_row.fid.mean.is_finite() && frozen269_row.r_precision[2].mean <= 1.0);
+    // A held pose has (almost) no spread and matches no caption better than another.
+    assert!(
+        replay_row.diversity.mean > 2.0 * frozen_row.diversity.mean,
+        "{report:#?}"
+    );
+    assert!(
+        replay_row.r_precision[2].mean > frozen_row.r_precision[2].mean,
+        "{report:#?}"
+    );
+    for row in std::iter::once(&report.real).chain(&report.models) {
+        let [top1, top2, top3] = row.r_precision.map(|r| r.mean);
+        assert!(
+            (0.0..=1.0).contains(&top1) && top1 <= top2 && top2 <= top3 && top3 <= 1.0,
+            "R-precision must be non-decreasing in k: {:?}",
+            row.r_precision
+        );
+    }
+    // 269 features reach the 263-feature evaluator (re-derived from their joints): the same
+    // held pose, so the same kind of row as the 263 one (finite, far from the real motions).
+    assert!(frozen269_row.fid.mean.is_finite());
+    assert!(frozen269_row.fid.mean > report.real.fid.mean, "{report:#?}");
     assert_eq!(report.settings.replications, 2);
     assert_eq!(report.settings.window, 100);
+    // Seeded replications: the same run gives the same report, value for value.
+    let again = run(
+        &set,
+        &evaluator,
+        &[
+            ("replay", &replay),
+            ("frozen", &frozen),
+            ("frozen269", &frozen_269),
+        ],
+    )
+    .unwrap();
+    assert_eq!(again, report);
 
     let odd = Frozen(&set, 100);
     let err = run(&set, &evaluator, &[("odd", &odd)]).unwrap_err();

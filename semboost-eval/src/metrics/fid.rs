@@ -174,10 +174,26 @@ mod tests {
 
     #[test]
     fn fewer_samples_than_dims_uses_eps_retry() {
-        let a = emb(3, 5, |i, j| (i * 5 + j) as f32 * 0.1);
-        let b = emb(3, 5, |i, j| ((i + 2) * (j + 1)) as f32 * 0.1);
+        // 3 samples in 5 dims: both covariances are singular. b is a shifted by c, so both
+        // have the same Σ and FID = |c|² + 2 tr Σ − 2 tr √((Σ + εI)²) = |c|² − 2εd exactly.
+        let c = [0.5f32, -1.0, 0.25, 2.0, 0.0];
+        let a = emb(3, 5, |i, j| {
+            ((i * 7 + j * 3) % 5) as f32 * 0.1 + (i * j) as f32 * 0.05
+        });
+        let b = emb(3, 5, |i, j| {
+            ((i * 7 + j * 3) % 5) as f32 * 0.1 + (i * j) as f32 * 0.05 + c[j]
+        });
         let r = fid(&a, &b).unwrap();
         assert!(r.eps_retry);
-        assert!(r.fid.is_finite());
+        let shift: f64 = c.iter().map(|&v| f64::from(v).powi(2)).sum();
+        let want = shift - 2.0 * FID_EPS * 5.0;
+        // f32 inputs, f64 arithmetic: the error is the eigen solver's on O(1) values, and the
+        // square root of the ~ε eigenvalues (≤ √ε each) the singular directions leave.
+        assert!((r.fid - want).abs() < 1e-5, "{r:?} vs {want}");
+        let unshifted = fid(&a, &a).unwrap();
+        assert!(
+            (unshifted.fid + 2.0 * FID_EPS * 5.0).abs() < 1e-5,
+            "{unshifted:?}"
+        );
     }
 }
