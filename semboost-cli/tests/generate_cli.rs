@@ -56,8 +56,27 @@ fn writes_joints_bvh_and_gif_with_the_default_checkpoint() {
     assert_eq!(joints.len(), 40);
     let parsed = semboost_enhance::bvh::read_bvh(Path::new(&bvh)).unwrap();
     assert_eq!(parsed.frames(), 40);
+    // The BVH lands where the .npy's joints are. The root is written exactly (1e-4 cm digits);
+    // the other joints carry what one bone length per bone forces on a generated motion, whose
+    // bones change length from frame to frame (docs/bvh.md: ~1 cm on average).
+    let imported = semboost_enhance::bvh::import_bvh(&parsed, &Default::default())
+        .unwrap()
+        .joints;
+    assert_eq!(imported.len(), joints.len());
+    let mut sum = 0.0;
+    for (t, (a, b)) in imported.iter().zip(&joints).enumerate() {
+        let root = (a[0] - b[0]).length();
+        assert!(root < 1e-3, "frame {t}: pelvis {} m from the .npy's", root);
+        sum += a.iter().zip(b).map(|(p, q)| (*p - *q).length()).sum::<f32>();
+    }
+    let mean = sum / (joints.len() * joints[0].len()) as f32;
+    assert!(mean < MEAN_BVH_RESIDUAL_M, "mean joint error {mean} m");
     assert!(std::fs::read(&gif).unwrap().starts_with(b"GIF8"));
 }
+
+/// Mean joint error of a generated motion's BVH against its joints (docs/bvh.md measures 9.2 mm
+/// on a generated walk; a wrong channel order or root rule gives decimetres).
+const MEAN_BVH_RESIDUAL_M: f32 = 0.02;
 
 #[test]
 fn same_seed_same_file_other_seed_other_file() {
