@@ -169,6 +169,30 @@ fn eval_writes_table_1_and_2_for_the_demo_model() {
         md.contains("| Real motion |") && md.contains("| demo |"),
         "{md}"
     );
+    // Replications are seeded: the same command gives the same numbers.
+    let again = tmp.path().join("again");
+    ok(semboost(&[
+        "eval",
+        "--checkpoint",
+        DEMO,
+        "--name",
+        "demo",
+        "--evaluator",
+        s(&f.evaluator),
+        "--dataset",
+        s(&f.data),
+        "--replications",
+        "2",
+        "--steps",
+        "2",
+        "--out",
+        s(&again),
+        "--quiet",
+    ]));
+    assert_eq!(
+        EvalReport::read_json(&again.with_extension("json")).unwrap(),
+        report
+    );
 }
 
 #[test]

@@ -67,7 +67,11 @@ fn writes_joints_bvh_and_gif_with_the_default_checkpoint() {
     for (t, (a, b)) in imported.iter().zip(&joints).enumerate() {
         let root = (a[0] - b[0]).length();
         assert!(root < 1e-3, "frame {t}: pelvis {} m from the .npy's", root);
-        sum += a.iter().zip(b).map(|(p, q)| (*p - *q).length()).sum::<f32>();
+        sum += a
+            .iter()
+            .zip(b)
+            .map(|(p, q)| (*p - *q).length())
+            .sum::<f32>();
     }
     let mean = sum / (joints.len() * joints[0].len()) as f32;
     assert!(mean < MEAN_BVH_RESIDUAL_M, "mean joint error {mean} m");

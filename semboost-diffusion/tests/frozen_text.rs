@@ -244,7 +244,33 @@ fn frozen_clip_trains_saves_and_generates() {
     )
     .unwrap();
     let values = |t: burn::tensor::Tensor<2>| t.into_data().try_into_vec::<f32>().unwrap();
-    assert_eq!(values(a.sentence), values(b.sentence));
+    assert_eq!(values(a.sentence.clone()), values(b.sentence));
+
+    // The saved denoiser is the trainer's EMA, value for value: the same forward on the same
+    // input gives the same numbers (f32 weights written and read back exactly).
+    let ema = trainer
+        .ema()
+        .expect("the config keeps an EMA")
+        .model()
+        .denoiser
+        .clone()
+        .valid();
+    let dim = semboost_model::Denoiser::feature_dim(&ema);
+    let inference = Device::default();
+    let x = burn::tensor::Tensor::<3>::random(
+        [1, 24, dim],
+        burn::tensor::Distribution::Default,
+        &inference,
+    );
+    let t = burn::tensor::Tensor::<1, burn::tensor::Int>::from_data([500i64], &inference);
+    let keep = burn::tensor::Tensor::<1, burn::tensor::Bool>::from_data([false], &inference);
+    let forward = |m: &semboost_model::AnyDenoiser| {
+        semboost_model::Denoiser::denoise(m, x.clone(), t.clone(), &a, keep.clone(), None)
+            .into_data()
+            .try_into_vec::<f32>()
+            .unwrap()
+    };
+    assert_eq!(forward(&loaded.model.denoiser), forward(&ema));
 
     // The weights are recorded, not copied: without them the checkpoint does not load.
     std::fs::rename(&f.clip, f.root.join("moved")).unwrap();
