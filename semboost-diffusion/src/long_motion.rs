@@ -493,6 +493,29 @@ mod tests {
     }
 
     #[test]
+    fn handshake_blend_cross_fades_from_the_earlier_segment_into_the_later() {
+        let device = semboost_model::test_device();
+        let (h, dim, window) = (4usize, 2usize, 6usize);
+        let lengths = [5, 6];
+        // Segment 0 is all 1, segment 1 all 3 (its row padded to the window like the batch).
+        let values: Vec<f32> = (0..2 * window * dim)
+            .map(|i| if i < window * dim { 1.0 } else { 3.0 })
+            .collect();
+        let x = Tensor::<3>::from_data(TensorData::new(values, [2, window, dim]), &device);
+        let out = handshake_blend(x, &lengths, &handshake_alpha(h, dim, &device));
+        let out: Vec<f32> = out.into_data().try_to_vec::<f32>().unwrap();
+        let at = |seg: usize, frame: usize| out[(seg * window + frame) * dim];
+        for k in 0..h {
+            // Handshake frame k: suffix·(1 − k/h) + prefix·k/h = 1 + 2k/h, in both copies.
+            let want = 1.0 + 2.0 * k as f32 / h as f32;
+            assert!((at(0, lengths[0] - h + k) - want).abs() < 1e-6, "segment 0, handshake frame {k}");
+            assert!((at(1, k) - want).abs() < 1e-6, "segment 1, handshake frame {k}");
+        }
+        // Frames outside the handshake are untouched.
+        assert_eq!((at(0, 0), at(0, 5), at(1, 4), at(1, 5)), (1.0, 1.0, 3.0, 3.0));
+    }
+
+    #[test]
     fn unfold_keeps_segment_zero_and_skips_later_handshakes() {
         let p = LongPlan::new(
             &[3, 4],

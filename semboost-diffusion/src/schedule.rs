@@ -237,6 +237,31 @@ mod tests {
         }
     }
 
+    /// ᾱ_t and β_t of the T = 1000 cosine schedule from improved-diffusion's own formula
+    /// (`betas_for_alpha_bar` with `cos((t + 0.008) / 1.008 · π/2)²`, β clipped at 0.999),
+    /// evaluated in Python's f64: the offset and the clip are written out here rather than taken
+    /// from this module, so a changed constant cannot agree with itself.
+    const IMPROVED_DIFFUSION_T1000: [(usize, f64, f64); 7] = [
+        (0, 0.999958715775178, 4.128422482196914e-05),
+        (1, 0.9999125759273678, 4.614175273665033e-05),
+        (249, 0.847012161326905, 0.0013214966366292824),
+        (499, 0.4938435904406382, 0.0031458862304780677),
+        (749, 0.14427210238573596, 0.007545707742043883),
+        (998, 2.4287669070348544e-06, 0.7499993929011166),
+        (999, 2.4287669070348567e-09, 0.999),
+    ];
+
+    #[test]
+    fn cosine_schedule_matches_improved_diffusion_values() {
+        let schedule = NoiseSchedule::new(BetaSchedule::Cosine, 1000).unwrap();
+        for (t, alpha_bar, beta) in IMPROVED_DIFFUSION_T1000 {
+            // Relative: the same f64 operations in another order (a 1000-term product).
+            let rel = |got: f64, want: f64| (got - want).abs() / want;
+            assert!(rel(schedule.alphas_cumprod[t], alpha_bar) < 1e-9, "ᾱ[{t}] = {}", schedule.alphas_cumprod[t]);
+            assert!(rel(schedule.betas[t], beta) < 1e-9, "β[{t}] = {}", schedule.betas[t]);
+        }
+    }
+
     #[test]
     fn cosine_clips_only_the_last_beta_at_t_1000() {
         let betas = betas(BetaSchedule::Cosine, 1000).unwrap();

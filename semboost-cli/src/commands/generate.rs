@@ -1,6 +1,7 @@
 //! `semboost generate --text "..." --out PATH`: text → motion with a trained checkpoint (the
 //! shipped demo model by default). Output by extension: `.npy` joints (T, 22, 3) (or raw
-//! features with `--features`), `.bvh`, `.gif` (animated stick figure), `.png` (keyframe strip).
+//! features with `--features`), `.bvh`, `.gif` (animated stick figure), `.png` (keyframe strip),
+//! all written by [`super::motion_output`]: every file or none.
 
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -10,21 +11,15 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use semboost_diffusion::checkpoint::LoadedModel;
 use semboost_diffusion::generate::{frames_for_seconds, GeneratedMotion};
-use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind};
-use semboost_enhance::bvh::{bvh_from_features, write_bvh_file, ExportUnits};
-use semboost_enhance::io::npy;
 use semboost_enhance::skeleton::FPS;
 
 use super::long_motion::{self, FrameList, LongMotionArgs, SecondsList};
-use crate::render::{render_gif, render_strip, RenderOptions};
+use super::motion_output::{output_kind, write_files, MotionOutput};
+use super::sampling_args::SamplingArgs;
 
 /// Default length when neither --length nor --seconds is given (MDM's demo: 6 s at 20 fps,
 /// capped by the model's window).
 const DEFAULT_SECONDS: f64 = 6.0;
-/// Side of a GIF frame / strip panel.
-const RENDER_SIZE: u32 = 320;
-/// Panels of a keyframe strip.
-const STRIP_PANELS: usize = 8;
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum SamplerArg {
@@ -48,21 +43,8 @@ pub struct GenerateArgs {
     /// Length in seconds; `"6|5|6"` for a long motion's segments.
     #[arg(long, allow_hyphen_values = true)]
     pub seconds: Option<SecondsList>,
-    /// Denoising steps (respaced from the model's T).
-    #[arg(long, default_value_t = 50)]
-    pub steps: usize,
-    /// Reverse process.
-    #[arg(long, value_enum, default_value_t = SamplerArg::Ddim)]
-    pub sampler: SamplerArg,
-    /// DDIM η (0 = deterministic given the seed's x_T).
-    #[arg(long, default_value_t = 0.0)]
-    pub eta: f64,
-    /// Classifier-free guidance scale (1 = conditional model alone).
-    #[arg(long, default_value_t = 2.5)]
-    pub guidance: f32,
-    /// Seed of the initial noise and of every sampling step.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub sampling: SamplingArgs,
     /// Samples per caption.
     #[arg(long, default_value_t = 1)]
     pub num_samples: usize,
@@ -110,26 +92,12 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
             model.max_frames() as f64 / FPS as f64
         );
     }
-    let sampler = SamplerConfig {
-        kind: match args.sampler {
-            SamplerArg::Ddim => SamplerKind::Ddim,
-            SamplerArg::Ddpm => SamplerKind::Ddpm,
-        },
-        eta: args.eta,
-        respacing: if args.steps == model.config.diffusion.steps {
-            Respacing::Full
-        } else {
-            Respacing::Steps(args.steps)
-        },
-        guidance_scale: (args.guidance != 1.0).then_some(args.guidance),
-        clip_denoised: false,
-        seed: args.seed,
-    };
+    let sampler = args.sampling.config(&model);
     let batch: Vec<&str> = texts
         .iter()
         .flat_map(|t| std::iter::repeat_n(t.as_str(), args.num_samples))
         .collect();
-    let bar = ProgressBar::new(args.steps as u64);
+    let bar = ProgressBar::new(args.sampling.steps as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} denoising steps  {elapsed_precise}")
             .expect("static progress template"),
@@ -141,18 +109,39 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     });
     bar.finish_and_clear();
     let motions = motions?;
+    write_motions(&args, &motions)
+}
+
+/// Every `--out` of every motion (numbered `_<k>` when there are several), all or nothing.
+fn write_motions(args: &GenerateArgs, motions: &[GeneratedMotion]) -> anyhow::Result<()> {
+    let outputs: Vec<MotionOutput<'_>> = motions
+        .iter()
+        .map(|m| MotionOutput {
+            joints: &m.joints,
+            features: &m.features,
+            caption: m.text.clone(),
+            write_features: args.features,
+        })
+        .collect();
     let many = motions.len() > 1;
-    for (k, motion) in motions.iter().enumerate() {
-        for out in &args.out {
-            let path = if many { numbered(out, k) } else { out.clone() };
-            write_output(&path, motion, args.features)?;
-            println!(
-                "wrote {} ({} frames, {:?})",
-                path.display(),
-                motion.joints.len(),
-                motion.text
-            );
-        }
+    let files: Vec<(PathBuf, &MotionOutput<'_>)> = outputs
+        .iter()
+        .enumerate()
+        .flat_map(|(k, output)| {
+            args.out.iter().map(move |out| {
+                let path = if many { numbered(out, k) } else { out.clone() };
+                (path, output)
+            })
+        })
+        .collect();
+    write_files(&files, None)?;
+    for (path, output) in &files {
+        println!(
+            "wrote {} ({} frames, {:?})",
+            path.display(),
+            output.joints.len(),
+            output.caption
+        );
     }
     Ok(())
 }
@@ -181,31 +170,6 @@ fn prompts(args: &GenerateArgs) -> anyhow::Result<Vec<String>> {
     Ok(texts)
 }
 
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum OutputKind {
-    Npy,
-    Bvh,
-    Gif,
-    Png,
-}
-
-fn output_kind(path: &Path) -> anyhow::Result<OutputKind> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    Ok(match ext.as_deref() {
-        Some("npy") => OutputKind::Npy,
-        Some("bvh") => OutputKind::Bvh,
-        Some("gif") => OutputKind::Gif,
-        Some("png") => OutputKind::Png,
-        _ => bail!(
-            "{}: unknown output format (use .npy, .bvh, .gif or .png)",
-            path.display()
-        ),
-    })
-}
-
 fn numbered(path: &Path, k: usize) -> PathBuf {
     let stem = path
         .file_stem()
@@ -216,29 +180,4 @@ fn numbered(path: &Path, k: usize) -> PathBuf {
         .map(|e| e.to_string_lossy().into_owned())
         .unwrap_or_default();
     path.with_file_name(format!("{stem}_{k}.{ext}"))
-}
-
-fn write_output(path: &Path, motion: &GeneratedMotion, features: bool) -> anyhow::Result<()> {
-    match output_kind(path)? {
-        OutputKind::Npy if features => npy::write_features(path, &motion.features)?,
-        OutputKind::Npy => npy::write_joints(path, &motion.joints)?,
-        OutputKind::Bvh => {
-            // 269-wide models carry their own joint rotations; 263 gets a fit to the joints.
-            let bvh = bvh_from_features(&motion.features, FPS, ExportUnits::Centimetres)?;
-            write_bvh_file(path, &bvh)?;
-        }
-        OutputKind::Gif | OutputKind::Png => {
-            let options = RenderOptions {
-                size: RENDER_SIZE,
-                fps: FPS,
-                caption: Some(motion.text.clone()),
-            };
-            if output_kind(path)? == OutputKind::Gif {
-                render_gif(&motion.joints, &options, path)?;
-            } else {
-                render_strip(&motion.joints, &options, STRIP_PANELS, path)?;
-            }
-        }
-    }
-    Ok(())
 }

@@ -20,7 +20,6 @@ use serde_json::json;
 
 use super::generate::GenerateArgs;
 use super::motion_output::{check_directory, output_kind, write_all, MotionOutput};
-use super::sampling_args::sampler_config;
 
 /// Default segment length when neither --length nor --seconds is given (as `generate`: 6 s,
 /// capped by the window).
@@ -207,16 +206,9 @@ pub fn run(args: &GenerateArgs, captions: Vec<String>) -> anyhow::Result<()> {
             model.max_frames()
         )
     })?;
-    let sampler = sampler_config(
-        &model,
-        args.steps,
-        args.sampler,
-        args.eta,
-        args.guidance,
-        args.seed,
-    );
+    let sampler = args.sampling.config(&model);
     let segments: Vec<(&str, usize)> = captions.iter().map(String::as_str).zip(lengths).collect();
-    let bar = ProgressBar::new(args.steps as u64);
+    let bar = ProgressBar::new(args.sampling.steps as u64);
     bar.set_style(
         ProgressStyle::with_template(
             "{bar:30} {pos}/{len} denoising steps (both takes)  {elapsed_precise}",
@@ -282,9 +274,9 @@ fn report_json(
         "blend": long.double_take.blend,
         "second_take_context": long.double_take.context(plan.window),
         "window": plan.window,
-        "steps": args.steps,
-        "seed": args.seed,
-        "guidance": args.guidance,
+        "steps": args.sampling.steps,
+        "seed": args.sampling.seed,
+        "guidance": args.sampling.guidance,
         "segments": long.segments,
         "seams": long.seams.iter().map(|r| [r.start, r.end]).collect::<Vec<_>>(),
         "outputs": args.out.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),

@@ -1,4 +1,4 @@
-//! Writes one motion to every `--out` of `edit` and long-motion `generate` as a group: each file
+//! Writes the motions of `generate` and `edit` to every `--out` as a group: each file
 //! goes to a hidden temp sibling first and all are renamed only when every one was written
 //! (DESIGN.md §Errors: no output unless all outputs can be). Formats as `generate`'s: `.npy`
 //! joints (T, 22, 3) or features with `--features`, `.bvh`, `.gif`, `.png` keyframe strip, plus
@@ -8,15 +8,15 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use glam::Vec3;
-use semboost_enhance::bvh::{bvh_from_joints, write_bvh_file, ExportUnits};
+use semboost_enhance::bvh::{bvh_from_features, write_bvh_file, ExportUnits};
 use semboost_enhance::io::npy::{self, Features};
 use semboost_enhance::skeleton::{FPS, JOINTS};
 
 use crate::render::{render_gif, render_strip, RenderOptions};
 
-/// Side of a GIF frame / strip panel (as `generate`).
+/// Side of a GIF frame / strip panel.
 const RENDER_SIZE: u32 = 320;
-/// Panels of a keyframe strip (as `generate`).
+/// Panels of a keyframe strip.
 const STRIP_PANELS: usize = 8;
 
 /// What one `--out` path becomes.
@@ -79,9 +79,20 @@ pub fn write_all(
     motion: &MotionOutput<'_>,
     report: Option<(&Path, &str)>,
 ) -> anyhow::Result<()> {
+    let files: Vec<(PathBuf, &MotionOutput<'_>)> =
+        outs.iter().map(|out| (out.clone(), motion)).collect();
+    write_files(&files, report)
+}
+
+/// Writes each motion to its path and `report` (JSON text) to its path, all or nothing: every
+/// file goes to a temp sibling first, and only when all were written are they renamed.
+pub fn write_files(
+    files: &[(PathBuf, &MotionOutput<'_>)],
+    report: Option<(&Path, &str)>,
+) -> anyhow::Result<()> {
     let mut written: Vec<(PathBuf, PathBuf)> = Vec::new();
     let result = (|| {
-        for out in outs {
+        for (out, motion) in files {
             let tmp = temp_sibling(out);
             written.push((tmp.clone(), out.clone()));
             write_one(&tmp, output_kind(out)?, motion)
@@ -112,7 +123,8 @@ fn write_one(path: &Path, kind: OutputKind, motion: &MotionOutput<'_>) -> anyhow
         OutputKind::Npy if motion.write_features => npy::write_features(path, motion.features)?,
         OutputKind::Npy => npy::write_joints(path, motion.joints)?,
         OutputKind::Bvh => {
-            let bvh = bvh_from_joints(motion.joints, FPS, ExportUnits::Centimetres);
+            // 269-wide models carry their own joint rotations; 263 gets a fit to the joints.
+            let bvh = bvh_from_features(motion.features, FPS, ExportUnits::Centimetres)?;
             write_bvh_file(path, &bvh)?;
         }
         OutputKind::Gif | OutputKind::Png => {

@@ -1,6 +1,5 @@
-//! The sampler flags `edit` shares with `generate` (same names and defaults), and the
-//! [`SamplerConfig`] they describe for a checkpoint — built exactly as `generate` builds it, so
-//! the same flags sample the same way in both commands.
+//! The sampler flags `generate` and `edit` share (one definition, so the same flags sample the
+//! same way in both commands), and the [`SamplerConfig`] they describe for a checkpoint.
 
 use clap::Args;
 use semboost_diffusion::checkpoint::LoadedModel;
@@ -28,42 +27,24 @@ pub struct SamplingArgs {
     pub seed: u64,
 }
 
-/// `generate`'s sampler for `model` from these settings.
-pub fn sampler_config(
-    model: &LoadedModel,
-    steps: usize,
-    sampler: SamplerArg,
-    eta: f64,
-    guidance: f32,
-    seed: u64,
-) -> SamplerConfig {
-    SamplerConfig {
-        kind: match sampler {
-            SamplerArg::Ddim => SamplerKind::Ddim,
-            SamplerArg::Ddpm => SamplerKind::Ddpm,
-        },
-        eta,
-        respacing: if steps == model.config.diffusion.steps {
-            Respacing::Full
-        } else {
-            Respacing::Steps(steps)
-        },
-        guidance_scale: (guidance != 1.0).then_some(guidance),
-        clip_denoised: false,
-        seed,
-    }
-}
-
 impl SamplingArgs {
-    /// The sampler for `model`.
+    /// The sampler for `model`: `--steps` respaced from the model's T (all of them when
+    /// equal), guidance off at scale 1.
     pub fn config(&self, model: &LoadedModel) -> SamplerConfig {
-        sampler_config(
-            model,
-            self.steps,
-            self.sampler,
-            self.eta,
-            self.guidance,
-            self.seed,
-        )
+        SamplerConfig {
+            kind: match self.sampler {
+                SamplerArg::Ddim => SamplerKind::Ddim,
+                SamplerArg::Ddpm => SamplerKind::Ddpm,
+            },
+            eta: self.eta,
+            respacing: if self.steps == model.config.diffusion.steps {
+                Respacing::Full
+            } else {
+                Respacing::Steps(self.steps)
+            },
+            guidance_scale: (self.guidance != 1.0).then_some(self.guidance),
+            clip_denoised: false,
+            seed: self.seed,
+        }
     }
 }
