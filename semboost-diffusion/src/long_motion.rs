@@ -508,11 +508,20 @@ mod tests {
         for k in 0..h {
             // Handshake frame k: suffix·(1 − k/h) + prefix·k/h = 1 + 2k/h, in both copies.
             let want = 1.0 + 2.0 * k as f32 / h as f32;
-            assert!((at(0, lengths[0] - h + k) - want).abs() < 1e-6, "segment 0, handshake frame {k}");
-            assert!((at(1, k) - want).abs() < 1e-6, "segment 1, handshake frame {k}");
+            assert!(
+                (at(0, lengths[0] - h + k) - want).abs() < 1e-6,
+                "segment 0, handshake frame {k}"
+            );
+            assert!(
+                (at(1, k) - want).abs() < 1e-6,
+                "segment 1, handshake frame {k}"
+            );
         }
         // Frames outside the handshake are untouched.
-        assert_eq!((at(0, 0), at(0, 5), at(1, 4), at(1, 5)), (1.0, 1.0, 3.0, 3.0));
+        assert_eq!(
+            (at(0, 0), at(0, 5), at(1, 4), at(1, 5)),
+            (1.0, 1.0, 3.0, 3.0)
+        );
     }
 
     #[test]

@@ -257,8 +257,16 @@ mod tests {
         for (t, alpha_bar, beta) in IMPROVED_DIFFUSION_T1000 {
             // Relative: the same f64 operations in another order (a 1000-term product).
             let rel = |got: f64, want: f64| (got - want).abs() / want;
-            assert!(rel(schedule.alphas_cumprod[t], alpha_bar) < 1e-9, "ᾱ[{t}] = {}", schedule.alphas_cumprod[t]);
-            assert!(rel(schedule.betas[t], beta) < 1e-9, "β[{t}] = {}", schedule.betas[t]);
+            assert!(
+                rel(schedule.alphas_cumprod[t], alpha_bar) < 1e-9,
+                "ᾱ[{t}] = {}",
+                schedule.alphas_cumprod[t]
+            );
+            assert!(
+                rel(schedule.betas[t], beta) < 1e-9,
+                "β[{t}] = {}",
+                schedule.betas[t]
+            );
         }
     }
 
