@@ -126,24 +126,27 @@ fn eval_writes_table_1_and_2_for_the_demo_model() {
     let f = fixture();
     let tmp = tempfile::tempdir().unwrap();
     let stem = tmp.path().join("report");
-    let out = ok(semboost(&[
-        "eval",
-        "--checkpoint",
-        DEMO,
-        "--name",
-        "demo",
-        "--evaluator",
-        s(&f.evaluator),
-        "--dataset",
-        s(&f.data),
-        "--replications",
-        "2",
-        "--steps",
-        "2",
-        "--out",
-        s(&stem),
-        "--quiet",
-    ]));
+    let eval_demo = |stem: &Path| {
+        ok(semboost(&[
+            "eval",
+            "--checkpoint",
+            DEMO,
+            "--name",
+            "demo",
+            "--evaluator",
+            s(&f.evaluator),
+            "--dataset",
+            s(&f.data),
+            "--replications",
+            "2",
+            "--steps",
+            "2",
+            "--out",
+            s(stem),
+            "--quiet",
+        ]))
+    };
+    let out = eval_demo(&stem);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.starts_with("| Method | R-Precision Top-1"),
@@ -171,24 +174,7 @@ fn eval_writes_table_1_and_2_for_the_demo_model() {
     );
     // Replications are seeded: the same command gives the same numbers.
     let again = tmp.path().join("again");
-    ok(semboost(&[
-        "eval",
-        "--checkpoint",
-        DEMO,
-        "--name",
-        "demo",
-        "--evaluator",
-        s(&f.evaluator),
-        "--dataset",
-        s(&f.data),
-        "--replications",
-        "2",
-        "--steps",
-        "2",
-        "--out",
-        s(&again),
-        "--quiet",
-    ]));
+    eval_demo(&again);
     assert_eq!(
         EvalReport::read_json(&again.with_extension("json")).unwrap(),
         report

@@ -176,16 +176,12 @@ fn replayed_real_motion_beats_a_frozen_pose_and_bad_inputs_are_typed() {
     let replay = Replay(&set);
     let frozen = Frozen(&set, 263);
     let frozen_269 = Frozen(&set, 269);
-    let report = run(
-        &set,
-        &evaluator,
-        &[
-            ("replay", &replay),
-            ("frozen", &frozen),
-            ("frozen269", &frozen_269),
-        ],
-    )
-    .unwrap();
+    let rows: [(&str, &dyn MotionGenerator); 3] = [
+        ("replay", &replay),
+        ("frozen", &frozen),
+        ("frozen269", &frozen_269),
+    ];
+    let report = run(&set, &evaluator, &rows).unwrap();
     let [replay_row, frozen_row, frozen269_row] = &report.models[..] else {
         panic!("three rows");
     };
@@ -213,17 +209,7 @@ fn replayed_real_motion_beats_a_frozen_pose_and_bad_inputs_are_typed() {
     assert_eq!(report.settings.replications, 2);
     assert_eq!(report.settings.window, 100);
     // Seeded replications: the same run gives the same report, value for value.
-    let again = run(
-        &set,
-        &evaluator,
-        &[
-            ("replay", &replay),
-            ("frozen", &frozen),
-            ("frozen269", &frozen_269),
-        ],
-    )
-    .unwrap();
-    assert_eq!(again, report);
+    assert_eq!(run(&set, &evaluator, &rows).unwrap(), report);
 
     let odd = Frozen(&set, 100);
     let err = run(&set, &evaluator, &[("odd", &odd)]).unwrap_err();

@@ -106,15 +106,44 @@ fn camd_config(fixture: &Fixture) -> semboost_model::camd::CamdConfig {
     c
 }
 
+/// The ablation (`ablation_config` on `ablation_weights`) against the full CAMD on
+/// `reference_weights`: equal within [`SAME_TOLERANCE`], and both unlike CAMD on its own weights.
+fn assert_ablation_is_camd_with(
+    fixture: &Fixture,
+    what: &str,
+    reference_weights: &Weights,
+    ablation_config: DenoiserConfig,
+    ablation_weights: &Weights,
+) {
+    let tmp = tempfile::tempdir().unwrap();
+    let camd = fixture.config.clone();
+    let reference = outputs(
+        fixture,
+        camd.clone(),
+        &write_weights(reference_weights, &tmp.path().join("r.safetensors")),
+    );
+    let ablation = outputs(
+        fixture,
+        ablation_config,
+        &write_weights(ablation_weights, &tmp.path().join("a.safetensors")),
+    );
+    let gap = largest_gap(&ablation, &reference);
+    assert!(gap <= SAME_TOLERANCE, "{what}: {gap:e}");
+    let full = outputs(fixture, camd, &fixture.dir.join("weights.safetensors"));
+    let change = largest_gap(&ablation, &full);
+    assert!(
+        change > ABLATION_CHANGES_AT_LEAST,
+        "{what}: the removed block changed nothing ({change:e})"
+    );
+}
+
 #[test]
 fn defe_only_is_camd_without_cross_attention() {
     let fixture = camd_fixture();
     let c = camd_config(&fixture);
-    let tmp = tempfile::tempdir().unwrap();
     let full = read_weights(&fixture.dir.join("weights.safetensors"));
-
     let mut silenced = full.clone();
-    let mut ablation = full.clone();
+    let mut ablation = full;
     for layer in 0..c.num_layers {
         let prefix = format!("seqTransEncoder.layers.{layer}.");
         zero(&mut silenced, &format!("{prefix}cross_attn.wo.weight"));
@@ -123,27 +152,12 @@ fn defe_only_is_camd_without_cross_attention() {
                 || *name == format!("{prefix}norm3.weight"))
         });
     }
-    let camd = DenoiserConfig::Camd(c.clone());
-    let reference = outputs(
+    assert_ablation_is_camd_with(
         &fixture,
-        camd.clone(),
-        &write_weights(&silenced, &tmp.path().join("r.safetensors")),
-    );
-    let defe_only = outputs(
-        &fixture,
-        DenoiserConfig::Camd(c.clone().with_cross_attention(false)),
-        &write_weights(&ablation, &tmp.path().join("a.safetensors")),
-    );
-    let gap = largest_gap(&defe_only, &reference);
-    assert!(
-        gap <= SAME_TOLERANCE,
-        "DEFE-only vs CAMD with silent cross-attention: {gap:e}"
-    );
-    let with_words = outputs(&fixture, camd, &fixture.dir.join("weights.safetensors"));
-    let change = largest_gap(&defe_only, &with_words);
-    assert!(
-        change > ABLATION_CHANGES_AT_LEAST,
-        "cross-attention changed nothing ({change:e})"
+        "DEFE-only vs CAMD with silent cross-attention",
+        &silenced,
+        DenoiserConfig::Camd(c.with_cross_attention(false)),
+        &ablation,
     );
 }
 
@@ -151,18 +165,14 @@ fn defe_only_is_camd_without_cross_attention() {
 fn sad_only_is_camd_with_a_pass_through_defe() {
     let fixture = camd_fixture();
     let c = camd_config(&fixture);
-    let tmp = tempfile::tempdir().unwrap();
     let full = read_weights(&fixture.dir.join("weights.safetensors"));
-
     let mut pass_through = full.clone();
-    zero(
-        &mut pass_through,
-        "encode_compress.0.layers.0.self_attn.wo.weight",
-    );
-    zero(
-        &mut pass_through,
-        "encode_compress.0.layers.0.ffn.w2.weight",
-    );
+    for branch in ["self_attn.wo", "ffn.w2"] {
+        zero(
+            &mut pass_through,
+            &format!("encode_compress.0.layers.0.{branch}.weight"),
+        );
+    }
     zero(&mut pass_through, "encode_compress.1.bias");
     // torch's Linear layout (out, in): output i reads input i, the frame half of [frames, global].
     let (shape, compress) = pass_through.get_mut("encode_compress.1.weight").unwrap();
@@ -170,31 +180,15 @@ fn sad_only_is_camd_with_a_pass_through_defe() {
     assert_eq!(two_d, 2 * d);
     compress.fill(0.0);
     (0..d).for_each(|i| compress[i * two_d + i] = 1.0);
-    let mut ablation = full.clone();
+    let mut ablation = full;
     ablation.retain(|name, _| {
         !(name.starts_with("code_full.") || name.starts_with("encode_compress."))
     });
-
-    let camd = DenoiserConfig::Camd(c.clone());
-    let reference = outputs(
+    assert_ablation_is_camd_with(
         &fixture,
-        camd.clone(),
-        &write_weights(&pass_through, &tmp.path().join("r.safetensors")),
-    );
-    let sad_only = outputs(
-        &fixture,
-        DenoiserConfig::Camd(c.clone().with_frame_encoder(FrameEncoder::Linear)),
-        &write_weights(&ablation, &tmp.path().join("a.safetensors")),
-    );
-    let gap = largest_gap(&sad_only, &reference);
-    assert!(
-        gap <= SAME_TOLERANCE,
-        "SAD-only vs CAMD with a pass-through DEFE: {gap:e}"
-    );
-    let with_defe = outputs(&fixture, camd, &fixture.dir.join("weights.safetensors"));
-    let change = largest_gap(&sad_only, &with_defe);
-    assert!(
-        change > ABLATION_CHANGES_AT_LEAST,
-        "DEFE changed nothing ({change:e})"
+        "SAD-only vs CAMD with a pass-through DEFE",
+        &pass_through,
+        DenoiserConfig::Camd(c.with_frame_encoder(FrameEncoder::Linear)),
+        &ablation,
     );
 }
