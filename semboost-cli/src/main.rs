@@ -64,6 +64,8 @@ enum Command {
     Bench(commands::bench::BenchArgs),
     /// Released SemanticBoost / MDM checkpoints → a semboost checkpoint directory.
     Import(commands::import::ImportArgs),
+    /// A local web page (and JSON API): type a prompt, watch the motion in 3D, download it.
+    Serve(commands::serve::ServeArgs),
 }
 
 /// Reuses freed tensor buffers instead of mapping fresh pages for every op: page faults of

@@ -17,6 +17,7 @@ pub mod metrics;
 pub mod model_info;
 pub mod motion_input;
 pub mod render;
+pub mod serve;
 pub mod synth;
 pub mod train;
 
@@ -42,5 +43,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Metrics(args) => metrics::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Import(args) => import::run(args),
+        Command::Serve(args) => serve::run(args),
     }
 }

@@ -1,0 +1,93 @@
+//! `semboost serve` (issue #20): a local web page and a JSON API for text-to-motion.
+//!
+//! People judge a text-to-motion model by watching it move, so this crate serves a page where a
+//! prompt is typed, every loaded checkpoint can be compared side by side, each result plays in a
+//! small 3D viewer and can be downloaded (joints `.npy`, BVH, GIF). Scripts use the same JSON API.
+//!
+//! - [`limits`]: every bound on a request (text, frames, samples, steps, queue), checked before
+//!   any work starts.
+//! - [`request`]: parsing and validation of `POST /api/generate`.
+//! - [`queue`]: one worker thread per model runs one sampling job at a time; the others wait in
+//!   FIFO order and can see their place. Jobs live in the server, not in a connection, so a client
+//!   that disconnects loses nothing for anyone else.
+//! - [`formats`]: the downloads the library makes itself (joints JSON, `.npy`, BVH); other formats
+//!   (GIF, rendered by the CLI) come in through [`Exporter`].
+//! - [`api`]: the axum routes; [`page`]: the embedded HTML+JS page (no network at run time).
+
+pub mod api;
+pub mod error;
+pub mod formats;
+pub mod limits;
+pub mod model;
+pub mod page;
+pub mod queue;
+pub mod request;
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+
+pub use api::router;
+pub use error::{ApiError, ServeError};
+pub use model::{Exporter, MotionModel, NamedModel};
+pub use queue::Jobs;
+
+/// Everything the routes share: the job table and the export formats.
+#[derive(Clone)]
+pub struct AppState {
+    /// Jobs of every model, and the workers that run them.
+    pub jobs: Arc<Jobs>,
+    /// Formats made outside this crate (e.g. GIF), by file extension.
+    pub exporters: Arc<Vec<Arc<dyn Exporter>>>,
+}
+
+impl AppState {
+    /// Starts one worker thread per model. Names must be unique and URL-safe.
+    pub fn new(
+        models: Vec<NamedModel>,
+        exporters: Vec<Arc<dyn Exporter>>,
+    ) -> Result<Self, ServeError> {
+        Ok(Self {
+            jobs: Arc::new(Jobs::start(models)?),
+            exporters: Arc::new(exporters),
+        })
+    }
+}
+
+/// Serves `state` on `listener` until `shutdown` resolves. `on_ready` gets the bound address
+/// (the port is known only now when 0 was asked for).
+pub async fn serve(
+    listener: tokio::net::TcpListener,
+    state: AppState,
+    shutdown: impl std::future::Future<Output = ()> + Send + 'static,
+) -> Result<(), ServeError> {
+    axum::serve(listener, router(state))
+        .with_graceful_shutdown(shutdown)
+        .await
+        .map_err(ServeError::Io)
+}
+
+/// Binds `addr`, reports the URL through `on_ready` and serves until Ctrl-C, on a tokio
+/// runtime of its own (for callers that are not async, like the CLI).
+pub fn run(
+    addr: SocketAddr,
+    state: AppState,
+    on_ready: impl FnOnce(SocketAddr),
+) -> Result<(), ServeError> {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(ServeError::Io)?;
+    runtime.block_on(async move {
+        let listener = tokio::net::TcpListener::bind(addr)
+            .await
+            .map_err(|source| ServeError::Bind { addr, source })?;
+        on_ready(listener.local_addr().map_err(ServeError::Io)?);
+        let ctrl_c = async {
+            // An error here means no signal handler could be installed: serve until killed.
+            if tokio::signal::ctrl_c().await.is_err() {
+                std::future::pending::<()>().await;
+            }
+        };
+        serve(listener, state, ctrl_c).await
+    })
+}

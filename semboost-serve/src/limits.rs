@@ -1,0 +1,26 @@
+//! Bounds on a request, checked before any work starts (README "Serving a web page" lists them).
+//! They keep one request from holding a model for minutes and the server's memory bounded.
+
+/// Longest prompt, in characters (a HumanML3D caption is ~12 words; enhanced ones ~60).
+pub const MAX_TEXT_CHARS: usize = 500;
+/// Most frames of one motion (HumanML3D's 196 = 9.8 s); a model's own window may be shorter.
+pub const MAX_FRAMES: usize = 196;
+/// Most samples of one request.
+pub const MAX_SAMPLES: usize = 4;
+/// Most denoising steps (also at most the model's diffusion steps T).
+pub const MAX_STEPS: usize = 1000;
+/// Largest classifier-free guidance scale accepted.
+pub const MAX_GUIDANCE: f32 = 20.0;
+/// Requests waiting or running per model; one more is refused with 503.
+pub const MAX_QUEUE: usize = 32;
+/// Finished jobs kept for download; the oldest finished one is forgotten beyond this.
+pub const MAX_KEPT_JOBS: usize = 64;
+/// Largest request body, in bytes.
+pub const MAX_BODY_BYTES: usize = 16 * 1024;
+/// Longest `?wait=` of a status poll, in seconds.
+pub const MAX_WAIT_S: f64 = 30.0;
+
+/// Defaults of the optional request fields.
+pub const DEFAULT_SECONDS: f64 = 6.0;
+pub const DEFAULT_STEPS: usize = 50;
+pub const DEFAULT_GUIDANCE: f32 = 2.5;

@@ -1,0 +1,84 @@
+//! What the server needs from a model ([`MotionModel`], implemented for a loaded checkpoint) and
+//! from formats it cannot make itself ([`Exporter`]). Traits rather than concrete types so the
+//! CLI can hand in its GIF renderer and tests can hand in a model they control.
+
+use std::ops::ControlFlow;
+
+use semboost_diffusion::checkpoint::LoadedModel;
+use semboost_diffusion::generate::GeneratedMotion;
+use semboost_diffusion::{DiffusionError, SampleProgress, SamplerConfig};
+use semboost_enhance::skeleton::FPS;
+
+/// A text-to-motion model a worker thread samples from.
+pub trait MotionModel: Send + 'static {
+    /// Longest motion, in frames.
+    fn max_frames(&self) -> usize;
+    /// Diffusion steps T of the model's schedule (the most denoising steps it can take).
+    fn diffusion_steps(&self) -> usize;
+    /// One line for the page: architecture, features, window.
+    fn describe(&self) -> String;
+    /// One motion of `frames` frames per caption (see [`LoadedModel::generate`]).
+    fn generate(
+        &self,
+        texts: &[&str],
+        frames: usize,
+        sampler: &SamplerConfig,
+        progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+    ) -> Result<Vec<GeneratedMotion>, DiffusionError>;
+}
+
+impl MotionModel for LoadedModel {
+    fn max_frames(&self) -> usize {
+        LoadedModel::max_frames(self)
+    }
+
+    fn diffusion_steps(&self) -> usize {
+        self.config.diffusion.steps
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "{:?}, {} features, up to {:.1} s, captions {:?}",
+            self.config.model.arch,
+            self.config.data.features,
+            self.max_frames() as f32 / FPS,
+            self.config.data.captions,
+        )
+        .to_lowercase()
+    }
+
+    fn generate(
+        &self,
+        texts: &[&str],
+        frames: usize,
+        sampler: &SamplerConfig,
+        progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+    ) -> Result<Vec<GeneratedMotion>, DiffusionError> {
+        LoadedModel::generate(self, texts, frames, sampler, progress)
+    }
+}
+
+/// A model and the name requests use for it (`[A-Za-z0-9_.-]`, 1 to 64 characters).
+pub struct NamedModel {
+    pub name: String,
+    pub model: Box<dyn MotionModel>,
+}
+
+impl NamedModel {
+    pub fn new(name: impl Into<String>, model: impl MotionModel) -> Self {
+        Self {
+            name: name.into(),
+            model: Box::new(model),
+        }
+    }
+}
+
+/// A download format made outside this crate, served as `motion.<extension>`.
+pub trait Exporter: Send + Sync + 'static {
+    /// File extension, also the format's name in the API (`"gif"`).
+    fn extension(&self) -> &'static str;
+    /// The `Content-Type` of the bytes.
+    fn content_type(&self) -> &'static str;
+    /// The file; an `Err` is reported as a 500 with its message.
+    fn export(&self, motion: &GeneratedMotion) -> Result<Vec<u8>, String>;
+}

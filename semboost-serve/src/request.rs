@@ -1,0 +1,286 @@
+//! `POST /api/generate`: the JSON body, its defaults and its validation. Everything a request
+//! can get wrong is found here, before it is queued, and named by field.
+
+use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind};
+use semboost_enhance::skeleton::FPS;
+use serde::Deserialize;
+
+use crate::error::ApiError;
+use crate::limits::*;
+
+/// The body of `POST /api/generate`. Unknown fields are refused, so a typo is not silently
+/// ignored.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GenerateRequest {
+    /// The prompt. `A.|B.` (segments of a long motion) is reserved for long motions.
+    pub text: String,
+    /// Which model (default: the first one the server loaded).
+    pub checkpoint: Option<String>,
+    /// Length in frames (20 fps); or give `seconds`.
+    pub frames: Option<usize>,
+    /// Length in seconds (default 6 s, capped by the model's window).
+    pub seconds: Option<f64>,
+    /// Denoising steps (DDIM, respaced from the model's T). Default 50.
+    pub steps: Option<usize>,
+    /// Classifier-free guidance scale (1 = the conditional model alone). Default 2.5.
+    pub guidance: Option<f32>,
+    /// Seed of the noise. Default 0.
+    pub seed: Option<u64>,
+    /// Samples of the prompt, each with its own noise. Default 1.
+    pub samples: Option<usize>,
+}
+
+/// What a model reports about itself, for validation.
+#[derive(Debug, Clone, Copy)]
+pub struct ModelLimits {
+    pub max_frames: usize,
+    pub diffusion_steps: usize,
+}
+
+/// A request that passed every check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidRequest {
+    pub checkpoint: String,
+    /// The prompt's segments (one today; several once long motions are served).
+    pub segments: Vec<String>,
+    pub frames: usize,
+    pub steps: usize,
+    pub guidance: f32,
+    pub seed: u64,
+    pub samples: usize,
+}
+
+impl ValidRequest {
+    /// The sampler settings: DDIM with η = 0, as `semboost generate` samples by default.
+    pub fn sampler(&self, diffusion_steps: usize) -> SamplerConfig {
+        SamplerConfig {
+            kind: SamplerKind::Ddim,
+            eta: 0.0,
+            respacing: if self.steps == diffusion_steps {
+                Respacing::Full
+            } else {
+                Respacing::Steps(self.steps)
+            },
+            guidance_scale: (self.guidance != 1.0).then_some(self.guidance),
+            clip_denoised: false,
+            seed: self.seed,
+        }
+    }
+
+    /// The caption the model is conditioned on.
+    pub fn text(&self) -> String {
+        self.segments.join(" | ")
+    }
+}
+
+/// Parses a request body (any content type: scripts often send JSON as a form).
+pub fn parse(body: &[u8]) -> Result<GenerateRequest, ApiError> {
+    serde_json::from_slice(body)
+        .map_err(|e| ApiError::field("body", format!("malformed JSON request body: {e}")))
+}
+
+/// Checks `request` against the limits and the model `lookup` finds by name; `default` is the
+/// model used when the request names none.
+pub fn validate(
+    request: &GenerateRequest,
+    default: &str,
+    lookup: impl Fn(&str) -> Option<ModelLimits>,
+) -> Result<ValidRequest, ApiError> {
+    let checkpoint = request.checkpoint.as_deref().unwrap_or(default).to_string();
+    let model = lookup(&checkpoint).ok_or_else(|| {
+        ApiError::field(
+            "checkpoint",
+            format!("unknown checkpoint {checkpoint:?} (GET /api/models lists them)"),
+        )
+    })?;
+    Ok(ValidRequest {
+        segments: segments(&request.text)?,
+        frames: frames(request, model.max_frames)?,
+        steps: steps(request.steps, model.diffusion_steps)?,
+        guidance: guidance(request.guidance)?,
+        seed: request.seed.unwrap_or(0),
+        samples: samples(request.samples)?,
+        checkpoint,
+    })
+}
+
+fn segments(text: &str) -> Result<Vec<String>, ApiError> {
+    let chars = text.chars().count();
+    if chars > MAX_TEXT_CHARS {
+        return Err(ApiError::field(
+            "text",
+            format!("the prompt has {chars} characters, at most {MAX_TEXT_CHARS} are accepted"),
+        ));
+    }
+    if text
+        .chars()
+        .any(|c| c.is_control() && c != '\n' && c != '\t')
+    {
+        return Err(ApiError::field(
+            "text",
+            "the prompt contains control characters",
+        ));
+    }
+    let segments: Vec<String> = text
+        .split('|')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(String::from)
+        .collect();
+    match segments.len() {
+        0 => Err(ApiError::field(
+            "text",
+            "the prompt is empty; describe the motion, e.g. \"a person walks forward\"",
+        )),
+        1 => Ok(segments),
+        n => Err(ApiError::field(
+            "text",
+            format!(
+                "the prompt has {n} '|'-separated segments, a long motion; this server generates \
+                 one segment per request (long motions are not built in yet)"
+            ),
+        )),
+    }
+}
+
+fn frames(request: &GenerateRequest, window: usize) -> Result<usize, ApiError> {
+    let cap = window.min(MAX_FRAMES);
+    let frames = match (request.frames, request.seconds) {
+        (Some(_), Some(_)) => {
+            return Err(ApiError::field(
+                "seconds",
+                "give frames or seconds, not both",
+            ))
+        }
+        (Some(n), None) => n,
+        (None, Some(s)) if s.is_finite() && s > 0.0 => (s * FPS as f64).round() as usize,
+        (None, Some(s)) => {
+            return Err(ApiError::field(
+                "seconds",
+                format!("seconds must be a number > 0, got {s}"),
+            ))
+        }
+        (None, None) => ((DEFAULT_SECONDS * FPS as f64) as usize).min(cap),
+    };
+    if frames == 0 || frames > cap {
+        let field = if request.frames.is_some() {
+            "frames"
+        } else {
+            "seconds"
+        };
+        return Err(ApiError::field(
+            field,
+            format!(
+                "the length is {frames} frames; expected 1..={cap} frames ({:.1} s at {FPS} fps, \
+                 this checkpoint's limit)",
+                cap as f32 / FPS
+            ),
+        ));
+    }
+    Ok(frames)
+}
+
+fn steps(steps: Option<usize>, diffusion_steps: usize) -> Result<usize, ApiError> {
+    let cap = diffusion_steps.min(MAX_STEPS);
+    let steps = steps.unwrap_or(DEFAULT_STEPS.min(cap));
+    if steps == 0 || steps > cap {
+        return Err(ApiError::field(
+            "steps",
+            format!("steps is {steps}; expected 1..={cap}"),
+        ));
+    }
+    Ok(steps)
+}
+
+fn guidance(guidance: Option<f32>) -> Result<f32, ApiError> {
+    let g = guidance.unwrap_or(DEFAULT_GUIDANCE);
+    if !(g.is_finite() && (0.0..=MAX_GUIDANCE).contains(&g)) {
+        return Err(ApiError::field(
+            "guidance",
+            format!("guidance is {g}; expected a number in 0..={MAX_GUIDANCE}"),
+        ));
+    }
+    Ok(g)
+}
+
+fn samples(samples: Option<usize>) -> Result<usize, ApiError> {
+    let n = samples.unwrap_or(1);
+    if n == 0 || n > MAX_SAMPLES {
+        return Err(ApiError::field(
+            "samples",
+            format!("samples is {n}; expected 1..={MAX_SAMPLES}"),
+        ));
+    }
+    Ok(n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MODEL: ModelLimits = ModelLimits {
+        max_frames: 120,
+        diffusion_steps: 1000,
+    };
+
+    fn check(body: &str) -> Result<ValidRequest, ApiError> {
+        let request = parse(body.as_bytes())?;
+        validate(&request, "demo", |name| (name == "demo").then_some(MODEL))
+    }
+
+    fn field_of(body: &str) -> Option<&'static str> {
+        check(body).err().and_then(|e| e.field)
+    }
+
+    #[test]
+    fn defaults_fill_a_bare_prompt() {
+        let ok = check(r#"{"text": "a person walks"}"#).unwrap();
+        assert_eq!(ok.checkpoint, "demo");
+        assert_eq!(ok.segments, ["a person walks"]);
+        assert_eq!((ok.frames, ok.steps, ok.samples, ok.seed), (120, 50, 1, 0));
+        assert_eq!(ok.guidance, DEFAULT_GUIDANCE);
+    }
+
+    #[test]
+    fn seconds_become_frames() {
+        let ok = check(r#"{"text": "walk", "seconds": 2.5}"#).unwrap();
+        assert_eq!(ok.frames, 50);
+    }
+
+    #[test]
+    fn each_bad_field_is_named() {
+        let long = format!(r#"{{"text": "{}"}}"#, "a".repeat(MAX_TEXT_CHARS + 1));
+        assert_eq!(field_of(&long), Some("text"));
+        assert_eq!(field_of(r#"{"text": "  "}"#), Some("text"));
+        assert_eq!(field_of(r#"{"text": "walk.|run."}"#), Some("text"));
+        assert_eq!(field_of(r#"{"text": "w", "frames": 0}"#), Some("frames"));
+        assert_eq!(field_of(r#"{"text": "w", "frames": 121}"#), Some("frames"));
+        assert_eq!(field_of(r#"{"text": "w", "seconds": -1}"#), Some("seconds"));
+        assert_eq!(
+            field_of(r#"{"text": "w", "frames": 5, "seconds": 1}"#),
+            Some("seconds")
+        );
+        assert_eq!(field_of(r#"{"text": "w", "steps": 0}"#), Some("steps"));
+        assert_eq!(field_of(r#"{"text": "w", "steps": 1001}"#), Some("steps"));
+        assert_eq!(
+            field_of(r#"{"text": "w", "guidance": 99}"#),
+            Some("guidance")
+        );
+        assert_eq!(field_of(r#"{"text": "w", "samples": 5}"#), Some("samples"));
+        assert_eq!(
+            field_of(r#"{"text": "w", "checkpoint": "nope"}"#),
+            Some("checkpoint")
+        );
+        assert_eq!(field_of(r#"{"text": "w", "colour": 1}"#), Some("body"));
+        assert_eq!(field_of(r#"{"text": "#), Some("body"));
+    }
+
+    #[test]
+    fn full_steps_sample_the_unrespaced_schedule() {
+        let ok = check(r#"{"text": "w", "steps": 1000, "guidance": 1}"#).unwrap();
+        let sampler = ok.sampler(MODEL.diffusion_steps);
+        assert!(matches!(sampler.respacing, Respacing::Full));
+        assert_eq!(sampler.guidance_scale, None);
+    }
+}

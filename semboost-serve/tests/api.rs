@@ -1,0 +1,77 @@
+//! The API with the shipped demo model (`models/demo`): generate, poll, fetch every format.
+
+mod common;
+
+use std::path::Path;
+
+use common::{call, start, submit, wait_finished};
+use semboost_diffusion::checkpoint::LoadedModel;
+use semboost_enhance::io::npy::read_array_from_bytes;
+use semboost_serve::NamedModel;
+
+fn demo() -> NamedModel {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/demo");
+    let model = LoadedModel::load(&dir, &semboost_model::test_device()).unwrap();
+    NamedModel::new("demo", model)
+}
+
+#[test]
+fn generate_poll_and_fetch_every_format() {
+    let addr = start(vec![demo()]);
+    let models = call(addr, "GET", "/api/models", None).json();
+    assert_eq!(models["models"][0]["name"], "demo");
+    assert_eq!(models["models"][0]["max_frames"], 120);
+
+    let id = submit(
+        addr,
+        r#"{"text": "a person walks forward", "seconds": 2, "steps": 8, "samples": 2, "seed": 3}"#,
+    );
+    let status = wait_finished(addr, id);
+    assert_eq!(status["state"], "done", "{status}");
+    assert_eq!(status["steps_done"], 8);
+    assert_eq!(status["steps_total"], 8);
+    assert_eq!(status["text"], "a person walks forward");
+    let results = status["results"].as_array().unwrap();
+    assert_eq!(results.len(), 2);
+
+    let joints = call(addr, "GET", results[1]["joints"].as_str().unwrap(), None);
+    assert_eq!(joints.status, 200);
+    let joints = joints.json();
+    assert_eq!(joints["frames"], 40);
+    assert_eq!(joints["joints"].as_array().unwrap().len(), 40);
+    assert_eq!(joints["joints"][0].as_array().unwrap().len(), 22);
+
+    let files = &results[0]["files"];
+    let npy = call(addr, "GET", files["npy"].as_str().unwrap(), None);
+    assert_eq!(npy.status, 200);
+    assert!(npy.body.starts_with(b"\x93NUMPY"));
+    let array = read_array_from_bytes(&npy.body, "joints.npy").unwrap();
+    assert_eq!(array.shape, [40, 22, 3]);
+    assert!(array.data.iter().all(|v| v.is_finite()));
+
+    let bvh = call(addr, "GET", files["bvh"].as_str().unwrap(), None);
+    assert_eq!(bvh.status, 200);
+    let bvh = String::from_utf8(bvh.body).unwrap();
+    assert!(bvh.starts_with("HIERARCHY"), "{}", &bvh[..40]);
+    assert!(bvh.contains("Frames: 40"));
+
+    let gif = call(addr, "GET", files["gif"].as_str().unwrap(), None);
+    assert_eq!((gif.status, gif.content_type.as_str()), (200, "image/gif"));
+    assert!(gif.body.starts_with(b"GIF89a"));
+
+    let page = call(addr, "GET", "/", None);
+    assert_eq!(page.status, 200);
+    assert!(String::from_utf8_lossy(&page.body).contains("<canvas"));
+}
+
+#[test]
+fn the_same_seed_gives_the_same_motion() {
+    let addr = start(vec![demo()]);
+    let body = r#"{"text": "a person jumps", "frames": 20, "steps": 4, "seed": 7}"#;
+    let fetch = |id: u64| {
+        assert_eq!(wait_finished(addr, id)["state"], "done");
+        call(addr, "GET", &format!("/api/jobs/{id}/0/joints.npy"), None).body
+    };
+    let (a, b) = (submit(addr, body), submit(addr, body));
+    assert_eq!(fetch(a), fetch(b));
+}
