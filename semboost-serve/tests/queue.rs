@@ -2,26 +2,28 @@
 
 mod common;
 
+use std::net::SocketAddr;
 use std::time::Duration;
 
 use common::{call, send, start, submit, wait_finished, Gate, GatedModel};
 use semboost_serve::limits::{MAX_QUEUE, MAX_TEXT_CHARS};
 use semboost_serve::NamedModel;
+use serde_json::Value;
 
 fn gated(name: &str, gate: &Gate) -> NamedModel {
     NamedModel::new(name, GatedModel { gate: gate.clone() })
 }
 
-/// Polls until the job's state is `state`.
-fn wait_state(addr: std::net::SocketAddr, id: u64, state: &str) -> serde_json::Value {
+/// Polls until the job's status passes `test`.
+fn wait_until(addr: SocketAddr, id: u64, test: impl Fn(&Value) -> bool) -> Value {
     for _ in 0..500 {
         let status = call(addr, "GET", &format!("/api/jobs/{id}"), None).json();
-        if status["state"] == state {
+        if test(&status) {
             return status;
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    panic!("job {id} never reached {state}");
+    panic!("job {id} never got there");
 }
 
 #[test]
@@ -29,8 +31,9 @@ fn a_second_request_waits_its_turn_and_a_disconnect_loses_nothing() {
     let gate = Gate::default();
     let addr = start(vec![gated("held", &gate)]);
     let first = submit(addr, r#"{"text": "a person walks", "frames": 10}"#);
-    let running = wait_state(addr, first, "running");
-    assert_eq!(running["steps_done"], 1);
+    // The gated model reports its first step, then waits.
+    let running = wait_until(addr, first, |s| s["steps_done"] == 1);
+    assert_eq!(running["state"], "running");
     let second = submit(addr, r#"{"text": "a person waves", "frames": 10}"#);
     let queued = call(addr, "GET", &format!("/api/jobs/{second}"), None).json();
     assert_eq!(queued["state"], "queued");
@@ -43,7 +46,7 @@ fn a_second_request_waits_its_turn_and_a_disconnect_loses_nothing() {
         Some(r#"{"text": "a person hops", "frames": 10}"#),
     );
     let third = second + 1;
-    wait_state(addr, third, "queued");
+    wait_until(addr, third, |s| s["state"] == "queued");
     drop(leaving);
     drop(send(
         addr,
