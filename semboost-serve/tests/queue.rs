@@ -85,10 +85,8 @@ fn models_queue_separately() {
         r#"{"text": "walk", "checkpoint": "free", "frames": 5}"#,
     );
     assert_eq!(wait_finished(addr, other)["state"], "done");
-    assert_eq!(
-        call(addr, "GET", &format!("/api/jobs/{blocked}"), None).json()["state"],
-        "running"
-    );
+    // Still held back: the other model did not wait for it.
+    wait_until(addr, blocked, |s| s["state"] == "running");
     held.open();
     assert_eq!(wait_finished(addr, blocked)["state"], "done");
 }
