@@ -61,7 +61,7 @@ fn generate_poll_and_fetch_every_format() {
 
     let page = call(addr, "GET", "/", None);
     assert_eq!(page.status, 200);
-    assert!(String::from_utf8_lossy(&page.body).contains("<canvas"));
+    assert!(String::from_utf8_lossy(&page.body).contains("getContext(\"2d\")"));
 }
 
 #[test]
