@@ -63,9 +63,10 @@ echo "browser-test: server $server at $url"
 # Runs headless chromium in the background (its pid in $browser) and waits, at most 90 s.
 chrome() {
   chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --no-first-run \
-    --user-data-dir="$work/profile" --virtual-time-budget=120000 "$@" 2>>"$work/chromium.err" &
+    --user-data-dir="$work/profile" --virtual-time-budget=30000 "$@" 2>>"$work/chromium.err" &
   browser=$!
-  ( sleep 90; kill "$browser" 2>/dev/null ) &
+  # The watchdog kills its own sleep when stopped, and keeps no copy of our stdout open.
+  ( exec >/dev/null 2>&1; sleep 90 & nap=$!; trap 'kill $nap; exit 0' TERM; wait $nap; kill "$browser" ) &
   local watchdog=$!
   local rc=0
   wait "$browser" || rc=$?
@@ -75,8 +76,9 @@ chrome() {
 }
 
 query="prompt=a+person+walks+forward&seconds=4&steps=10&seed=1&autostart=1"
-# 1. The page submits the prompt, follows the job and lists the downloads.
-chrome --dump-dom "$url?$query" >"$work/dom.html"
+# 1. The page submits the prompt, follows the job and lists the downloads (paused at frame 0:
+# a playing view would draw every frame of the virtual time budget).
+chrome --dump-dom "$url?$query&frame=0" >"$work/dom.html"
 if ! grep -q 'data-state="done"' "$work/dom.html"; then
   echo "browser-test: the page did not finish; its DOM:" >&2; head -c 3000 "$work/dom.html" >&2; exit 1
 fi
@@ -105,7 +107,7 @@ echo "browser-test: downloads parse (npy $(stat -c %s "$work/file.npy") B, bvh $
 # Optional: the README's picture of the whole page.
 if [ -n "$shot" ]; then
   chrome --window-size=1100,760 --screenshot="$work/page.png" \
-    "$url?prompt=a+person+walks+forward+and+waves&seconds=5&samples=2&seed=2&autostart=1&frame=60"
+    "$url?prompt=a+person+walks+forward+and+waves&seconds=5&samples=2&seed=2&autostart=1&frame=40"
   cp "$work/page.png" "$shot"
   echo "browser-test: wrote $shot"
 fi

@@ -38,7 +38,7 @@ impl MotionModel for LoadedModel {
 
     fn describe(&self) -> String {
         format!(
-            "{:?}, {} features, up to {:.1} s, captions {:?}",
+            "{:?}, {} features, up to {:.1} s, trained on {:?} captions",
             self.config.model.arch,
             self.config.data.features,
             self.max_frames() as f32 / FPS,

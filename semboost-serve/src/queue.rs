@@ -430,3 +430,92 @@ fn run_job(
         Err(_) => Err("the sampler panicked (a bug: please report it)".into()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use semboost_diffusion::{DiffusionError, SampleProgress, SamplerConfig};
+    use semboost_enhance::io::npy::Features;
+
+    /// Answers at once with an empty motion per caption.
+    struct Instant0;
+
+    impl MotionModel for Instant0 {
+        fn max_frames(&self) -> usize {
+            10
+        }
+        fn diffusion_steps(&self) -> usize {
+            10
+        }
+        fn describe(&self) -> String {
+            String::new()
+        }
+        fn generate(
+            &self,
+            texts: &[&str],
+            frames: usize,
+            _: &SamplerConfig,
+            _: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+        ) -> Result<Vec<GeneratedMotion>, DiffusionError> {
+            Ok(texts
+                .iter()
+                .map(|t| GeneratedMotion {
+                    text: t.to_string(),
+                    features: Features::zeros(frames, 263),
+                    joints: Vec::new(),
+                })
+                .collect())
+        }
+    }
+
+    fn request() -> ValidRequest {
+        let body = GenerateRequest {
+            text: "walk".into(),
+            frames: Some(2),
+            steps: Some(2),
+            ..Default::default()
+        };
+        request::validate(&body, "m", |_| {
+            Some(ModelLimits {
+                max_frames: 10,
+                diffusion_steps: 10,
+            })
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn the_oldest_finished_jobs_are_forgotten() {
+        let jobs = Jobs::start(vec![NamedModel::new("m", Instant0)]).unwrap();
+        let ids: Vec<u64> = (0..=MAX_KEPT_JOBS)
+            .map(|_| jobs.submit(request()).unwrap().id)
+            .collect();
+        let last = *ids.last().unwrap();
+        while !jobs.status(last).is_some_and(|s| s.state.is_finished()) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        assert!(jobs.status(ids[0]).is_none());
+        assert_eq!(jobs.status(ids[1]).unwrap().state, JobState::Done);
+        assert_eq!(jobs.motion(last, 0).unwrap().text, "walk");
+    }
+
+    #[test]
+    fn model_names_are_checked() {
+        let start = |names: &[&str]| {
+            Jobs::start(
+                names
+                    .iter()
+                    .map(|n| NamedModel::new(*n, Instant0))
+                    .collect(),
+            )
+        };
+        assert!(start(&["camd", "mdm-1.0_b"]).is_ok());
+        assert!(matches!(start(&[]), Err(ServeError::NoModels)));
+        for bad in [&["a", "a"][..], &["a b"], &[""], &["x/y"]] {
+            assert!(
+                matches!(start(bad), Err(ServeError::ModelName { .. })),
+                "{bad:?}"
+            );
+        }
+    }
+}
