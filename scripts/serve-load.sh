@@ -4,6 +4,7 @@
 # job and download its joints .npy. Prints p50/p95/max latency, throughput, failures and the
 # server's peak RSS (VmHWM). Server stopped by pid. Results: docs/performance.md, Session 7.
 #
+# The client is bash + curl so that it is light next to the server it measures.
 # Usage: scripts/serve-load.sh [PATH/TO/semboost] [CLIENTS] [STEPS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,39 +31,45 @@ done
 [ -n "$url" ] || { echo "serve-load: no URL" >&2; cat "$work/server.err" >&2; exit 1; }
 rss_idle="$(awk '/VmRSS/ {print $2}' "/proc/$server/status")"
 
-# One client: submit, long-poll until finished, download the joints; prints its latency (s)
-# or FAIL with the reason.
+# One client: submit, long-poll until finished, download the joints; prints its latency (ms)
+# or FAIL with the reason. JSON is read with bash's own regexes: a python3 per poll would cost
+# the 2-core box more CPU than the server's answers do.
 client() {
-  local k="$1" start id status state version=0
-  start="$(date +%s.%N)"
-  status="$(curl -s -w '\n%{http_code}' -X POST "$url/api/generate" \
+  local k="$1" start answer id state
+  start="$(date +%s%N)"
+  answer="$(curl -s -w '\n%{http_code}' -X POST "$url/api/generate" \
     -d "{\"text\": \"a person walks forward and waves, client $k\", \"seconds\": 6, \"steps\": $steps, \"seed\": $k}")"
-  if [ "$(tail -n 1 <<<"$status")" != 202 ]; then echo "FAIL submit $(head -n 1 <<<"$status")"; return; fi
-  id="$(head -n 1 <<<"$status" | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')"
+  [[ "$answer" =~ \"id\":([0-9]+) && "${answer##*$'\n'}" == 202 ]] || { echo "FAIL submit $answer"; return; }
+  id="${BASH_REMATCH[1]}"
   while :; do
-    status="$(curl -sf "$url/api/jobs/$id?wait=30&since=$version")" || { echo "FAIL poll"; return; }
-    read -r state version < <(python3 -c 'import json,sys; j=json.load(sys.stdin); print(j["state"], j["version"])' <<<"$status")
+    answer="$(curl -sf "$url/api/jobs/$id?wait=30&until=done")" || { echo "FAIL poll"; return; }
+    [[ "$answer" =~ \"state\":\"([a-z]+)\" ]] && state="${BASH_REMATCH[1]}"
     [ "$state" = done ] && break
-    [ "$state" = failed ] && { echo "FAIL job $status"; return; }
+    [ "$state" = failed ] && { echo "FAIL job $answer"; return; }
   done
   curl -sf "$url/api/jobs/$id/0/joints.npy" -o "$work/$k.npy" || { echo "FAIL download"; return; }
   head -c 6 "$work/$k.npy" | grep -q NUMPY || { echo "FAIL npy"; return; }
-  python3 -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.3f}')" "$start" "$(date +%s.%N)"
+  echo "$(( ($(date +%s%N) - start) / 1000000 ))"
 }
 
-t0="$(date +%s.%N)"
-for k in $(seq 1 "$clients"); do client "$k" >"$work/client.$k" & done
-# VmHWM, read once every client is done, is the peak resident memory over the whole run.
-wait
-t1="$(date +%s.%N)"
+t0="$(date +%s%N)"
+pids=()
+for k in $(seq 1 "$clients"); do
+  client "$k" >"$work/client.$k" &
+  pids+=($!)
+done
+# Only the clients: a bare `wait` would wait for the server too.
+wait "${pids[@]}"
+t1="$(date +%s%N)"
+# VmHWM: the server's peak resident memory over the whole run.
 hwm="$(awk '/VmHWM/ {print $2}' "/proc/$server/status")"
 cat "$work"/client.* >"$work/all"
 python3 - "$work/all" "$t0" "$t1" "$clients" "$rss_idle" "$hwm" <<'PY'
 import statistics, sys
 lines = open(sys.argv[1]).read().split("\n")
-lat = sorted(float(l) for l in lines if l and not l.startswith("FAIL"))
+lat = sorted(int(l) / 1000 for l in lines if l and not l.startswith("FAIL"))
 fails = [l for l in lines if l.startswith("FAIL")]
-wall, n = float(sys.argv[3]) - float(sys.argv[2]), int(sys.argv[4])
+wall, n = (int(sys.argv[3]) - int(sys.argv[2])) / 1e9, int(sys.argv[4])
 p = lambda q: lat[min(len(lat) - 1, round(q * (len(lat) - 1)))] if lat else float("nan")
 print(f"clients {n}, answered {len(lat)}, failed {len(fails)}")
 print(f"latency s: p50 {p(0.5):.2f}, p95 {p(0.95):.2f}, min {lat[0] if lat else 0:.2f}, max {lat[-1] if lat else 0:.2f}")

@@ -3,8 +3,9 @@
 //! - `GET /`: the page. `GET /api/models`: models, limits, defaults, formats.
 //! - `POST /api/generate` (JSON [`GenerateRequest`](crate::request::GenerateRequest)) → 202 and
 //!   the job's status, whose `id` the other routes take.
-//! - `GET /api/jobs/{id}[?wait=S&since=V]`: status; with `wait`, answers at the next change after
-//!   version `V` (or after `S` seconds), so pollers need not spin.
+//! - `GET /api/jobs/{id}[?wait=S&since=V | ?wait=S&until=done]`: status; with `wait`, answers at
+//!   the next change after version `V`, or once the job is finished, or after `S` seconds, so
+//!   pollers need not spin.
 //! - `GET /api/jobs/{id}/{sample}/joints.json | joints.npy | motion.bvh | motion.<exporter>`.
 //!
 //! Every refusal is a 4xx with `{"error": "...", "field": ...}`; a 5xx only when a file cannot
@@ -105,6 +106,8 @@ async fn generate(
 struct Poll {
     wait: Option<f64>,
     since: Option<u64>,
+    /// `done`: answer only once the job is done or failed (scripts need no progress).
+    until: Option<String>,
 }
 
 async fn job(
@@ -121,9 +124,19 @@ async fn job(
             format!("wait is {wait}; expected 0..={MAX_WAIT_S} seconds"),
         ));
     }
+    let only_finished = match poll.until.as_deref() {
+        None => false,
+        Some("done") => true,
+        Some(other) => {
+            return Err(ApiError::field(
+                "until",
+                format!("until is {other:?}; the only value is \"done\""),
+            ))
+        }
+    };
     let status = state
         .jobs
-        .wait(id, poll.since, Duration::from_secs_f64(wait))
+        .wait(id, poll.since, only_finished, Duration::from_secs_f64(wait))
         .await
         .ok_or_else(|| unknown_job(id))?;
     Ok(Json(view(&state, &status)))

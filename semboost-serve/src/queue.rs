@@ -265,14 +265,21 @@ impl Jobs {
     }
 
     /// Waits up to `timeout` for the job's version to differ from `since` (returns at once if
-    /// it already does, or the job is finished).
-    pub async fn wait(&self, id: u64, since: Option<u64>, timeout: Duration) -> Option<JobStatus> {
+    /// it already does, or the job is finished); with `only_finished`, for the job to finish.
+    pub async fn wait(
+        &self,
+        id: u64,
+        since: Option<u64>,
+        only_finished: bool,
+        timeout: Duration,
+    ) -> Option<JobStatus> {
         let mut changed = self.shared.changed.subscribe();
         let deadline = tokio::time::Instant::now() + timeout;
         loop {
             // Subscribed before looking, so a change between the look and the wait is seen.
             let status = self.status(id)?;
-            if since != Some(status.version) || status.state.is_finished() {
+            let changed_since = !only_finished && since != Some(status.version);
+            if changed_since || status.state.is_finished() {
                 return Some(status);
             }
             match tokio::time::timeout_at(deadline, changed.changed()).await {

@@ -69,7 +69,8 @@ fn the_same_seed_gives_the_same_motion() {
     let addr = start(vec![demo()]);
     let body = r#"{"text": "a person jumps", "frames": 20, "steps": 4, "seed": 7}"#;
     let fetch = |id: u64| {
-        assert_eq!(wait_finished(addr, id)["state"], "done");
+        let path = format!("/api/jobs/{id}?wait=30&until=done");
+        assert_eq!(call(addr, "GET", &path, None).json()["state"], "done");
         call(addr, "GET", &format!("/api/jobs/{id}/0/joints.npy"), None).body
     };
     let (a, b) = (submit(addr, body), submit(addr, body));

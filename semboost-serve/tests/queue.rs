@@ -166,6 +166,7 @@ fn bad_requests_get_a_4xx_naming_the_field_and_the_server_keeps_serving() {
         ("/api/jobs/999", 404),
         ("/api/jobs/abc", 404),
         ("/api/jobs/1?wait=100", 400),
+        ("/api/jobs/1?wait=1&until=later", 400),
         ("/api/nothing", 404),
     ] {
         let answer = call(addr, "GET", path, None);
