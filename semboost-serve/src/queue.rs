@@ -494,13 +494,17 @@ mod tests {
     #[test]
     fn the_oldest_finished_jobs_are_forgotten() {
         let jobs = Jobs::start(vec![NamedModel::new("m", Instant0)]).unwrap();
+        let finish = |id: u64| {
+            while !jobs.status(id).is_some_and(|s| s.state.is_finished()) {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            id
+        };
+        // One at a time: more than MAX_QUEUE at once would be refused.
         let ids: Vec<u64> = (0..=MAX_KEPT_JOBS)
-            .map(|_| jobs.submit(request()).unwrap().id)
+            .map(|_| finish(jobs.submit(request()).unwrap().id))
             .collect();
         let last = *ids.last().unwrap();
-        while !jobs.status(last).is_some_and(|s| s.state.is_finished()) {
-            std::thread::sleep(Duration::from_millis(1));
-        }
         assert!(jobs.status(ids[0]).is_none());
         assert_eq!(jobs.status(ids[1]).unwrap().state, JobState::Done);
         assert_eq!(jobs.motion(last, 0).unwrap().text, "walk");
