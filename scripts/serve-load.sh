@@ -5,12 +5,15 @@
 # server's peak RSS (VmHWM). Server stopped by pid. Results: docs/performance.md, Session 7.
 #
 # The client is bash + curl so that it is light next to the server it measures.
-# Usage: scripts/serve-load.sh [PATH/TO/semboost] [CLIENTS] [STEPS]
+# Usage: scripts/serve-load.sh [PATH/TO/semboost] [CLIENTS] [STEPS] [ROUNDS]
+# Several rounds against one server show whether its memory stays bounded (64 finished jobs are
+# kept, older ones forgotten).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin="${1:-${CARGO_TARGET_DIR:-target}/debug/semboost}"
 clients="${2:-20}"
 steps="${3:-50}"
+rounds="${4:-1}"
 
 work="$(mktemp -d)"
 server=""
@@ -52,29 +55,39 @@ client() {
   echo "$(( ($(date +%s%N) - start) / 1000000 ))"
 }
 
-t0="$(date +%s%N)"
-pids=()
-for k in $(seq 1 "$clients"); do
-  client "$k" >"$work/client.$k" &
-  pids+=($!)
-done
-# Only the clients: a bare `wait` would wait for the server too.
-wait "${pids[@]}"
-t1="$(date +%s%N)"
-# VmHWM: the server's peak resident memory over the whole run.
-hwm="$(awk '/VmHWM/ {print $2}' "/proc/$server/status")"
-cat "$work"/client.* >"$work/all"
-python3 - "$work/all" "$t0" "$t1" "$clients" "$rss_idle" "$hwm" <<'PY'
-import statistics, sys
+# One burst of $clients concurrent clients; prints its summary and fails on any failed client.
+burst() {
+  local t0 t1 hwm rss pids=()
+  t0="$(date +%s%N)"
+  for k in $(seq 1 "$clients"); do
+    client "$k" >"$work/client.$k" &
+    pids+=($!)
+  done
+  # Only the clients: a bare `wait` would wait for the server too.
+  wait "${pids[@]}"
+  t1="$(date +%s%N)"
+  # VmHWM: the server's peak resident memory so far; VmRSS: now.
+  hwm="$(awk '/VmHWM/ {print $2}' "/proc/$server/status")"
+  rss="$(awk '/VmRSS/ {print $2}' "/proc/$server/status")"
+  cat "$work"/client.* >"$work/all"
+  python3 - "$work/all" "$t0" "$t1" "$clients" "$rss" "$hwm" <<'PY'
+import sys
 lines = open(sys.argv[1]).read().split("\n")
 lat = sorted(int(l) / 1000 for l in lines if l and not l.startswith("FAIL"))
 fails = [l for l in lines if l.startswith("FAIL")]
 wall, n = (int(sys.argv[3]) - int(sys.argv[2])) / 1e9, int(sys.argv[4])
 p = lambda q: lat[min(len(lat) - 1, round(q * (len(lat) - 1)))] if lat else float("nan")
-print(f"clients {n}, answered {len(lat)}, failed {len(fails)}")
-print(f"latency s: p50 {p(0.5):.2f}, p95 {p(0.95):.2f}, min {lat[0] if lat else 0:.2f}, max {lat[-1] if lat else 0:.2f}")
-print(f"wall {wall:.2f} s, throughput {len(lat) / wall:.3f} motions/s ({wall / max(1, len(lat)):.2f} s per motion)")
-print(f"server RSS: {int(sys.argv[5]) / 1024:.0f} MB idle after loading, peak {int(sys.argv[6]) / 1024:.0f} MB")
+print(f"clients {n}, answered {len(lat)}, failed {len(fails)}; "
+      f"latency s: p50 {p(0.5):.2f}, p95 {p(0.95):.2f}, min {lat[0] if lat else 0:.2f}, max {lat[-1] if lat else 0:.2f}; "
+      f"wall {wall:.2f} s, {len(lat) / wall:.3f} motions/s ({wall / max(1, len(lat)):.2f} s per motion); "
+      f"server RSS now {int(sys.argv[5]) / 1024:.0f} MB, peak {int(sys.argv[6]) / 1024:.0f} MB")
 for f in fails[:5]: print(f)
 sys.exit(1 if fails else 0)
 PY
+}
+
+echo "serve-load: $clients clients x $rounds round(s), $steps steps, 6 s motions; server RSS after loading $((rss_idle / 1024)) MB"
+for r in $(seq 1 "$rounds"); do
+  printf 'round %s: ' "$r"
+  burst
+done
