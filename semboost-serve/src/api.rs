@@ -57,16 +57,12 @@ async fn models(State(state): State<AppState>) -> Json<Value> {
             })
         })
         .collect();
-    let mut formats = vec!["joints.json", "joints.npy", "motion.bvh"]
-        .into_iter()
-        .map(String::from)
-        .collect::<Vec<_>>();
-    formats.extend(
-        state
-            .exporters
-            .iter()
-            .map(|e| format!("motion.{}", e.extension())),
-    );
+    let own = ["joints.json", "joints.npy", "motion.bvh"].map(String::from);
+    let exported = state
+        .exporters
+        .iter()
+        .map(|e| format!("motion.{}", e.extension()));
+    let formats: Vec<String> = own.into_iter().chain(exported).collect();
     Json(json!({
         "models": models,
         "formats": formats,

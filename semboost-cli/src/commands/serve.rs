@@ -3,6 +3,7 @@
 //! only parses flags, loads checkpoints as `generate` does and supplies the GIF renderer, which
 //! lives in the CLI.
 
+use std::io::Write;
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -56,7 +57,6 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         }
         // One line on stdout with the URL, flushed: scripts read the port from it.
         println!("serving on http://{bound}/ (Ctrl-C stops)");
-        use std::io::Write;
         let _ = std::io::stdout().flush();
     })?;
     Ok(())
