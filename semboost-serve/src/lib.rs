@@ -53,8 +53,7 @@ impl AppState {
     }
 }
 
-/// Serves `state` on `listener` until `shutdown` resolves. `on_ready` gets the bound address
-/// (the port is known only now when 0 was asked for).
+/// Serves `state` on `listener` until `shutdown` resolves.
 pub async fn serve(
     listener: tokio::net::TcpListener,
     state: AppState,
@@ -66,8 +65,9 @@ pub async fn serve(
         .map_err(ServeError::Io)
 }
 
-/// Binds `addr`, reports the URL through `on_ready` and serves until Ctrl-C, on a tokio
-/// runtime of its own (for callers that are not async, like the CLI).
+/// Binds `addr`, hands the bound address to `on_ready` (the port is known only then when 0 was
+/// asked for) and serves until Ctrl-C, on a tokio runtime of its own (for callers that are not
+/// async, like the CLI).
 pub fn run(
     addr: SocketAddr,
     state: AppState,
