@@ -48,7 +48,7 @@ pub struct JobStatus {
     pub id: u64,
     pub checkpoint: String,
     pub state: JobState,
-    /// Jobs of the same model ahead of this one (0 = next); only while queued.
+    /// Jobs of the same model ahead of this one, the running one included; only while queued.
     pub position: Option<usize>,
     pub steps_done: usize,
     pub steps_total: usize,
