@@ -21,6 +21,7 @@ pub mod motion_input;
 pub mod motion_output;
 pub mod render;
 pub mod sampling_args;
+pub mod serve;
 pub mod synth;
 pub mod train;
 
@@ -47,5 +48,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Metrics(args) => metrics::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Import(args) => import::run(args),
+        Command::Serve(args) => serve::run(args),
     }
 }
