@@ -170,6 +170,83 @@ fn camd_with_a_referenced_torchscript_clip_imports_and_generates() {
     assert!(info.contains("camd") || info.contains("Camd"), "{info}");
 }
 
+/// Issue #19 on a 269-wide released model: a two-caption long motion (features and a BVH
+/// from its own rotations) and a body-part edit of it that keeps the lower body's 269 columns.
+#[test]
+fn an_imported_269_model_makes_long_motions_and_edits() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = tmp.path().join("camd");
+    ok(&import_sb(
+        "camd",
+        "denoisers/camd_text64.pth",
+        Some("clip/tiny_vit.pt"),
+        &model,
+    ));
+    let path = |name: &str| tmp.path().join(name).to_str().unwrap().to_string();
+    let (long, bvh, edited) = (path("long.npy"), path("long.bvh"), path("edited.npy"));
+    let checkpoint = model.to_str().unwrap();
+    ok(&semboost(&[
+        "generate",
+        "--checkpoint",
+        checkpoint,
+        "--text",
+        "a person walks.|a person turns left.",
+        "--length",
+        "80|80",
+        "--steps",
+        "2",
+        "--features",
+        "--out",
+        &long,
+        "--out",
+        &bvh,
+    ]));
+    let features = semboost_enhance::io::npy::read_features(Path::new(&long)).unwrap();
+    assert_eq!(
+        (features.frames(), features.dim),
+        (140, 269),
+        "80 + 80 − a 20-frame handshake"
+    );
+    assert_eq!(
+        semboost_enhance::bvh::read_bvh(Path::new(&bvh))
+            .unwrap()
+            .frames(),
+        140
+    );
+    ok(&semboost(&[
+        "edit",
+        "--checkpoint",
+        checkpoint,
+        "--input",
+        &long,
+        "--keep-joints",
+        "lower-body",
+        "--text",
+        "a person waves.",
+        "--steps",
+        "2",
+        "--features",
+        "--out",
+        &edited,
+    ]));
+    let after = semboost_enhance::io::npy::read_features(Path::new(&edited)).unwrap();
+    let kept = semboost_enhance::features::JointSet::lower_body()
+        .feature_columns(269)
+        .unwrap();
+    let mut changed = false;
+    for t in 0..after.frames() {
+        for (c, keep) in kept.iter().enumerate() {
+            let d = (after.row(t)[c] - features.row(t)[c]).abs();
+            if *keep {
+                assert!(d <= 1e-4, "kept column {c} of frame {t} moved by {d}");
+            } else {
+                changed |= d > 1e-3;
+            }
+        }
+    }
+    assert!(changed, "the upper body was not regenerated");
+}
+
 #[test]
 fn ncamd_carrying_its_clip_needs_no_clip_file() {
     let tmp = tempfile::tempdir().unwrap();

@@ -69,6 +69,8 @@ async fn models(State(state): State<AppState>) -> Json<Value> {
         "limits": {
             "max_text_chars": MAX_TEXT_CHARS,
             "max_frames": MAX_FRAMES,
+            "max_segments": MAX_SEGMENTS,
+            "max_long_frames": MAX_LONG_FRAMES,
             "max_samples": MAX_SAMPLES,
             "max_steps": MAX_STEPS,
             "max_guidance": MAX_GUIDANCE,

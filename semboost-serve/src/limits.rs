@@ -5,6 +5,10 @@
 pub const MAX_TEXT_CHARS: usize = 500;
 /// Most frames of one motion (HumanML3D's 196 = 9.8 s); a model's own window may be shorter.
 pub const MAX_FRAMES: usize = 196;
+/// Most `|`-separated segments of one prompt (a DoubleTake long motion).
+pub const MAX_SEGMENTS: usize = 8;
+/// Most frames of a long motion, all segments together (60 s at 20 fps).
+pub const MAX_LONG_FRAMES: usize = 1200;
 /// Most samples of one request.
 pub const MAX_SAMPLES: usize = 4;
 /// Most denoising steps (also at most the model's diffusion steps T).

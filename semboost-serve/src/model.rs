@@ -6,7 +6,7 @@ use std::ops::ControlFlow;
 
 use semboost_diffusion::checkpoint::LoadedModel;
 use semboost_diffusion::generate::GeneratedMotion;
-use semboost_diffusion::{DiffusionError, SampleProgress, SamplerConfig};
+use semboost_diffusion::{DiffusionError, DoubleTake, SampleProgress, SamplerConfig};
 use semboost_enhance::skeleton::FPS;
 
 /// A text-to-motion model a worker thread samples from.
@@ -25,6 +25,20 @@ pub trait MotionModel: Send + 'static {
         sampler: &SamplerConfig,
         progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
     ) -> Result<Vec<GeneratedMotion>, DiffusionError>;
+    /// One continuous motion through `segments` (caption, frames) in order (see
+    /// [`LoadedModel::generate_long`]: DoubleTake with SemanticBoost's handshake 20 and blend
+    /// 10). Models that cannot make one say so.
+    fn generate_long(
+        &self,
+        segments: &[(&str, usize)],
+        sampler: &SamplerConfig,
+        progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+    ) -> Result<GeneratedMotion, DiffusionError> {
+        let _ = (segments, sampler, progress);
+        Err(DiffusionError::InvalidInput(
+            "this model makes no long motions".into(),
+        ))
+    }
 }
 
 impl MotionModel for LoadedModel {
@@ -55,6 +69,16 @@ impl MotionModel for LoadedModel {
         progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
     ) -> Result<Vec<GeneratedMotion>, DiffusionError> {
         LoadedModel::generate(self, texts, frames, sampler, progress)
+    }
+
+    fn generate_long(
+        &self,
+        segments: &[(&str, usize)],
+        sampler: &SamplerConfig,
+        progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+    ) -> Result<GeneratedMotion, DiffusionError> {
+        LoadedModel::generate_long(self, segments, DoubleTake::default(), sampler, progress)
+            .map(|long| long.motion)
     }
 }
 

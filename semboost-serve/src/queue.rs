@@ -18,6 +18,7 @@ use std::time::{Duration, Instant};
 
 use axum::http::StatusCode;
 use semboost_diffusion::generate::GeneratedMotion;
+use semboost_diffusion::SampleProgress;
 use serde::Serialize;
 use tokio::sync::watch;
 
@@ -342,13 +343,13 @@ impl Job {
             state: self.state,
             position,
             steps_done: self.steps_done,
-            steps_total: r.steps,
+            steps_total: r.steps_total(),
             // Where several samples came back, they share the caption.
             text: self
                 .motions
                 .first()
                 .map_or_else(|| r.text(), |m| m.text.clone()),
-            frames: r.frames,
+            frames: r.total_frames,
             samples: r.samples,
             seed: r.seed,
             guidance: r.guidance,
@@ -424,12 +425,24 @@ fn run_job(
 ) -> Result<Vec<GeneratedMotion>, String> {
     let text = request.text();
     let texts = vec![text.as_str(); request.samples];
+    let segments: Vec<(&str, usize)> = request
+        .segments
+        .iter()
+        .map(|s| (s.as_str(), request.frames))
+        .collect();
     let sampler = request.sampler(model.diffusion_steps());
     let run = std::panic::catch_unwind(AssertUnwindSafe(|| {
-        model.generate(&texts, request.frames, &sampler, &mut |p| {
+        let mut report = |p: SampleProgress| {
             progress(p.done);
             ControlFlow::Continue(())
-        })
+        };
+        if request.is_long() {
+            model
+                .generate_long(&segments, &sampler, &mut report)
+                .map(|motion| vec![motion])
+        } else {
+            model.generate(&texts, request.frames, &sampler, &mut report)
+        }
     }));
     match run {
         Ok(Ok(motions)) => Ok(motions),

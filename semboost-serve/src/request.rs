@@ -1,7 +1,7 @@
 //! `POST /api/generate`: the JSON body, its defaults and its validation. Everything a request
 //! can get wrong is found here, before it is queued, and named by field.
 
-use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind};
+use semboost_diffusion::{DoubleTake, LongPlan, Respacing, SamplerConfig, SamplerKind};
 use semboost_enhance::skeleton::FPS;
 use serde::Deserialize;
 
@@ -13,13 +13,14 @@ use crate::limits::*;
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GenerateRequest {
-    /// The prompt. `A.|B.` (segments of a long motion) is reserved for long motions.
+    /// The prompt; `A.|B.` makes one long motion, a segment per caption (DoubleTake).
     pub text: String,
     /// Which model (default: the first one the server loaded).
     pub checkpoint: Option<String>,
-    /// Length in frames (20 fps); or give `seconds`.
+    /// Length in frames (20 fps), of each segment for a long motion; or give `seconds`.
     pub frames: Option<usize>,
-    /// Length in seconds (default 6 s, capped by the model's window).
+    /// Length in seconds (default 6 s, capped by the model's window), of each segment for a
+    /// long motion.
     pub seconds: Option<f64>,
     /// Denoising steps (DDIM, respaced from the model's T). Default 50.
     pub steps: Option<usize>,
@@ -42,9 +43,12 @@ pub struct ModelLimits {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ValidRequest {
     pub checkpoint: String,
-    /// The prompt's segments (one today; several once long motions are served).
+    /// The prompt's segments: one, or several for a long motion.
     pub segments: Vec<String>,
+    /// Frames of each segment (handshakes included, as `semboost generate --length`).
     pub frames: usize,
+    /// Frames of the whole motion: `frames`, or DoubleTake's Σ − (n − 1)·handshake.
+    pub total_frames: usize,
     pub steps: usize,
     pub guidance: f32,
     pub seed: u64,
@@ -72,6 +76,21 @@ impl ValidRequest {
     pub fn text(&self) -> String {
         self.segments.join(" | ")
     }
+
+    /// Whether this is a long motion (several segments).
+    pub fn is_long(&self) -> bool {
+        self.segments.len() > 1
+    }
+
+    /// Denoising steps of the whole run: a long motion's second take refines the seams with
+    /// as many steps again.
+    pub fn steps_total(&self) -> usize {
+        if self.is_long() {
+            2 * self.steps
+        } else {
+            self.steps
+        }
+    }
 }
 
 /// Parses a request body (any content type: scripts often send JSON as a form).
@@ -94,15 +113,56 @@ pub fn validate(
             format!("unknown checkpoint {checkpoint:?} (GET /api/models lists them)"),
         )
     })?;
+    let segments = segments(&request.text)?;
+    let frames = frames(request, model.max_frames)?;
+    let samples = samples(request.samples)?;
+    let total_frames = long_motion_frames(&segments, frames, samples, model.max_frames)?;
     Ok(ValidRequest {
-        segments: segments(&request.text)?,
-        frames: frames(request, model.max_frames)?,
+        segments,
+        frames,
+        total_frames,
         steps: steps(request.steps, model.diffusion_steps)?,
         guidance: guidance(request.guidance)?,
         seed: request.seed.unwrap_or(0),
-        samples: samples(request.samples)?,
+        samples,
         checkpoint,
     })
+}
+
+/// Frames of the whole motion; for several segments, DoubleTake's layout checked as
+/// `semboost generate` checks it (each segment 2·handshake + 2·blend + 10 ..= the window).
+fn long_motion_frames(
+    segments: &[String],
+    frames: usize,
+    samples: usize,
+    window: usize,
+) -> Result<usize, ApiError> {
+    if segments.len() == 1 {
+        return Ok(frames);
+    }
+    if samples != 1 {
+        return Err(ApiError::field(
+            "samples",
+            "a long motion ('|'-separated segments) is one sample; ask again with another seed",
+        ));
+    }
+    let plan = LongPlan::new(
+        &vec![frames; segments.len()],
+        DoubleTake::default(),
+        window.min(MAX_FRAMES),
+    )
+    .map_err(|e| ApiError::field("frames", format!("each segment's length: {e}")))?;
+    let total = plan.total_frames();
+    if total > MAX_LONG_FRAMES {
+        return Err(ApiError::field(
+            "frames",
+            format!(
+                "the long motion would have {total} frames, at most {MAX_LONG_FRAMES} ({:.0} s) are served",
+                MAX_LONG_FRAMES as f32 / FPS
+            ),
+        ));
+    }
+    Ok(total)
 }
 
 fn segments(text: &str) -> Result<Vec<String>, ApiError> {
@@ -133,14 +193,11 @@ fn segments(text: &str) -> Result<Vec<String>, ApiError> {
             "text",
             "the prompt is empty; describe the motion, e.g. \"a person walks forward\"",
         )),
-        1 => Ok(segments),
-        n => Err(ApiError::field(
+        n if n > MAX_SEGMENTS => Err(ApiError::field(
             "text",
-            format!(
-                "the prompt has {n} '|'-separated segments, a long motion; this server generates \
-                 one segment per request (long motions are not built in yet)"
-            ),
+            format!("the prompt has {n} '|'-separated segments; at most {MAX_SEGMENTS} are served"),
         )),
+        _ => Ok(segments),
     }
 }
 
@@ -243,6 +300,25 @@ mod tests {
     }
 
     #[test]
+    fn a_story_is_one_long_motion() {
+        let ok = check(
+            r#"{"text": "a person walks. | a person turns left.|a person sits", "frames": 100}"#,
+        )
+        .unwrap();
+        assert_eq!(
+            ok.segments,
+            ["a person walks.", "a person turns left.", "a person sits"]
+        );
+        // 3 × 100 − 2 handshakes of 20.
+        assert_eq!((ok.frames, ok.total_frames), (100, 260));
+        assert_eq!(ok.steps_total(), 2 * ok.steps);
+        assert_eq!(
+            ok.text(),
+            "a person walks. | a person turns left. | a person sits"
+        );
+    }
+
+    #[test]
     fn seconds_become_frames() {
         let ok = check(r#"{"text": "walk", "seconds": 2.5}"#).unwrap();
         assert_eq!(ok.frames, 50);
@@ -253,7 +329,17 @@ mod tests {
         let long = format!(r#"{{"text": "{}"}}"#, "a".repeat(MAX_TEXT_CHARS + 1));
         assert_eq!(field_of(&long), Some("text"));
         assert_eq!(field_of(r#"{"text": "  "}"#), Some("text"));
-        assert_eq!(field_of(r#"{"text": "walk.|run."}"#), Some("text"));
+        let story = vec!["walk."; MAX_SEGMENTS + 1].join("|");
+        assert_eq!(field_of(&format!(r#"{{"text": "{story}"}}"#)), Some("text"));
+        assert_eq!(
+            field_of(r#"{"text": "walk.|run.", "samples": 2}"#),
+            Some("samples")
+        );
+        // 60 frames per segment: shorter than DoubleTake's 70 (2·20 + 2·10 + 10).
+        assert_eq!(
+            field_of(r#"{"text": "walk.|run.", "frames": 60}"#),
+            Some("frames")
+        );
         assert_eq!(field_of(r#"{"text": "w", "frames": 0}"#), Some("frames"));
         assert_eq!(field_of(r#"{"text": "w", "frames": 121}"#), Some("frames"));
         assert_eq!(field_of(r#"{"text": "w", "seconds": -1}"#), Some("seconds"));

@@ -76,3 +76,39 @@ fn the_same_seed_gives_the_same_motion() {
     let (a, b) = (submit(addr, body), submit(addr, body));
     assert_eq!(fetch(a), fetch(b));
 }
+
+#[test]
+fn a_story_is_served_as_one_long_motion() {
+    let addr = start(vec![demo()]);
+    let id = submit(
+        addr,
+        r#"{"text": "a person walks forward.|a person turns left.", "frames": 80, "steps": 4}"#,
+    );
+    let status = wait_finished(addr, id);
+    assert_eq!(status["state"], "done", "{status}");
+    // Two takes of 4 steps; 2 × 80 frames less one 20-frame handshake.
+    assert_eq!(
+        (
+            status["steps_done"].as_u64(),
+            status["steps_total"].as_u64()
+        ),
+        (Some(8), Some(8))
+    );
+    assert_eq!(status["frames"], 140);
+    assert_eq!(
+        status["text"],
+        "a person walks forward. | a person turns left."
+    );
+    let results = status["results"].as_array().unwrap();
+    assert_eq!(results.len(), 1);
+    let joints = call(addr, "GET", results[0]["joints"].as_str().unwrap(), None).json();
+    assert_eq!(joints["frames"], 140);
+    let refused = call(
+        addr,
+        "POST",
+        "/api/generate",
+        Some(r#"{"text": "a walk.|a turn.", "frames": 60}"#),
+    );
+    assert_eq!(refused.status, 400);
+    assert!(refused.json()["field"] == "frames", "{:?}", refused.json());
+}

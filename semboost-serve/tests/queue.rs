@@ -6,7 +6,7 @@ use std::net::SocketAddr;
 use std::time::Duration;
 
 use common::{call, send, start, submit, wait_finished, Gate, GatedModel};
-use semboost_serve::limits::{MAX_QUEUE, MAX_TEXT_CHARS};
+use semboost_serve::limits::{MAX_QUEUE, MAX_SEGMENTS, MAX_TEXT_CHARS};
 use semboost_serve::NamedModel;
 use serde_json::Value;
 
@@ -117,10 +117,14 @@ fn bad_requests_get_a_4xx_naming_the_field_and_the_server_keeps_serving() {
     gate.open();
     let addr = start(vec![gated("demo", &gate)]);
     let long = format!(r#"{{"text": "{}"}}"#, "a".repeat(MAX_TEXT_CHARS + 1));
+    let story = format!(
+        r#"{{"text": "{}"}}"#,
+        vec!["walk."; MAX_SEGMENTS + 1].join("|")
+    );
     let cases: [(&str, &str, Option<&str>); 10] = [
         (r#"{"text": ""}"#, "text", Some("empty")),
         (&long, "text", Some("characters")),
-        (r#"{"text": "walk.|run."}"#, "text", Some("segments")),
+        (&story, "text", Some("segments")),
         (
             r#"{"text": "walk", "frames": 0}"#,
             "frames",
