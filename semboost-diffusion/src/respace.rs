@@ -29,6 +29,18 @@ pub enum Respacing {
     DdimStride(usize),
 }
 
+impl Respacing {
+    /// `steps` evenly spread steps of a `diffusion_steps`-step schedule, or the full schedule
+    /// when they are as many (how `generate`, `edit` and `serve` turn `--steps` into a respacing).
+    pub fn for_steps(steps: usize, diffusion_steps: usize) -> Self {
+        if steps == diffusion_steps {
+            Self::Full
+        } else {
+            Self::Steps(steps)
+        }
+    }
+}
+
 /// `space_timesteps(num_timesteps, section_counts)` of the reference: the kept step indices,
 /// ascending.
 pub fn space_timesteps(num_timesteps: usize, respacing: &Respacing) -> Result<Vec<usize>> {

@@ -61,11 +61,7 @@ impl ValidRequest {
         SamplerConfig {
             kind: SamplerKind::Ddim,
             eta: 0.0,
-            respacing: if self.steps == diffusion_steps {
-                Respacing::Full
-            } else {
-                Respacing::Steps(self.steps)
-            },
+            respacing: Respacing::for_steps(self.steps, diffusion_steps),
             guidance_scale: (self.guidance != 1.0).then_some(self.guidance),
             clip_denoised: false,
             seed: self.seed,

@@ -37,11 +37,7 @@ impl SamplingArgs {
                 SamplerArg::Ddpm => SamplerKind::Ddpm,
             },
             eta: self.eta,
-            respacing: if self.steps == model.config.diffusion.steps {
-                Respacing::Full
-            } else {
-                Respacing::Steps(self.steps)
-            },
+            respacing: Respacing::for_steps(self.steps, model.config.diffusion.steps),
             guidance_scale: (self.guidance != 1.0).then_some(self.guidance),
             clip_denoised: false,
             seed: self.seed,
