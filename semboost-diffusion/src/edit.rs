@@ -178,37 +178,9 @@ mod tests {
             vec![0..40, 100..120]
         );
         assert_eq!(parse_frame_ranges("7").unwrap(), vec![7..8]);
-        {
-            let result = parse_frame_ranges("");
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidInput(m)) if m.contains("--keep-frames needs 1..=256 ranges like 0-40,100")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
-        {
-            let result = parse_frame_ranges("40-10");
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"40-10\" is not START-END")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
-        {
-            let result = parse_frame_ranges("a-b");
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"a-b\" is not START-END")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
-        {
-            let result = parse_frame_ranges("-5-3");
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"-5-3\" is not START-END")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(parse_frame_ranges(""), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("--keep-frames needs 1..=256 ranges like 0-40,100"));
+        semboost_enhance::assert_err!(parse_frame_ranges("40-10"), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"40-10\" is not START-END"));
+        semboost_enhance::assert_err!(parse_frame_ranges("a-b"), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"a-b\" is not START-END"));
+        semboost_enhance::assert_err!(parse_frame_ranges("-5-3"), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"-5-3\" is not START-END"));
     }
 }

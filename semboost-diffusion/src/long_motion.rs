@@ -550,47 +550,12 @@ mod tests {
     #[test]
     fn bad_layouts_are_refused() {
         let dt = DoubleTake::default();
-        {
-            let result = LongPlan::new(&[], dt, 120);
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidInput(m)) if m.contains("a long motion needs 1..=64 segments, got 0")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
-        {
-            let result = LongPlan::new(&[120, 0], dt, 120);
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 0 frames (0.00 s); each must have ")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
-        {
-            let result = LongPlan::new(&[120, 69], dt, 120);
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 69 frames (3.45 s); each must have")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
-        {
-            let result = LongPlan::new(&[120, 121], dt, 120);
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 121 frames (6.05 s); each must hav")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(LongPlan::new(&[], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("a long motion needs 1..=64 segments, got 0"));
+        semboost_enhance::assert_err!(LongPlan::new(&[120, 0], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 0 frames (0.00 s); each must have "));
+        semboost_enhance::assert_err!(LongPlan::new(&[120, 69], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 69 frames (3.45 s); each must have"));
+        semboost_enhance::assert_err!(LongPlan::new(&[120, 121], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 121 frames (6.05 s); each must hav"));
         assert!(LongPlan::new(&[50], dt, 120).is_ok());
-        {
-            let result = LongPlan::new(&vec![120; 65], dt, 120);
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidInput(m)) if m.contains("a long motion needs 1..=64 segments, got 65")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(LongPlan::new(&vec![120; 65], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("a long motion needs 1..=64 segments, got 65"));
         assert!(
             LongPlan::new(&vec![250; 63], dt, 250).is_err(),
             "over 12000 frames"
@@ -599,13 +564,6 @@ mod tests {
             handshake: 50,
             blend: 10,
         };
-        {
-            let result = LongPlan::new(&[120, 120], wide, 120);
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidInput(m)) if m.contains("handshake 50 and blend 10 need segments of 130 f")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(LongPlan::new(&[120, 120], wide, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("handshake 50 and blend 10 need segments of 130 f"));
     }
 }

@@ -146,12 +146,5 @@ fn bad_edits_are_refused_before_sampling() {
     let long = Features::zeros(121, 263);
     let keep = KeepMask::none(121, 263).keep_frames(&[0..10]).unwrap();
     assert!(try_edit(&long, &keep).contains("1..=120"));
-    {
-        let result = KeepMask::none(FRAMES, 263).keep_frames(&[90..101]);
-        assert!(
-            matches!(&result, Err(semboost_diffusion::DiffusionError::InvalidInput(m)) if m.contains("keep range 90-101 is empty or outside the input'")),
-            "{:?}",
-            result.as_ref().err()
-        );
-    }
+    semboost_enhance::assert_err!(KeepMask::none(FRAMES, 263).keep_frames(&[90..101]), Err(semboost_diffusion::DiffusionError::InvalidInput(m)) if m.contains("keep range 90-101 is empty or outside the input'"));
 }

@@ -203,14 +203,7 @@ fn bad_configs_and_checkpoints_are_rejected() {
         },
         ..config(3, false)
     };
-    {
-        let result = bad_lr.validate();
-        assert!(
-            matches!(&result, Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("lr must be > 0, got -1")),
-            "{:?}",
-            result.as_ref().err()
-        );
-    }
+    semboost_enhance::assert_err!(bad_lr.validate(), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("lr must be > 0, got -1"));
 
     let device = semboost_model::test_device().autodiff();
     let model = ToyDenoiserConfig::new(FEATURES).init(&device);

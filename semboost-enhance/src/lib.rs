@@ -19,3 +19,4 @@ pub mod quaternion;
 pub mod skeleton;
 pub mod smoothing;
 pub mod synth;
+pub mod testing;

@@ -247,17 +247,10 @@ fn rotations_must_match_the_joints() {
     assert!(err.to_string().contains("bad_rot.npy") && err.to_string().contains("wrong shape"));
     // Zero quaternions are not rotations.
     npy::write_f32(&bad, &[8, 22, 4], &vec![0.0; 8 * 88]).unwrap();
-    {
-        let result = joints_file_to_features(&jp, Some(&bad), Representation::Rot269, &out);
-        assert!(
-            matches!(
-                &result,
-                Err(semboost_enhance::io::convert::ConvertError::Feature { .. })
-            ),
-            "{:?}",
-            result.as_ref().err()
-        );
-    }
+    semboost_enhance::assert_err!(
+        joints_file_to_features(&jp, Some(&bad), Representation::Rot269, &out),
+        Err(semboost_enhance::io::convert::ConvertError::Feature { .. })
+    );
     assert!(!out.exists());
 }
 
@@ -307,33 +300,19 @@ fn bad_features_are_rejected_by_recovery() {
 fn writers_refuse_non_finite_and_mismatched_data() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("x.npy");
-    {
-        let result = npy::write_f32(&path, &[2, 2], &[1.0, 2.0, 3.0]);
-        assert!(
-            matches!(
-                &result,
-                Err(semboost_enhance::io::npy::NpyError {
-                    problem: semboost_enhance::io::npy::NpyProblem::LengthMismatch { .. },
-                    ..
-                })
-            ),
-            "{:?}",
-            result.as_ref().err()
-        );
-    }
-    {
-        let result = npy::write_f32(&path, &[2], &[1.0, f32::INFINITY]);
-        assert!(
-            matches!(
-                &result,
-                Err(semboost_enhance::io::npy::NpyError {
-                    problem: semboost_enhance::io::npy::NpyProblem::NonFinite { .. },
-                    ..
-                })
-            ),
-            "{:?}",
-            result.as_ref().err()
-        );
-    }
+    semboost_enhance::assert_err!(
+        npy::write_f32(&path, &[2, 2], &[1.0, 2.0, 3.0]),
+        Err(semboost_enhance::io::npy::NpyError {
+            problem: semboost_enhance::io::npy::NpyProblem::LengthMismatch { .. },
+            ..
+        })
+    );
+    semboost_enhance::assert_err!(
+        npy::write_f32(&path, &[2], &[1.0, f32::INFINITY]),
+        Err(semboost_enhance::io::npy::NpyError {
+            problem: semboost_enhance::io::npy::NpyProblem::NonFinite { .. },
+            ..
+        })
+    );
     assert!(!path.exists());
 }

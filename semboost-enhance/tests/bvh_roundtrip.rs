@@ -312,48 +312,27 @@ fn truncated_files_are_errors_never_panics() {
             let _ = import_bvh(&bvh, &ImportOptions::default());
         }
     }
-    {
-        let result = parse_bvh("");
-        assert!(
-            matches!(
-                &result,
-                Err(semboost_enhance::bvh::BvhError {
-                    problem: semboost_enhance::bvh::BvhProblem::UnexpectedEnd { .. },
-                    ..
-                })
-            ),
-            "{:?}",
-            result.as_ref().err()
-        );
-    }
-    {
-        let result = parse_bvh("HIERARCHY\nROOT Hips\n{\n");
-        assert!(
-            matches!(
-                &result,
-                Err(semboost_enhance::bvh::BvhError {
-                    problem: semboost_enhance::bvh::BvhProblem::UnexpectedEnd { .. },
-                    ..
-                })
-            ),
-            "{:?}",
-            result.as_ref().err()
-        );
-    }
-    {
-        let result = parse_bvh("\u{0}\u{1}garbage MOTION");
-        assert!(
-            matches!(
-                &result,
-                Err(semboost_enhance::bvh::BvhError {
-                    problem: semboost_enhance::bvh::BvhProblem::UnexpectedEnd { .. },
-                    ..
-                })
-            ),
-            "{:?}",
-            result.as_ref().err()
-        );
-    }
+    semboost_enhance::assert_err!(
+        parse_bvh(""),
+        Err(semboost_enhance::bvh::BvhError {
+            problem: semboost_enhance::bvh::BvhProblem::UnexpectedEnd { .. },
+            ..
+        })
+    );
+    semboost_enhance::assert_err!(
+        parse_bvh("HIERARCHY\nROOT Hips\n{\n"),
+        Err(semboost_enhance::bvh::BvhError {
+            problem: semboost_enhance::bvh::BvhProblem::UnexpectedEnd { .. },
+            ..
+        })
+    );
+    semboost_enhance::assert_err!(
+        parse_bvh("\u{0}\u{1}garbage MOTION"),
+        Err(semboost_enhance::bvh::BvhError {
+            problem: semboost_enhance::bvh::BvhProblem::UnexpectedEnd { .. },
+            ..
+        })
+    );
 }
 
 #[test]

@@ -158,17 +158,10 @@ fn every_problem_is_reported_with_its_file() {
 
 #[test]
 fn missing_root_is_an_error_and_empty_dir_lists_problems() {
-    {
-        let result = check_dataset(Path::new("/nonexistent/semboost/dataset"));
-        assert!(
-            matches!(
-                &result,
-                Err(semboost_enhance::dataset::DatasetError::Invalid { .. })
-            ),
-            "{:?}",
-            result.as_ref().err()
-        );
-    }
+    semboost_enhance::assert_err!(
+        check_dataset(Path::new("/nonexistent/semboost/dataset")),
+        Err(semboost_enhance::dataset::DatasetError::Invalid { .. })
+    );
     let dir = tempfile::tempdir().unwrap();
     let report = check_dataset(dir.path()).unwrap();
     assert_eq!(report.clips, 0);

@@ -206,13 +206,9 @@ mod tests {
         let set = vec![s.clone(), s[..1].to_vec()];
         let sim = status_similarity(&set, &set).unwrap();
         assert!((sim.paired - 1.0).abs() < 1e-9 && (sim.pooled - 1.0).abs() < 1e-9);
-        {
-            let result = status_similarity(&set, &set[..1]);
-            assert!(
-                matches!(&result, Err(StatusSimilarityError::CountMismatch { .. })),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(
+            status_similarity(&set, &set[..1]),
+            Err(StatusSimilarityError::CountMismatch { .. })
+        );
     }
 }

@@ -369,22 +369,8 @@ mod tests {
     #[test]
     fn mdm_rejects_camd_fields_and_unknown_keys() {
         let spec = DenoiserSpec::from_toml_str("arch = \"mdm\"\nfusion = \"add\"\n").unwrap();
-        {
-            let result = spec.resolve();
-            assert!(
-                matches!(&result, Err(crate::ModelError::InvalidConfig(m)) if m.contains("does not take fusion")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
-        {
-            let result = DenoiserSpec::from_toml_str("arch = \"mdm\"\nlatnt_dim = 3\n");
-            assert!(
-                matches!(&result, Err(m) if m.contains("invalid [model] table: unknown field `latnt_dim`")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(spec.resolve(), Err(crate::ModelError::InvalidConfig(m)) if m.contains("does not take fusion"));
+        semboost_enhance::assert_err!(DenoiserSpec::from_toml_str("arch = \"mdm\"\nlatnt_dim = 3\n"), Err(m) if m.contains("invalid [model] table: unknown field `latnt_dim`"));
     }
 
     #[test]

@@ -528,31 +528,10 @@ mod tests {
         let clip = generate_clip(1, 1);
         let mut o = options();
         o.size = 10;
-        {
-            let result = gif_bytes(&clip.joints, &o);
-            assert!(
-                matches!(&result, Err(e) if e.to_string().contains("--size must be between 96 and 2048 pixels, got 1")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
-        {
-            let result = gif_bytes(&[], &options());
-            assert!(
-                matches!(&result, Err(e) if e.to_string().contains("the motion has no frames")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(gif_bytes(&clip.joints, &o), Err(e) if e.to_string().contains("--size must be between 96 and 2048 pixels, got 1"));
+        semboost_enhance::assert_err!(gif_bytes(&[], &options()), Err(e) if e.to_string().contains("the motion has no frames"));
         let mut nan = clip.joints.clone();
         nan[3][4].x = f32::NAN;
-        {
-            let result = gif_bytes(&nan, &options());
-            assert!(
-                matches!(&result, Err(e) if e.to_string().contains("non-finite joint position at frame 3")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(gif_bytes(&nan, &options()), Err(e) if e.to_string().contains("non-finite joint position at frame 3"));
     }
 }

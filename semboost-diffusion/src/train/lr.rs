@@ -87,41 +87,20 @@ mod tests {
             warmup_steps: 0,
             cycle_steps: 10,
         };
-        {
-            let result = LrScheduleConfig {
+        semboost_enhance::assert_err!(LrScheduleConfig {
                 lr: 0.0,
                 ..ok.clone()
             }
-            .validate();
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("lr must be > 0, got 0")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
-        {
-            let result = LrScheduleConfig {
+            .validate(), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("lr must be > 0, got 0"));
+        semboost_enhance::assert_err!(LrScheduleConfig {
                 min_lr: 1.0,
                 ..ok.clone()
             }
-            .validate();
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("min_lr must lie in [0, lr], got 1")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
-        {
-            let result = LrScheduleConfig {
+            .validate(), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("min_lr must lie in [0, lr], got 1"));
+        semboost_enhance::assert_err!(LrScheduleConfig {
                 cycle_steps: 0,
                 ..ok
             }
-            .validate();
-            assert!(
-                matches!(&result, Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("cycle_steps must be ≥ 1")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+            .validate(), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("cycle_steps must be ≥ 1"));
     }
 }

@@ -105,14 +105,7 @@ mod tests {
 
     #[test]
     fn short_line_is_an_error() {
-        {
-            let result = parse_caption_line("only#two");
-            assert!(
-                matches!(&result, Err(m) if m.contains("expected 4 '#'-separated fields, found 2")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        crate::assert_err!(parse_caption_line("only#two"), Err(m) if m.contains("expected 4 '#'-separated fields, found 2"));
         assert_eq!(parse_captions("a#b#0#0\nbad").unwrap_err().0, 2);
     }
 }

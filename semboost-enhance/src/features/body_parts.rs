@@ -229,25 +229,11 @@ mod tests {
             JointSet::parse("left_tail"),
             Err(JointSelectionError::UnknownJoint(_))
         ));
-        {
-            let result = JointSet::parse("22");
-            assert!(
-                matches!(&result, Err(JointSelectionError::UnknownJoint(m)) if m.contains("22")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        crate::assert_err!(JointSet::parse("22"), Err(JointSelectionError::UnknownJoint(m)) if m.contains("22"));
         assert_eq!(JointSet::parse(" , "), Err(JointSelectionError::Empty));
-        {
-            let result = JointSet::lower_body().feature_columns(100);
-            assert!(
-                matches!(
-                    &result,
-                    Err(crate::features::FeatureError::WrongWidth { .. })
-                ),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        crate::assert_err!(
+            JointSet::lower_body().feature_columns(100),
+            Err(crate::features::FeatureError::WrongWidth { .. })
+        );
     }
 }

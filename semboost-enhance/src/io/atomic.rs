@@ -60,14 +60,7 @@ mod tests {
             w.write_all(b"partial")?;
             Err(std::io::Error::other("boom"))
         });
-        {
-            let result = result;
-            assert!(
-                matches!(&result, Err(e) if e.to_string().contains("boom")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        crate::assert_err!(result, Err(e) if e.to_string().contains("boom"));
         assert!(!target.exists());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }

@@ -268,14 +268,7 @@ mod tests {
 
     #[test]
     fn bad_window_is_reported() {
-        {
-            let result = Mix::Demo { max_frames: 10 }.check();
-            assert!(
-                matches!(&result, Err(m) if m.contains("demo mix: max_frames must lie in 40..=199, got 10")),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        crate::assert_err!(Mix::Demo { max_frames: 10 }.check(), Err(m) if m.contains("demo mix: max_frames must lie in 40..=199, got 10"));
         assert!(Mix::Demo { max_frames: 120 }.check().is_ok());
         assert!(Mix::Full.check().is_ok());
     }

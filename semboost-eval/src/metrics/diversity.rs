@@ -136,17 +136,10 @@ mod tests {
         f.sort_unstable();
         f.dedup();
         assert_eq!(f.len(), 30);
-        {
-            let result = PairIndices::sample(30, 30, 7, "x");
-            assert!(
-                matches!(
-                    &result,
-                    Err(crate::metrics::MetricsError::TooFewSamples { .. })
-                ),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(
+            PairIndices::sample(30, 30, 7, "x"),
+            Err(crate::metrics::MetricsError::TooFewSamples { .. })
+        );
     }
 
     #[test]
@@ -161,16 +154,9 @@ mod tests {
             first: vec![5],
             second: vec![0],
         };
-        {
-            let result = diversity(&e, &bad);
-            assert!(
-                matches!(
-                    &result,
-                    Err(crate::metrics::MetricsError::IndexOutOfRange { .. })
-                ),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(
+            diversity(&e, &bad),
+            Err(crate::metrics::MetricsError::IndexOutOfRange { .. })
+        );
     }
 }

@@ -200,27 +200,13 @@ mod tests {
 
     #[test]
     fn rejects_bad_length() {
-        {
-            let result = Embeddings::new("x", 2, 3, vec![0.0; 5]);
-            assert!(
-                matches!(
-                    &result,
-                    Err(crate::metrics::MetricsError::ShapeMismatch { .. })
-                ),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
-        {
-            let result = Embeddings::new("x", 0, 0, vec![]);
-            assert!(
-                matches!(
-                    &result,
-                    Err(crate::metrics::MetricsError::ShapeMismatch { .. })
-                ),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(
+            Embeddings::new("x", 2, 3, vec![0.0; 5]),
+            Err(crate::metrics::MetricsError::ShapeMismatch { .. })
+        );
+        semboost_enhance::assert_err!(
+            Embeddings::new("x", 0, 0, vec![]),
+            Err(crate::metrics::MetricsError::ShapeMismatch { .. })
+        );
     }
 }

@@ -75,13 +75,9 @@ mod tests {
         let s = ReplicationStats::from_values(&[2.0; 5]).unwrap();
         assert_eq!(s.mean, 2.0);
         assert_eq!(s.conf_interval, 0.0);
-        {
-            let result = ReplicationStats::from_values(&[]);
-            assert!(
-                matches!(&result, Err(crate::metrics::MetricsError::NoReplications)),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(
+            ReplicationStats::from_values(&[]),
+            Err(crate::metrics::MetricsError::NoReplications)
+        );
     }
 }

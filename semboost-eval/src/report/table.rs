@@ -293,13 +293,9 @@ mod tests {
         assert_eq!(EvalReport::read_json(&json).unwrap(), report());
         let text = std::fs::read_to_string(md).unwrap();
         assert!(text.contains("over 3 replication(s)"), "{text}");
-        {
-            let result = EvalReport::read_json(&dir.path().join("missing.json"));
-            assert!(
-                matches!(&result, Err(EvalError::Io { .. })),
-                "{:?}",
-                result.as_ref().err()
-            );
-        }
+        semboost_enhance::assert_err!(
+            EvalReport::read_json(&dir.path().join("missing.json")),
+            Err(EvalError::Io { .. })
+        );
     }
 }
