@@ -15,6 +15,7 @@ pub mod enhance;
 pub mod features;
 pub mod io;
 pub mod kinematics;
+pub mod limits;
 pub mod quaternion;
 pub mod skeleton;
 pub mod smoothing;
