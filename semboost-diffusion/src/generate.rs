@@ -8,6 +8,7 @@
 //! mask and the result is cut to the requested length, so the model sees the layout it was
 //! trained on.
 
+use semboost_enhance::limits::MAX_MOTIONS;
 use std::ops::ControlFlow;
 
 use burn::tensor::{Bool, Tensor, TensorData};
@@ -61,6 +62,12 @@ impl LoadedModel {
         progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
     ) -> Result<Vec<GeneratedMotion>> {
         validate_captions(texts).map_err(|e| DiffusionError::Data(Box::new(e)))?;
+        if texts.len() > MAX_MOTIONS {
+            return Err(DiffusionError::input(format!(
+                "{} motions asked for at once; at most {MAX_MOTIONS} (captions × samples) are denoised in one batch",
+                texts.len()
+            )));
+        }
         let window = self.max_frames();
         if frames == 0 || frames > window {
             return Err(DiffusionError::config(format!(

@@ -59,7 +59,7 @@ pub const DEFAULT_BLEND: usize = 10;
 /// Most captions in one long motion: the first take samples them all in one batch.
 pub const MAX_SEGMENTS: usize = 64;
 /// Longest long motion: 10 minutes at 20 fps.
-pub const MAX_TOTAL_FRAMES: usize = 12_000;
+pub const MAX_TOTAL_FRAMES: usize = semboost_enhance::limits::MAX_GENERATED_FRAMES;
 /// The `+ 10` of the reference's `min_arb_len = 2h + 2b + 10`: frames of a segment that belong
 /// to no handshake and no blend.
 const MIN_OWN_FRAMES: usize = 10;

@@ -5,6 +5,7 @@
 //!
 //! The model predicts x0 (SemanticBoost §3.2); the sampler turns it into x_{t−1}.
 
+use semboost_enhance::limits::MAX_GUIDANCE;
 use std::ops::ControlFlow;
 
 use burn::tensor::{Bool, Tensor};
@@ -94,6 +95,13 @@ impl Sampler {
                 "DDIM η must be ≥ 0, got {}",
                 config.eta
             )));
+        }
+        if let Some(scale) = config.guidance_scale {
+            if !(scale.is_finite() && (0.0..=MAX_GUIDANCE).contains(&scale)) {
+                return Err(DiffusionError::config(format!(
+                    "guidance scale must be in 0..={MAX_GUIDANCE}, got {scale}"
+                )));
+            }
         }
         let spaced = match config.respacing {
             Respacing::Full => SpacedSchedule::identity(base),

@@ -17,10 +17,10 @@ pub const MAX_MOTION_FRAMES: usize = 200_000;
 pub const MAX_GENERATED_FRAMES: usize = 12_000;
 
 /// Most samples per caption of one `generate` (`--num-samples`).
-pub const MAX_SAMPLES: usize = 256;
+pub const MAX_SAMPLES: usize = 64;
 
-/// Most motions one `generate` makes in all (captions × samples).
-pub const MAX_MOTIONS: usize = 4096;
+/// Most motions one `generate` makes in all (captions × samples; they are denoised as one batch).
+pub const MAX_MOTIONS: usize = 256;
 
 /// Most denoising steps (`--steps`); also at most the model's own diffusion steps T.
 pub const MAX_STEPS: usize = 1000;
@@ -46,3 +46,19 @@ pub const MAX_MODEL_PARAMS: u64 = 1_000_000_000;
 
 /// Largest file any reader loads whole into memory (a `.npy`, a checkpoint or pickle, a tokenizer).
 pub const MAX_FILE_BYTES: u64 = 4 << 30;
+
+/// Largest side of a rendered GIF frame or strip panel, in pixels (`render --size`).
+pub const MAX_RENDER_SIZE: u32 = 2048;
+
+/// Most keyframes of a strip (`render --panels`).
+pub const MAX_RENDER_PANELS: usize = 32;
+
+/// Most frames of a rendered GIF (10 minutes at 20 fps); longer motions are rendered in parts.
+pub const MAX_RENDER_FRAMES: usize = 12_000;
+
+/// Largest coordinate of a motion, in metres, any command accepts: beyond it the file is in the
+/// wrong unit or corrupt, and a renderer fitted to it would draw a floor of millions of tiles.
+pub const MAX_ABS_COORD_M: f32 = 1.0e4;
+
+/// Largest classifier-free guidance scale (`--guidance`; the paper samples at 2.5).
+pub const MAX_GUIDANCE: f32 = 20.0;

@@ -7,12 +7,14 @@ use std::path::Path;
 
 use burn::module::Module;
 use burn::tensor::{Bool, Device, Int, Tensor};
+use semboost_enhance::limits::MAX_MODEL_PARAMS;
 use serde::{Deserialize, Serialize};
 
 use crate::batch_parallel::{camd_sharing_frames, chunk_ranges, denoise_in_chunks, DenoiseInputs};
 use crate::camd::{Camd, CamdConfig, FrameEncoder, PositionalEncoding, TimeTextFusion};
 use crate::denoiser::{Denoiser, TextCondition};
 use crate::error::{ModelError, Result};
+use crate::layers::sinusoid::SINUSOID_ROWS;
 use crate::layers::{Activation, FeedForwardKind, NormKind};
 use crate::mdm::{Mdm, MdmConfig};
 
@@ -240,12 +242,23 @@ pub enum DenoiserConfig {
 }
 
 impl DenoiserConfig {
-    /// Checks the sizes.
+    /// Checks the sizes, and the model's size against
+    /// [`semboost_enhance::limits::MAX_MODEL_PARAMS`] before anything is allocated.
     pub fn validate(&self) -> Result<()> {
         match self {
-            DenoiserConfig::Mdm(c) => c.validate(),
-            DenoiserConfig::Camd(c) => c.validate(),
+            DenoiserConfig::Mdm(c) => c.validate()?,
+            DenoiserConfig::Camd(c) => c.validate()?,
         }
+        let estimate = crate::params::estimated_params(self);
+        if estimate > MAX_MODEL_PARAMS as f64 {
+            return Err(ModelError::InvalidConfig(format!(
+                "the model would have about {:.3e} parameters ({:.1} GB of f32 weights); at most {:.0e} are accepted (check latent_dim, num_layers, ff_size, input_feats, text_dim, num_frames)",
+                estimate,
+                estimate * 4.0 / 1e9,
+                MAX_MODEL_PARAMS as f64
+            )));
+        }
+        Ok(())
     }
 
     /// Builds a randomly initialised model.
@@ -348,9 +361,109 @@ impl Denoiser for AnyDenoiser {
     }
 }
 
+impl AnyDenoiser {
+    /// Width of the sentence and word embeddings the model reads (its `embed_text` input).
+    pub fn text_dim(&self) -> usize {
+        match self {
+            AnyDenoiser::Mdm(m) => m.embed_text.weight.val().dims()[0],
+            AnyDenoiser::Camd(m) => m.embed_text.weight.val().dims()[0],
+        }
+    }
+
+    /// Checks the shapes and ranges of one [`Denoiser::denoise`] call before it is made, so a
+    /// bad input is an error naming it instead of a tensor-op panic deep in the forward
+    /// (issue #18): `x_t (B, N, F)` with 1 ≤ N ≤ max_frames and F = feature_dim, B timesteps in
+    /// `0..`[`SINUSOID_ROWS`], a text condition of batch B and width `text_dim`, and an
+    /// optional `(B, N)` frame mask.
+    pub fn check_inputs(
+        &self,
+        x_t: [usize; 3],
+        timesteps: &[i64],
+        text: &TextCondition,
+        frame_mask: Option<[usize; 2]>,
+    ) -> Result<()> {
+        let bad = |name: &str, message: String| {
+            Err(ModelError::InvalidInput {
+                name: name.into(),
+                message,
+            })
+        };
+        let [b, n, f] = x_t;
+        if b == 0 || n == 0 || n > self.max_frames() || f != self.feature_dim() {
+            return bad(
+                "x_t",
+                format!(
+                    "shape {x_t:?}; expected (B ≥ 1, 1..={} frames, {} features)",
+                    self.max_frames(),
+                    self.feature_dim()
+                ),
+            );
+        }
+        if timesteps.len() != b {
+            return bad("timesteps", format!("{} values for a batch of {b}", timesteps.len()));
+        }
+        if let Some(t) = timesteps.iter().find(|t| !(0..SINUSOID_ROWS as i64).contains(t)) {
+            return bad("timesteps", format!("{t} is outside 0..{SINUSOID_ROWS}"));
+        }
+        let (sentence, words, word_mask) =
+            (text.sentence.dims(), text.words.dims(), text.word_mask.dims());
+        let d = self.text_dim();
+        if sentence != [b, d] {
+            return bad("text_sentence", format!("shape {sentence:?}; expected [{b}, {d}]"));
+        }
+        if words[0] != b || words[2] != d || words[1] == 0 || word_mask != [b, words[1]] {
+            return bad(
+                "text_words",
+                format!("shape {words:?} with mask {word_mask:?}; expected [{b}, K ≥ 1, {d}] and [{b}, K]"),
+            );
+        }
+        match frame_mask {
+            Some(mask) if mask != [b, n] => {
+                bad("frame_mask", format!("shape {mask:?}; expected [{b}, {n}]"))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bad_inputs_are_errors_before_the_forward() {
+        let device = Default::default();
+        let mut spec = DenoiserSpec::preset(Arch::Camd);
+        spec.latent_dim = Some(32);
+        spec.num_layers = Some(1);
+        spec.ff_size = Some(64);
+        spec.text_dim = Some(16);
+        spec.num_frames = Some(40);
+        let model = spec.resolve().unwrap().init(&device).unwrap();
+        let text = |b: usize, k: usize, d: usize| TextCondition {
+            sentence: Tensor::zeros([b, d], &device),
+            words: Tensor::zeros([b, k, d], &device),
+            word_mask: Tensor::<2, Int>::ones([b, k], &device).bool(),
+        };
+        let f = model.feature_dim();
+        model.check_inputs([2, 40, f], &[0, 999], &text(2, 3, 16), None).unwrap();
+        let name_of = |r: Result<()>| match r {
+            Err(ModelError::InvalidInput { name, .. }) => name,
+            other => panic!("expected InvalidInput, got {other:?}"),
+        };
+        assert_eq!(name_of(model.check_inputs([2, 41, f], &[0, 1], &text(2, 3, 16), None)), "x_t");
+        assert_eq!(name_of(model.check_inputs([2, 0, f], &[0, 1], &text(2, 3, 16), None)), "x_t");
+        assert_eq!(name_of(model.check_inputs([2, 40, f + 1], &[0, 1], &text(2, 3, 16), None)), "x_t");
+        assert_eq!(name_of(model.check_inputs([2, 40, f], &[0], &text(2, 3, 16), None)), "timesteps");
+        assert_eq!(name_of(model.check_inputs([2, 40, f], &[0, -1], &text(2, 3, 16), None)), "timesteps");
+        assert_eq!(name_of(model.check_inputs([2, 40, f], &[0, 5000], &text(2, 3, 16), None)), "timesteps");
+        assert_eq!(name_of(model.check_inputs([2, 40, f], &[0, 1], &text(3, 3, 16), None)), "text_sentence");
+        assert_eq!(name_of(model.check_inputs([2, 40, f], &[0, 1], &text(2, 3, 8), None)), "text_sentence");
+        assert_eq!(
+            name_of(model.check_inputs([2, 40, f], &[0, 1], &text(2, 3, 16), Some([2, 39]))),
+            "frame_mask"
+        );
+    }
 
     #[test]
     fn toml_preset_with_overrides_resolves() {

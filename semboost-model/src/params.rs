@@ -218,3 +218,65 @@ mod tests {
         assert!((ours - hand).abs() < 1e-6 * hand, "{ours} vs {hand}");
     }
 }
+
+/// An upper bound on the parameter count of `config`, from its sizes alone (nothing is
+/// allocated), so a config asking for an absurd model is refused before `init` tries to allocate
+/// it (issue #18: a tiny TOML asked for 20 GB). Every layer is counted at the widest width the
+/// architecture uses (CAMD's fused 2D), so the bound is loose (≤ 8× for the presets) but safe.
+pub fn estimated_params(config: &DenoiserConfig) -> f64 {
+    match config {
+        DenoiserConfig::Mdm(c) => {
+            let (d, ff) = (c.latent_dim as f64, c.ff_size as f64);
+            let layer = 4.0 * d * d + 2.0 * d * ff + 10.0 * d + ff;
+            c.num_layers as f64 * layer
+                + 2.0 * (c.input_feats as f64 + 1.0) * d
+                + (c.text_dim as f64 + 1.0) * d
+                + 2.0 * d * d
+                + 4.0 * d
+        }
+        DenoiserConfig::Camd(c) => {
+            let w = 2.0 * c.latent_dim as f64;
+            let ff = (c.ff_size as f64).max(w);
+            let layer = 8.0 * w * w + 3.0 * w * ff + 12.0 * w;
+            let conv = (c.conv_down_blocks as f64 + 1.0) * 12.0 * w * w;
+            c.num_layers as f64 * layer
+                + conv
+                + 3.0 * (c.input_feats as f64 + 1.0) * w
+                + 2.0 * (c.text_dim as f64 + 1.0) * w
+                + 2.0 * c.num_frames as f64 * w
+                + 4.0 * w * w
+        }
+    }
+}
+
+#[cfg(test)]
+mod estimate_tests {
+    use super::*;
+    use crate::config::{Arch, DenoiserSpec};
+
+    /// The bound holds (and is not absurdly loose) for every preset and a small custom model.
+    #[test]
+    fn estimate_bounds_the_real_count() {
+        let device = Default::default();
+        let mut specs: Vec<DenoiserSpec> = [Arch::Mdm, Arch::DefeOnly, Arch::SadOnly, Arch::Camd, Arch::Ncamd]
+            .into_iter()
+            .map(DenoiserSpec::preset)
+            .collect();
+        let mut small = DenoiserSpec::preset(Arch::Camd);
+        small.latent_dim = Some(64);
+        small.num_layers = Some(2);
+        small.ff_size = Some(128);
+        small.input_feats = Some(263);
+        specs.push(small);
+        for spec in specs {
+            let config = spec.resolve().unwrap();
+            let real = param_report(&config.init(&device).unwrap()).total as f64;
+            let estimate = estimated_params(&config);
+            assert!(
+                estimate >= real && estimate <= 8.0 * real,
+                "{:?}: estimate {estimate} vs real {real}",
+                spec.arch
+            );
+        }
+    }
+}

@@ -220,6 +220,18 @@ impl Fixture {
 
     fn float<const D: usize>(&self, name: &str, device: &Device) -> Result<Tensor<D>> {
         match self.input(name)? {
+            InputTensor::Float(shape, data)
+                if shape.len() == D && shape.iter().product::<usize>() != data.len() =>
+            {
+                Err(format_err(
+                    &self.dir,
+                    format!("`{name}` has shape {shape:?} but {} values", data.len()),
+                ))
+            }
+            InputTensor::Float(_, data) if data.iter().any(|v| !v.is_finite()) => Err(format_err(
+                &self.dir,
+                format!("`{name}` holds a non-finite value (NaN or ±inf)"),
+            )),
             InputTensor::Float(shape, data) if shape.len() == D => Ok(Tensor::from_data(
                 TensorData::new(data.clone(), shape.clone()),
                 device,
@@ -266,7 +278,10 @@ impl Fixture {
         let text = self.text(device)?;
         let (_, t) = self.ints("timesteps")?;
         let b = t.len();
-        let timesteps = Tensor::<1, Int>::from_data(TensorData::new(t, [b]), device);
+        if b == 0 {
+            return Err(format_err(&self.dir, "`timesteps` is empty"));
+        }
+        let timesteps = Tensor::<1, Int>::from_data(TensorData::new(t.clone(), [b]), device);
         let scale: Tensor<1> = self.float("guidance_scale", device)?;
         let mut out = Vec::new();
         for case in &self.cases {
@@ -278,6 +293,12 @@ impl Fixture {
                 ),
                 _ => (self.float::<3>(&format!("x_t{case}"), device)?, None),
             };
+            model.check_inputs(
+                x_t.dims(),
+                &t,
+                &text,
+                mask.as_ref().map(|m| m.dims()),
+            )?;
             let model = match (model, case.as_str()) {
                 (AnyDenoiser::Mdm(m), "_maskframes") => {
                     AnyDenoiser::Mdm(m.clone().with_mask_frames(true))
@@ -297,6 +318,12 @@ impl Fixture {
             return Ok(None);
         }
         let (shape, data) = self.ints("frame_mask")?;
+        if shape.len() != 2 || shape.iter().product::<usize>() != data.len() {
+            return Err(format_err(
+                &self.dir,
+                format!("`frame_mask` has shape {shape:?} and {} values; expected (B, N)", data.len()),
+            ));
+        }
         let valid: Vec<bool> = data.iter().map(|&v| v != 0).collect();
         Ok(Some(Tensor::from_data(
             TensorData::new(valid, shape),

@@ -11,7 +11,7 @@ use semboost_enhance::bvh::{
     write_bvh_file, ExportUnits, Girdles, ImportOptions, NameMap,
 };
 use semboost_enhance::features::recover_joints;
-use semboost_enhance::io::npy;
+use semboost_enhance::io::{check_output_path, check_output_paths, npy, OutputGroup};
 use semboost_enhance::skeleton::{FPS, TARGET_OFFSETS};
 
 #[derive(Args, Debug)]
@@ -95,6 +95,7 @@ pub fn run(args: BvhArgs) -> anyhow::Result<()> {
 }
 
 fn export(args: ExportArgs) -> anyhow::Result<()> {
+    check_output_path(&args.out)?;
     let units = match args.units {
         Units::Cm => ExportUnits::Centimetres,
         Units::M => ExportUnits::Metres,
@@ -175,14 +176,17 @@ fn import(args: ImportArgs) -> anyhow::Result<()> {
         scale: args.scale,
         fps: FPS,
     };
-    let bvh = read_bvh(&args.input)?;
-    let motion = import_bvh(&bvh, &options).map_err(|e| e.in_file(&args.input))?;
     let rot_path = args
         .rotations
         .clone()
         .unwrap_or_else(|| default_rotations_path(&args.out));
-    npy::write_joints(&args.out, &motion.joints)?;
-    npy::write_rotations(&rot_path, &motion.rotations)?;
+    check_output_paths([args.out.as_path(), rot_path.as_path()])?;
+    let bvh = read_bvh(&args.input)?;
+    let motion = import_bvh(&bvh, &options).map_err(|e| e.in_file(&args.input))?;
+    let mut outputs = OutputGroup::new();
+    outputs.stage(&args.out, |tmp| npy::write_joints(tmp, &motion.joints))?;
+    outputs.stage(&rot_path, |tmp| npy::write_rotations(tmp, &motion.rotations))?;
+    outputs.commit()?;
     println!(
         "wrote {} and {} ({} frames at 20 fps from {} at {:.2} fps, {} m per file unit)",
         args.out.display(),

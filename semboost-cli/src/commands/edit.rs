@@ -71,6 +71,7 @@ pub fn run(args: EditArgs) -> anyhow::Result<()> {
         .as_deref()
         .map(JointSet::parse)
         .transpose()?;
+    args.sampling.check()?;
     let dir = crate::shipped_model::checkpoint_or_default(args.checkpoint.as_deref())?;
     let model = LoadedModel::load(&dir, &crate::backend::device()?)?;
     let width = model.stats.mean.len();

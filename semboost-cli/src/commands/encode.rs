@@ -6,10 +6,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use burn::tensor::Device;
 use clap::{Args, ValueEnum};
+use semboost_diffusion::checkpoint::{LoadedModel, CONFIG_FILE};
 use semboost_enhance::io::npy::write_f32;
+use semboost_enhance::io::{check_output_paths, OutputGroup};
 use semboost_model::text::{
-    read_caption_file, ClipEncoder, LearnedEncoder, MiniLmEncoder, TextEncoder,
-    MINILM_DEFAULT_TOKENS,
+    read_caption_file, validate_captions, ClipEncoder, EncodedText, LearnedEncoder,
+    MiniLmEncoder, TextEncoder, MINILM_DEFAULT_TOKENS,
 };
 
 /// Which text encoder to run.
@@ -19,7 +21,8 @@ pub enum EncoderKind {
     Minilm,
     /// CLIP ViT-B/32 text tower (512-d); model.safetensors (Hugging Face) or ViT-B-32.pt.
     Clip,
-    /// The learned encoder of a semboost checkpoint (tokenizer.json + text_encoder.*).
+    /// The learned encoder of a semboost checkpoint directory (config.toml + ema.bpk, e.g.
+    /// models/demo), or a directory with tokenizer.json + text_encoder.*.
     Learned,
 }
 
@@ -62,35 +65,31 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
     if texts.is_empty() {
         bail!("no captions: give --text or --text-file");
     }
-    let device = crate::backend::device()?;
-    let encoder = load_encoder(&args, &device)?;
     let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
-    let encoded = encoder.encode(&refs)?;
+    validate_captions(&refs)?;
+    check_output_paths(
+        std::iter::once(&args.out)
+            .chain(&args.words)
+            .chain(&args.word_mask)
+            .map(PathBuf::as_path),
+    )?;
+    if args.text_encoder != EncoderKind::Minilm && args.max_tokens != MINILM_DEFAULT_TOKENS {
+        bail!("--max-tokens applies to --text-encoder minilm only (the others have a fixed context)");
+    }
+    let device = crate::backend::device()?;
+    let (name, encoded) = encode(&args, &refs, &device)?;
     for warning in &encoded.warnings {
         eprintln!("warning: {warning}");
     }
     let condition = encoded.condition;
-    let (n, ds, k, dw) = (
-        texts.len(),
-        encoder.sentence_dim(),
-        encoder.max_tokens(),
-        encoder.word_dim(),
-    );
-    let sentence = condition
-        .sentence
-        .into_data()
-        .convert::<f32>()
-        .try_into_vec::<f32>()
-        .map_err(data_error)?;
-    write_f32(&args.out, &[n, ds], &sentence)?;
+    let [n, ds] = condition.sentence.dims();
+    let [_, k, dw] = condition.words.dims();
+    let sentence = floats(condition.sentence.into_data())?;
+    let mut outputs = OutputGroup::new();
+    outputs.stage(&args.out, |tmp| write_f32(tmp, &[n, ds], &sentence))?;
     if let Some(path) = &args.words {
-        let words = condition
-            .words
-            .into_data()
-            .convert::<f32>()
-            .try_into_vec::<f32>()
-            .map_err(data_error)?;
-        write_f32(path, &[n, k, dw], &words)?;
+        let words = floats(condition.words.into_data())?;
+        outputs.stage(path, |tmp| write_f32(tmp, &[n, k, dw], &words))?;
     }
     if let Some(path) = &args.word_mask {
         let mask = condition
@@ -102,15 +101,42 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
             .into_iter()
             .map(|m| if m { 1.0 } else { 0.0 })
             .collect();
-        write_f32(path, &[n, k], &mask)?;
+        outputs.stage(path, |tmp| write_f32(tmp, &[n, k], &mask))?;
     }
-    report(
-        &args,
-        encoder.name(),
-        [n, ds, k, dw],
-        encoded.warnings.len(),
-    );
+    outputs.commit()?;
+    report(&args, name, [n, ds, k, dw], encoded.warnings.len());
     Ok(())
+}
+
+fn floats(data: burn::tensor::TensorData) -> anyhow::Result<Vec<f32>> {
+    data.convert::<f32>()
+        .try_into_vec::<f32>()
+        .map_err(data_error)
+}
+
+/// Encodes with the chosen encoder. `learned` takes either a directory with `tokenizer.json` +
+/// `text_encoder.*` or a semboost checkpoint directory (`config.toml` + `ema.bpk`, where `train`
+/// keeps the learned encoder), such as the shipped model's.
+fn encode(
+    args: &EncodeArgs,
+    texts: &[&str],
+    device: &Device,
+) -> anyhow::Result<(&'static str, EncodedText)> {
+    if args.text_encoder == EncoderKind::Learned {
+        let dir = args
+            .text_weights
+            .as_deref()
+            .context("--text-encoder learned needs --text-weights DIR (a checkpoint directory)")?;
+        if dir.join(CONFIG_FILE).is_file() && !dir.join("text_encoder.json").is_file() {
+            let model = LoadedModel::load(dir, device)?;
+            let warnings = model.caption_warnings(texts)?;
+            let condition = model.encode_texts(texts)?;
+            return Ok(("learned", EncodedText { condition, warnings }));
+        }
+    }
+    let encoder = load_encoder(args, device)?;
+    let encoded = encoder.encode(texts)?;
+    Ok((encoder.name(), encoded))
 }
 
 fn load_encoder(args: &EncodeArgs, device: &Device) -> anyhow::Result<Box<dyn TextEncoder>> {

@@ -6,12 +6,14 @@
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
+use anyhow::bail;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use semboost_diffusion::checkpoint::LoadedModel;
 use semboost_diffusion::generate::{frames_for_seconds, GeneratedMotion};
+use semboost_enhance::limits::{MAX_MOTIONS, MAX_SAMPLES};
 use semboost_enhance::skeleton::FPS;
+use semboost_model::text::read_caption_file;
 
 use super::long_motion::{self, FrameList, LongMotionArgs, SecondsList};
 use super::motion_output::{output_kind, write_files, MotionOutput};
@@ -72,9 +74,8 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     for out in &args.out {
         output_kind(out)?;
     }
-    if args.num_samples == 0 {
-        bail!("--num-samples must be at least 1");
-    }
+    args.sampling.check()?;
+    check_motion_count(texts.len(), args.num_samples)?;
     let dir = crate::shipped_model::checkpoint_or_default(args.checkpoint.as_deref())?;
     // The error names the checkpoint file that is missing or wrong.
     let model = LoadedModel::load(&dir, &crate::backend::device()?)?;
@@ -97,6 +98,9 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         .iter()
         .flat_map(|t| std::iter::repeat_n(t.as_str(), args.num_samples))
         .collect();
+    for warning in model.caption_warnings(&texts.iter().map(String::as_str).collect::<Vec<_>>())? {
+        eprintln!("warning: {warning}");
+    }
     let bar = ProgressBar::new(args.sampling.steps as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} denoising steps  {elapsed_precise}")
@@ -149,13 +153,7 @@ fn write_motions(args: &GenerateArgs, motions: &[GeneratedMotion]) -> anyhow::Re
 fn prompts(args: &GenerateArgs) -> anyhow::Result<Vec<String>> {
     let texts: Vec<String> = match (args.text.first(), &args.prompts) {
         (Some(t), _) => vec![t.clone()],
-        (None, Some(path)) => std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read {}", path.display()))?
-            .lines()
-            .map(str::trim)
-            .filter(|l| !l.is_empty())
-            .map(str::to_string)
-            .collect(),
+        (None, Some(path)) => read_caption_file(path)?,
         (None, None) => bail!("give --text \"...\" or --prompts FILE"),
     };
     if texts.is_empty() {
@@ -168,6 +166,20 @@ fn prompts(args: &GenerateArgs) -> anyhow::Result<Vec<String>> {
         );
     }
     Ok(texts)
+}
+
+/// `--num-samples` and the motion count against the stated limits, before the model loads.
+pub fn check_motion_count(captions: usize, samples: usize) -> anyhow::Result<()> {
+    if !(1..=MAX_SAMPLES).contains(&samples) {
+        bail!("--num-samples must be between 1 and {MAX_SAMPLES}, got {samples}");
+    }
+    let motions = captions.saturating_mul(samples);
+    if motions > MAX_MOTIONS {
+        bail!(
+            "{captions} captions × {samples} samples = {motions} motions; one generate makes at most {MAX_MOTIONS} (split the prompts file)"
+        );
+    }
+    Ok(())
 }
 
 fn numbered(path: &Path, k: usize) -> PathBuf {

@@ -19,7 +19,7 @@ use semboost_enhance::skeleton::FPS;
 use serde_json::json;
 
 use super::generate::GenerateArgs;
-use super::motion_output::{check_directory, output_kind, write_all, MotionOutput};
+use super::motion_output::{output_kind, write_all, MotionOutput};
 
 /// Default segment length when neither --length nor --seconds is given (as `generate`: 6 s,
 /// capped by the window).
@@ -186,11 +186,12 @@ pub fn run(args: &GenerateArgs, captions: Vec<String>) -> anyhow::Result<()> {
     }
     let report_path = args.long.json.clone().flatten();
     if let Some(path) = &report_path {
-        check_directory(path)?;
+        semboost_enhance::io::check_output_path(path)?;
     }
     if args.num_samples != 1 {
         bail!("--num-samples applies to single captions; run a long motion again with another --seed for another sample");
     }
+    args.sampling.check()?;
     let dir = crate::shipped_model::checkpoint_or_default(args.checkpoint.as_deref())?;
     let model = LoadedModel::load(&dir, &crate::backend::device()?)?;
     let lengths = segment_frames(args, captions.len(), model.max_frames())?;

@@ -10,6 +10,7 @@ use anyhow::{bail, Context};
 use glam::Vec3;
 use semboost_enhance::bvh::{bvh_from_features, write_bvh_file, ExportUnits};
 use semboost_enhance::io::npy::{self, Features};
+use semboost_enhance::io::{check_output_paths, OutputGroup};
 use semboost_enhance::skeleton::{FPS, JOINTS};
 
 use crate::render::{render_gif, render_strip, RenderOptions};
@@ -28,7 +29,7 @@ pub enum OutputKind {
     Png,
 }
 
-/// The kind of `path` by extension; an unknown one or a missing directory is an error.
+/// The kind of `path` by extension; an unknown one, a missing directory or a folder is an error.
 pub fn output_kind(path: &Path) -> anyhow::Result<OutputKind> {
     let ext = path
         .extension()
@@ -44,22 +45,8 @@ pub fn output_kind(path: &Path) -> anyhow::Result<OutputKind> {
             path.display()
         ),
     };
-    check_directory(path)?;
+    semboost_enhance::io::check_output_path(path)?;
     Ok(kind)
-}
-
-/// The directory `path` would be written in exists.
-pub fn check_directory(path: &Path) -> anyhow::Result<()> {
-    match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
-            bail!(
-                "{}: directory {} does not exist",
-                path.display(),
-                dir.display()
-            )
-        }
-        _ => Ok(()),
-    }
 }
 
 /// The motion to write.
@@ -90,31 +77,25 @@ pub fn write_files(
     files: &[(PathBuf, &MotionOutput<'_>)],
     report: Option<(&Path, &str)>,
 ) -> anyhow::Result<()> {
-    let mut written: Vec<(PathBuf, PathBuf)> = Vec::new();
-    let result = (|| {
-        for (out, motion) in files {
-            let tmp = temp_sibling(out);
-            written.push((tmp.clone(), out.clone()));
-            write_one(&tmp, output_kind(out)?, motion)
-                .with_context(|| format!("writing {}", out.display()))?;
-        }
-        if let Some((path, text)) = report {
-            let tmp = temp_sibling(path);
-            written.push((tmp.clone(), path.to_path_buf()));
-            std::fs::write(&tmp, text).with_context(|| format!("writing {}", path.display()))?;
-        }
-        Ok(())
-    })();
-    if let Err(e) = result {
-        for (tmp, _) in &written {
-            let _ = std::fs::remove_file(tmp);
-        }
-        return Err(e);
+    check_output_paths(
+        files
+            .iter()
+            .map(|(out, _)| out.as_path())
+            .chain(report.map(|(path, _)| path)),
+    )?;
+    let mut group = OutputGroup::new();
+    for (out, motion) in files {
+        let kind = output_kind(out)?;
+        group
+            .stage(out, |tmp| write_one(tmp, kind, motion))
+            .with_context(|| format!("writing {}", out.display()))?;
     }
-    for (tmp, out) in &written {
-        std::fs::rename(tmp, out)
-            .with_context(|| format!("renaming {} to {}", tmp.display(), out.display()))?;
+    if let Some((path, text)) = report {
+        group
+            .stage(path, |tmp| std::fs::write(tmp, text))
+            .with_context(|| format!("writing {}", path.display()))?;
     }
+    group.commit()?;
     Ok(())
 }
 
@@ -141,18 +122,4 @@ fn write_one(path: &Path, kind: OutputKind, motion: &MotionOutput<'_>) -> anyhow
         }
     }
     Ok(())
-}
-
-/// `dir/.name.partial-PID.ext`: hidden, same directory (so the rename stays on one filesystem),
-/// same extension.
-fn temp_sibling(path: &Path) -> PathBuf {
-    let name = path
-        .file_stem()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.partial-{}.{ext}", std::process::id()))
 }

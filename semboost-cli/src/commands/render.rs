@@ -6,9 +6,14 @@ use std::path::PathBuf;
 use anyhow::bail;
 use clap::Args;
 use semboost_enhance::bvh::ImportOptions;
+use semboost_enhance::io::{check_output_paths, OutputGroup};
 
 use super::motion_input::{dataset_caption, load_motion};
 use crate::render::{render_gif, render_strip, RenderOptions};
+use semboost_enhance::limits::MAX_RENDER_PANELS;
+
+/// Keyframes of a strip unless `--panels` says otherwise.
+const DEFAULT_PANELS: usize = 5;
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
@@ -30,7 +35,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub caption: Option<String>,
     /// Number of keyframes in the strip.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = DEFAULT_PANELS)]
     pub panels: usize,
 }
 
@@ -38,6 +43,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if args.out.is_none() && args.strip.is_none() {
         bail!("nothing to write: give --out OUT.gif and/or --strip OUT.png");
     }
+    check_output_paths(args.out.iter().chain(&args.strip).map(PathBuf::as_path))?;
+    check_render_flags(&args)?;
     let motion = load_motion(&args.input, &ImportOptions::default())?;
     let options = RenderOptions {
         size: args.size,
@@ -47,8 +54,17 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             .clone()
             .or_else(|| dataset_caption(&args.input)),
     };
+    let mut outputs = OutputGroup::new();
     if let Some(out) = &args.out {
-        render_gif(&motion.joints, &options, out)?;
+        outputs.stage(out, |tmp| render_gif(&motion.joints, &options, tmp))?;
+    }
+    if let Some(strip) = &args.strip {
+        outputs.stage(strip, |tmp| {
+            render_strip(&motion.joints, &options, args.panels, tmp)
+        })?;
+    }
+    outputs.commit()?;
+    if let Some(out) = &args.out {
         println!(
             "wrote {} ({} frames, {} px)",
             out.display(),
@@ -57,12 +73,31 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         );
     }
     if let Some(strip) = &args.strip {
-        render_strip(&motion.joints, &options, args.panels, strip)?;
         println!(
             "wrote {} ({} keyframes)",
             strip.display(),
             args.panels.min(motion.joints.len())
         );
+    }
+    Ok(())
+}
+
+/// The flags' ranges, before the motion is loaded (the renderer checks them again).
+fn check_render_flags(args: &RenderArgs) -> anyhow::Result<()> {
+    let options = RenderOptions {
+        size: args.size,
+        fps: args.fps,
+        caption: None,
+    };
+    options.check()?;
+    if !(1..=MAX_RENDER_PANELS).contains(&args.panels) {
+        bail!(
+            "--panels must be between 1 and {MAX_RENDER_PANELS}, got {}",
+            args.panels
+        );
+    }
+    if args.strip.is_none() && args.panels != DEFAULT_PANELS {
+        eprintln!("warning: --panels applies to --strip, which is not given: ignored");
     }
     Ok(())
 }

@@ -1,7 +1,9 @@
 //! The sampler flags `generate` and `edit` share (one definition, so the same flags sample the
 //! same way in both commands), and the [`SamplerConfig`] they describe for a checkpoint.
 
+use anyhow::bail;
 use clap::Args;
+use semboost_enhance::limits::{MAX_GUIDANCE, MAX_STEPS};
 use semboost_diffusion::checkpoint::LoadedModel;
 use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind};
 
@@ -28,6 +30,24 @@ pub struct SamplingArgs {
 }
 
 impl SamplingArgs {
+    /// The flags' ranges before any model is loaded (the sampler checks them again against the
+    /// model's own T); options that do nothing with the chosen sampler are warned about.
+    pub fn check(&self) -> anyhow::Result<()> {
+        if !(1..=MAX_STEPS).contains(&self.steps) {
+            bail!("--steps must be between 1 and {MAX_STEPS}, got {}", self.steps);
+        }
+        if !(self.guidance.is_finite() && (0.0..=MAX_GUIDANCE).contains(&self.guidance)) {
+            bail!("--guidance must be between 0 and {MAX_GUIDANCE}, got {}", self.guidance);
+        }
+        if !(self.eta.is_finite() && (0.0..=1.0).contains(&self.eta)) {
+            bail!("--eta must be between 0 and 1, got {}", self.eta);
+        }
+        if matches!(self.sampler, SamplerArg::Ddpm) && self.eta != 0.0 {
+            eprintln!("warning: --eta applies to --sampler ddim; ignored by ddpm");
+        }
+        Ok(())
+    }
+
     /// The sampler for `model`: `--steps` respaced from the model's T (all of them when
     /// equal), guidance off at scale 1.
     pub fn config(&self, model: &LoadedModel) -> SamplerConfig {

@@ -70,6 +70,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| base.join(&config.run.out_dir));
     let data_dir = prepare_data(&config.data, &base, &run_dir)?;
     let data = MotionData::load(&data_dir, &config.data)?;
+    report_skipped(&data.skipped);
     let device = crate::backend::device()?.autodiff();
     let schedule = config.diffusion.build()?;
     let newest = retention::newest_checkpoint(&run_dir)?;
@@ -457,4 +458,26 @@ fn git_revision() -> Option<String> {
     out.status
         .success()
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+/// Says how many clips gave no training sample and why (the length filter drops clips as the
+/// reference does; an unreadable or corrupt clip is named, up to a few per reason).
+fn report_skipped(skipped: &[(String, String)]) {
+    const EXAMPLES: usize = 3;
+    let mut by_reason: std::collections::BTreeMap<&str, Vec<&str>> = Default::default();
+    for (id, reason) in skipped {
+        // A file error starts with its path; group on what follows so one cause is one line.
+        let cause = reason.rsplit_once(": ").map_or(reason.as_str(), |(_, c)| c);
+        by_reason.entry(cause).or_default().push(id);
+    }
+    for (reason, ids) in by_reason {
+        let shown: Vec<&str> = ids.iter().take(EXAMPLES).copied().collect();
+        let more = ids.len().saturating_sub(EXAMPLES);
+        let tail = if more > 0 { format!(" and {more} more") } else { String::new() };
+        eprintln!(
+            "warning: {} clip(s) skipped: {reason} ({}{tail})",
+            ids.len(),
+            shown.join(", ")
+        );
+    }
 }

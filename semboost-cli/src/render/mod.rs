@@ -12,6 +12,7 @@ use std::path::Path;
 use anyhow::{bail, Context};
 use glam::{Vec2, Vec3};
 use semboost_enhance::io::atomic_write;
+use semboost_enhance::limits::{MAX_ABS_COORD_M, MAX_RENDER_FRAMES, MAX_RENDER_PANELS};
 use semboost_enhance::skeleton::{JOINTS, KINEMATIC_CHAIN};
 
 use canvas::{color, palette_rgb, wrap, Canvas, GLYPH};
@@ -20,12 +21,14 @@ use canvas::{color, palette_rgb, wrap, Canvas, GLYPH};
 /// left of the canonical facing, high enough to see the floor grid.
 const AZIMUTH_DEG: f32 = 35.0;
 const ELEVATION_DEG: f32 = 22.0;
-/// Grid spacing on the floor (m).
+/// Grid spacing on the floor (m) for a clip of a few metres; doubled until a floor side has at
+/// most [`MAX_GRID_LINES`] lines, so a long walk draws a coarser grid instead of thousands of lines.
 const GRID_STEP_M: f32 = 0.5;
+const MAX_GRID_LINES: f32 = 48.0;
 /// Extra floor shown around the motion (m).
 const GRID_MARGIN_M: f32 = 0.75;
 /// Largest output side (pixels): GIF frames are limited to 65535 and huge files help nobody.
-pub const MAX_SIZE: u32 = 2048;
+pub const MAX_SIZE: u32 = semboost_enhance::limits::MAX_RENDER_SIZE;
 /// Smallest useful output side (pixels): below it the caption is unreadable.
 pub const MIN_SIZE: u32 = 96;
 
@@ -39,7 +42,7 @@ pub struct RenderOptions {
 }
 
 impl RenderOptions {
-    fn check(&self) -> anyhow::Result<()> {
+    pub fn check(&self) -> anyhow::Result<()> {
         if !(MIN_SIZE..=MAX_SIZE).contains(&self.size) {
             bail!(
                 "--size must be between {MIN_SIZE} and {MAX_SIZE} pixels, got {}",
@@ -99,17 +102,27 @@ impl Camera {
     }
 }
 
-/// Floor grid corners covering the clip's footprint.
-fn floor_extent(joints: &[[Vec3; JOINTS]]) -> (Vec2, Vec2) {
+/// The grid step for a floor of `side` metres (the longer side of the footprint).
+fn grid_step(side: f32) -> f32 {
+    let mut step = GRID_STEP_M;
+    while side / step > MAX_GRID_LINES {
+        step *= 2.0;
+    }
+    step
+}
+
+/// Floor grid corners covering the clip's footprint, and the grid step.
+fn floor_extent(joints: &[[Vec3; JOINTS]]) -> (Vec2, Vec2, f32) {
     let mut lo = Vec2::splat(f32::INFINITY);
     let mut hi = Vec2::splat(f32::NEG_INFINITY);
     for p in joints.iter().flatten() {
         lo = lo.min(Vec2::new(p.x, p.z));
         hi = hi.max(Vec2::new(p.x, p.z));
     }
+    let step = grid_step((hi - lo).max_element() + 2.0 * GRID_MARGIN_M);
     let snap = |v: f32, up: bool| {
-        let s = v / GRID_STEP_M;
-        (if up { s.ceil() } else { s.floor() }) * GRID_STEP_M
+        let s = v / step;
+        (if up { s.ceil() } else { s.floor() }) * step
     };
     (
         Vec2::new(
@@ -120,6 +133,7 @@ fn floor_extent(joints: &[[Vec3; JOINTS]]) -> (Vec2, Vec2) {
             snap(hi.x + GRID_MARGIN_M, true),
             snap(hi.y + GRID_MARGIN_M, true),
         ),
+        step,
     )
 }
 
@@ -127,6 +141,7 @@ fn floor_extent(joints: &[[Vec3; JOINTS]]) -> (Vec2, Vec2) {
 struct Scene {
     camera: Camera,
     floor: (Vec2, Vec2),
+    grid_step: f32,
     floor_y: f32,
     title: Vec<String>,
     text_scale: u32,
@@ -141,7 +156,8 @@ impl Scene {
         let chars = (size / (GLYPH * text_scale)).saturating_sub(2) as usize;
         let title = caption.map_or_else(Vec::new, |c| wrap(c, chars, 3));
         let banner = Self::banner_height(title.len(), text_scale);
-        let floor = floor_extent(joints);
+        let (lo, hi, grid_step) = floor_extent(joints);
+        let floor = (lo, hi);
         let floor_y = joints
             .iter()
             .flatten()
@@ -164,6 +180,7 @@ impl Scene {
         Self {
             camera,
             floor,
+            grid_step,
             floor_y,
             title,
             text_scale,
@@ -184,11 +201,12 @@ impl Scene {
     fn draw_grid(&self, c: &mut Canvas) {
         let (lo, hi) = self.floor;
         let y = self.floor_y;
-        let n_x = ((hi.x - lo.x) / GRID_STEP_M).round() as i32;
-        let n_z = ((hi.y - lo.y) / GRID_STEP_M).round() as i32;
+        let step = self.grid_step;
+        let n_x = ((hi.x - lo.x) / step).round() as i32;
+        let n_z = ((hi.y - lo.y) / step).round() as i32;
         let w = (self.line_width / 3.0).max(1.0);
         for i in 0..=n_x {
-            let x = lo.x + i as f32 * GRID_STEP_M;
+            let x = lo.x + i as f32 * step;
             let col = if x.abs() < 1e-3 {
                 color::AXIS
             } else {
@@ -199,7 +217,7 @@ impl Scene {
             c.line(a, b, w, col);
         }
         for i in 0..=n_z {
-            let z = lo.y + i as f32 * GRID_STEP_M;
+            let z = lo.y + i as f32 * step;
             let col = if z.abs() < 1e-3 {
                 color::AXIS
             } else {
@@ -315,8 +333,20 @@ fn check_joints(joints: &[[Vec3; JOINTS]]) -> anyhow::Result<()> {
     if joints.is_empty() {
         bail!("the motion has no frames");
     }
+    if joints.len() > MAX_RENDER_FRAMES {
+        bail!(
+            "the motion has {} frames; render draws at most {MAX_RENDER_FRAMES} (cut it first)",
+            joints.len()
+        );
+    }
     if let Some(t) = joints.iter().position(|f| f.iter().any(|p| !p.is_finite())) {
         bail!("non-finite joint position at frame {t}");
+    }
+    if let Some(t) = joints
+        .iter()
+        .position(|f| f.iter().any(|p| p.abs().max_element() > MAX_ABS_COORD_M))
+    {
+        bail!("joint coordinate beyond ±{MAX_ABS_COORD_M} m at frame {t}: is the file in metres?");
     }
     Ok(())
 }
@@ -372,6 +402,9 @@ pub fn strip_canvas(
 ) -> anyhow::Result<Canvas> {
     options.check()?;
     check_joints(joints)?;
+    if !(1..=MAX_RENDER_PANELS).contains(&panels) {
+        bail!("--panels must be between 1 and {MAX_RENDER_PANELS}, got {panels}");
+    }
     let side = (options.size * 2 / 3).max(MIN_SIZE);
     let keys = keyframes(joints.len(), panels);
     let scene = Scene::new(joints, side, None);

@@ -7,7 +7,7 @@ use burn::store::ModuleRecord;
 use burn::tensor::{Bytes, Device};
 use semboost_enhance::dataset::FeatureStats;
 use semboost_enhance::io::npy;
-use semboost_model::text::{CaptionTokenizer, CaptionTokenizerConfig};
+use semboost_model::text::{CaptionTokenizer, CaptionTokenizerConfig, TextWarning};
 use semboost_model::TextCondition;
 use serde::{Deserialize, Serialize};
 
@@ -191,6 +191,26 @@ impl LoadedModel {
         })
     }
 
+    /// The captions of `texts` that the checkpoint's encoder would truncate, so a command can say
+    /// so before sampling (README "Errors and limits": lossy steps are reported). A frozen
+    /// encoder's result is cached, so the encoding that follows costs nothing extra.
+    pub fn caption_warnings(&self, texts: &[&str]) -> Result<Vec<TextWarning>> {
+        let warnings = match &self.text_encoder {
+            Some(encoder) => {
+                semboost_model::text::TextEncoder::encode(encoder.as_ref(), texts)
+                    .map_err(|e| DiffusionError::Data(Box::new(e)))?
+                    .warnings
+            }
+            None => {
+                self.tokenizer
+                    .tokenize(texts, self.config.text.max_tokens)
+                    .map_err(|e| DiffusionError::Data(Box::new(e)))?
+                    .warnings
+            }
+        };
+        Ok(warnings)
+    }
+
     /// The text condition of `texts` from whichever encoder the checkpoint uses.
     ///
     /// # Shapes
@@ -235,8 +255,15 @@ fn read_stats(dir: &Path, dim: usize) -> Result<FeatureStats> {
         }
         Ok(array.data)
     };
-    Ok(FeatureStats {
+    let stats = FeatureStats {
         mean: read(MEAN_FILE)?,
         std: read(STD_FILE)?,
-    })
+    };
+    match stats.problem() {
+        Some(problem) => {
+            let file = if problem.starts_with("mean") { MEAN_FILE } else { STD_FILE };
+            Err(ckpt_err(&dir.join(file), problem))
+        }
+        None => Ok(stats),
+    }
 }

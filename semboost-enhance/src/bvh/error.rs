@@ -24,8 +24,10 @@ pub enum BvhProblem {
     },
     #[error("Frames: declares {declared} frame(s) but the file has {found}")]
     FrameCount { declared: usize, found: usize },
-    #[error("invalid frame time {0} (must be a positive number of seconds)")]
+    #[error("invalid frame time {0} (expected 0.0001 to 10 seconds per frame)")]
     FrameTime(f64),
+    #[error("{frames} frames at 20 fps after resampling; at most {max} are accepted")]
+    TooManyFrames { frames: usize, max: usize },
     #[error("non-finite value {0}")]
     NonFinite(f32),
     #[error("no joints in HIERARCHY")]

@@ -8,6 +8,7 @@
 //! and its OFFSET only the rest pose), scale to metres (given, or detected from the leg length), and fit rotations on the
 //! T2M rest pose with each joint's own twist taken from the file.
 
+use crate::limits::MAX_MOTION_FRAMES;
 use glam::{Quat, Vec3};
 
 use super::error::{BvhError, BvhProblem};
@@ -57,10 +58,24 @@ pub struct ImportedMotion {
     pub source_frames: usize,
 }
 
+/// Shortest and longest frame time accepted (10 kHz capture to one pose per 10 s).
+const MIN_FRAME_TIME_S: f64 = 1e-4;
+const MAX_FRAME_TIME_S: f64 = 10.0;
+
 /// Imports a parsed BVH.
 pub fn import_bvh(bvh: &Bvh, options: &ImportOptions) -> Result<ImportedMotion, BvhError> {
     if bvh.frames() == 0 {
         return Err(BvhError::new(BvhProblem::NoFrames));
+    }
+    if !(MIN_FRAME_TIME_S..=MAX_FRAME_TIME_S).contains(&bvh.frame_time) {
+        return Err(BvhError::new(BvhProblem::FrameTime(bvh.frame_time)));
+    }
+    let resampled = resampled_count(bvh.frames(), bvh.frame_time, options.fps as f64);
+    if resampled > MAX_MOTION_FRAMES {
+        return Err(BvhError::new(BvhProblem::TooManyFrames {
+            frames: resampled,
+            max: MAX_MOTION_FRAMES,
+        }));
     }
     let names: Vec<String> = bvh.joints.iter().map(|j| j.name.clone()).collect();
     let mapping = map_joints(&names, &options.names)?;
@@ -216,14 +231,24 @@ fn local_frames(bvh: &Bvh) -> Vec<LocalFrame> {
         .collect()
 }
 
+/// Frames of `frames` source frames at `frame_time` s each once resampled to `fps` (saturating,
+/// so an absurd frame time gives a count the caller refuses instead of a runaway loop).
+fn resampled_count(frames: usize, frame_time: f64, fps: f64) -> usize {
+    let target_dt = 1.0 / fps;
+    if (frame_time - target_dt).abs() < SAME_RATE_TOLERANCE_S || frames < 2 {
+        return frames;
+    }
+    let duration = (frames - 1) as f64 * frame_time;
+    (duration / target_dt + 1e-9).floor().min(usize::MAX as f64 / 2.0) as usize + 1
+}
+
 /// Resamples local frames from `frame_time` seconds per frame to `fps`.
 fn resample(frames: &[LocalFrame], frame_time: f64, fps: f64) -> Vec<LocalFrame> {
     let target_dt = 1.0 / fps;
     if (frame_time - target_dt).abs() < SAME_RATE_TOLERANCE_S || frames.len() < 2 {
         return frames.to_vec();
     }
-    let duration = (frames.len() - 1) as f64 * frame_time;
-    let count = (duration / target_dt + 1e-9).floor() as usize + 1;
+    let count = resampled_count(frames.len(), frame_time, fps);
     (0..count)
         .map(|m| {
             let x = m as f64 * target_dt / frame_time;

@@ -59,6 +59,26 @@ impl FeatureStats {
         })
     }
 
+    /// The first unusable column, in words: a non-finite mean, or a std that is not a positive
+    /// finite number (a std of 0 makes normalising divide by zero and sampling a frozen pose).
+    pub fn problem(&self) -> Option<String> {
+        if self.mean.len() != self.std.len() {
+            return Some(format!(
+                "{} means but {} standard deviations",
+                self.mean.len(),
+                self.std.len()
+            ));
+        }
+        if let Some(k) = self.mean.iter().position(|m| !m.is_finite()) {
+            return Some(format!("mean of feature {k} is {}", self.mean[k]));
+        }
+        let k = self.std.iter().position(|s| !(s.is_finite() && *s > 0.0))?;
+        Some(format!(
+            "std of feature {k} is {}; every feature needs a positive finite std",
+            self.std[k]
+        ))
+    }
+
     /// `(x − mean) / std` in place, row by row.
     pub fn normalize(&self, features: &mut Features) {
         let dim = self.mean.len();
@@ -91,6 +111,16 @@ fn blocks_for(dim: usize) -> Vec<Range<usize>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_zero_or_non_finite_std_is_a_problem() {
+        let stats = |mean: Vec<f32>, std: Vec<f32>| FeatureStats { mean, std };
+        assert_eq!(stats(vec![0.0, 1.0], vec![1.0, 0.5]).problem(), None);
+        assert!(stats(vec![0.0, 1.0], vec![1.0, 0.0]).problem().unwrap().starts_with("std of feature 1 is 0"));
+        assert!(stats(vec![f32::NAN, 1.0], vec![1.0, 1.0]).problem().unwrap().starts_with("mean of feature 0"));
+        assert!(stats(vec![0.0], vec![-1.0]).problem().is_some());
+        assert!(stats(vec![0.0], vec![1.0, 2.0]).problem().is_some());
+    }
 
     #[test]
     fn block_std_is_averaged() {

@@ -271,7 +271,12 @@ fn enhance_clip(
     };
     copy_file(&src.joints(id), &dst.joints(id))?;
     for set in [FeatureSet::Hml263, FeatureSet::Rot269] {
-        copy_if_exists(&src.features(set, id), &dst.features(set, id))?;
+        if src.features(set, id).exists() {
+            // Read (shape, width, finiteness) before copying: a corrupt file is an error naming
+            // it, not a verbatim copy into the enhanced dataset.
+            dataset.features(set, id)?;
+            copy_file(&src.features(set, id), &dst.features(set, id))?;
+        }
     }
     copy_if_exists(&src.rotations(id), &dst.rotations(id))?;
     let lines = enhanced_lines(&captions, &joints, rotations.as_deref(), options, summary)

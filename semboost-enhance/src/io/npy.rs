@@ -13,6 +13,7 @@ use glam::{Quat, Vec3};
 use npyz::{TypeChar, WriterBuilder};
 
 use crate::io::atomic::atomic_write;
+use crate::limits::{MAX_ABS_COORD_M, MAX_MOTION_FRAMES};
 use crate::skeleton::JOINTS;
 
 /// What went wrong with one `.npy` file (see [`NpyError`] for the file).
@@ -38,6 +39,12 @@ pub enum NpyProblem {
     WrongShape { expected: String, found: Vec<usize> },
     #[error("non-finite value {value} at index {index:?}")]
     NonFinite { index: Vec<usize>, value: f64 },
+    #[error("value {value} at index {index:?} is out of range: expected {expected}")]
+    OutOfRange {
+        index: Vec<usize>,
+        value: f32,
+        expected: String,
+    },
     #[error("data length {len} does not match shape {shape:?}")]
     LengthMismatch { len: usize, shape: Vec<usize> },
 }
@@ -528,11 +535,37 @@ fn expect_shape(path: &Path, array: &NpyArray, ok: bool, expected: &str) -> Resu
     }
 }
 
+/// A motion file has 1..=[`MAX_MOTION_FRAMES`] frames (its first axis).
+fn expect_motion_frames(path: &Path, array: &NpyArray) -> Result<(), NpyError> {
+    let frames = array.shape.first().copied().unwrap_or(0);
+    if (1..=MAX_MOTION_FRAMES).contains(&frames) {
+        return Ok(());
+    }
+    Err(NpyError::new(
+        path,
+        NpyProblem::WrongShape {
+            expected: format!("1..={MAX_MOTION_FRAMES} frames on the first axis"),
+            found: array.shape.clone(),
+        },
+    ))
+}
+
 /// Reads joint positions (T, 22, 3).
 pub fn read_joints(path: &Path) -> Result<Vec<[Vec3; JOINTS]>, NpyError> {
     let array = read_array(path)?;
     let ok = array.shape.len() == 3 && array.shape[1] == JOINTS && array.shape[2] == 3;
     expect_shape(path, &array, ok, "(T, 22, 3) joint positions")?;
+    expect_motion_frames(path, &array)?;
+    if let Some(i) = array.data.iter().position(|v| v.abs() > MAX_ABS_COORD_M) {
+        return Err(NpyError::new(
+            path,
+            NpyProblem::OutOfRange {
+                index: unravel(i, &array.shape),
+                value: array.data[i],
+                expected: format!("a joint coordinate within ±{MAX_ABS_COORD_M} m (is the file in metres?)"),
+            },
+        ));
+    }
     Ok(joints_from_flat(&array.data))
 }
 
@@ -561,6 +594,21 @@ pub fn read_rotations(path: &Path) -> Result<Vec<[Quat; JOINTS]>, NpyError> {
     let array = read_array(path)?;
     let ok = array.shape.len() == 3 && array.shape[1] == JOINTS && array.shape[2] == 4;
     expect_shape(path, &array, ok, "(T, 22, 4) quaternions [w, x, y, z]")?;
+    expect_motion_frames(path, &array)?;
+    // A zero (or far from unit) quaternion is no rotation: normalising it gives NaN downstream.
+    for (q, values) in array.data.chunks_exact(4).enumerate() {
+        let norm = values.iter().map(|v| v * v).sum::<f32>().sqrt();
+        if !(0.5..=2.0).contains(&norm) {
+            return Err(NpyError::new(
+                path,
+                NpyProblem::OutOfRange {
+                    index: vec![q / JOINTS, q % JOINTS],
+                    value: norm,
+                    expected: "quaternion norm near 1 (unit quaternions [w, x, y, z])".into(),
+                },
+            ));
+        }
+    }
     Ok(rotations_from_flat(&array.data))
 }
 
@@ -598,6 +646,7 @@ pub fn read_features(path: &Path) -> Result<Features, NpyError> {
     let array = read_array(path)?;
     let ok = array.shape.len() == 2 && array.shape[1] > 0;
     expect_shape(path, &array, ok, "(T, F) features")?;
+    expect_motion_frames(path, &array)?;
     Ok(Features {
         dim: array.shape[1],
         data: array.data,

@@ -1,6 +1,7 @@
 //! Caption input: validation, caption files, and the padded token batch every encoder feeds its
 //! network with.
 
+use semboost_enhance::limits::{MAX_CAPTIONS, MAX_CAPTION_CHARS};
 use std::path::Path;
 
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
@@ -42,21 +43,49 @@ pub fn validate_captions(texts: &[&str]) -> Result<(), TextError> {
     if texts.is_empty() {
         return Err(TextError::NoCaptions);
     }
-    match texts.iter().position(|t| t.trim().is_empty()) {
-        Some(index) => Err(TextError::EmptyCaption { index }),
-        None => Ok(()),
+    if texts.len() > MAX_CAPTIONS {
+        return Err(TextError::TooManyCaptions {
+            count: texts.len(),
+            max: MAX_CAPTIONS,
+        });
     }
+    for (index, text) in texts.iter().enumerate() {
+        if text.trim().is_empty() {
+            return Err(TextError::EmptyCaption { index });
+        }
+        let chars = text.chars().count();
+        if chars > MAX_CAPTION_CHARS {
+            return Err(TextError::CaptionTooLong {
+                index,
+                chars,
+                max: MAX_CAPTION_CHARS,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Reads a caption file: one caption per line, blank lines skipped. The file must be UTF-8.
 pub fn read_caption_file(path: &Path) -> Result<Vec<String>, TextError> {
     let text = read_utf8(path)?;
-    Ok(text
+    let captions: Vec<String> = text
         .lines()
         .map(str::trim)
         .filter(|l| !l.is_empty())
         .map(String::from)
-        .collect())
+        .collect();
+    if captions.is_empty() {
+        return Err(TextError::InFile {
+            path: path.to_path_buf(),
+            message: "no caption: every line is blank".into(),
+        });
+    }
+    let refs: Vec<&str> = captions.iter().map(String::as_str).collect();
+    validate_captions(&refs).map_err(|e| TextError::InFile {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    Ok(captions)
 }
 
 /// Reads a whole file as UTF-8, naming the first bad byte when it is not.

@@ -14,6 +14,32 @@ pub enum TextError {
         /// Position of the caption in the batch.
         index: usize,
     },
+    /// A caption is longer than [`semboost_enhance::limits::MAX_CAPTION_CHARS`].
+    #[error("caption {index} has {chars} characters; at most {max} are accepted")]
+    CaptionTooLong {
+        /// Position of the caption in the batch.
+        index: usize,
+        /// Its length in characters.
+        chars: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// More captions than [`semboost_enhance::limits::MAX_CAPTIONS`].
+    #[error("{count} captions; at most {max} per command")]
+    TooManyCaptions {
+        /// Captions given.
+        count: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// A caption file's content is unusable (the message says which line or limit).
+    #[error("{path}: {message}")]
+    InFile {
+        /// The caption file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// A file could not be read.
     // The I/O error is part of the message, not a `source`: `anyhow`'s `{:#}` would print it twice.
     #[error("{path}: {error}")]

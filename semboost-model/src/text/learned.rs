@@ -9,6 +9,7 @@
 //! config) and `text_encoder.safetensors` (burn's module paths, e.g.
 //! `layers.0.attention.query.weight`).
 
+use semboost_enhance::limits::MAX_MODEL_PARAMS;
 use std::path::Path;
 
 use burn::config::Config;
@@ -73,6 +74,12 @@ impl LearnedTextConfig {
                 ))
             } else if self.max_tokens == 0 || self.vocab_size == 0 {
                 Some("max_tokens and vocab_size must be positive".to_string())
+            } else if self.estimated_params() > MAX_MODEL_PARAMS as f64 {
+                Some(format!(
+                    "about {:.3e} parameters (vocab_size × d_model + layers); at most {:.0e}",
+                    self.estimated_params(),
+                    MAX_MODEL_PARAMS as f64
+                ))
             } else if !(0.0..1.0).contains(&self.dropout) {
                 Some(format!("dropout {} is outside [0, 1)", self.dropout))
             } else {
@@ -83,6 +90,14 @@ impl LearnedTextConfig {
                 "learned text encoder: {p}"
             )))
         })
+    }
+
+    /// The parameter count from the sizes alone (embeddings, attention, feed-forward, norms),
+    /// checked against the limit before anything is allocated.
+    pub fn estimated_params(&self) -> f64 {
+        let (d, ff) = (self.d_model as f64, self.d_ff as f64);
+        let layer = 4.0 * d * d + 4.0 * d + 2.0 * d * ff + ff + d + 4.0 * d;
+        (self.vocab_size + self.max_tokens) as f64 * d + self.n_layers as f64 * layer + 2.0 * d
     }
 
     /// Random initialisation.

@@ -1,0 +1,530 @@
+//! The table of bad inputs (issue #18, README "Errors and limits"): one row per case — the
+//! command, the input it makes, the exit code and message fragment expected, and the files that
+//! must be left untouched. Every case must fail cleanly (exit 1 or 2, never a panic's 101 or an
+//! abort), quickly (each has a wall-clock bound), say what was wrong, and leave pre-existing
+//! outputs byte for byte as they were.
+//!
+//! Cases that must succeed with a warning (a lossy step, an ignored option) are in the second
+//! table.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use semboost_enhance::limits;
+
+const BIN: &str = env!("CARGO_BIN_EXE_semboost");
+const DEMO_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/demo");
+/// Content of every pre-existing output a case names as untouched.
+const PRECIOUS: &[u8] = b"pre-existing output that a failing command must not replace";
+/// Every case is refused before real work: far below this.
+const CASE_TIME_LIMIT: Duration = Duration::from_secs(60);
+
+/// One bad input.
+struct Case {
+    name: &'static str,
+    /// Arguments; run in a fresh temp dir where `make` wrote its files.
+    args: Vec<String>,
+    make: fn(&Path),
+    /// Expected exit code (1: refused by semboost, 2: refused by the argument parser).
+    code: i32,
+    /// A fragment of stderr (case-sensitive).
+    message: &'static str,
+    /// Files created with [`PRECIOUS`] content before the run, compared after it.
+    untouched: &'static [&'static str],
+}
+
+fn args(list: &[&str]) -> Vec<String> {
+    list.iter().map(|s| s.to_string()).collect()
+}
+
+fn nothing(_: &Path) {}
+
+/// A `.npy` float32 file with any values (NaN included), written by hand so the test does not
+/// depend on our writer, which refuses non-finite data.
+fn raw_npy(path: &Path, shape: &[usize], values: &[f32]) {
+    let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
+    let shape_text = if dims.len() == 1 {
+        format!("({},)", dims[0])
+    } else {
+        format!("({})", dims.join(", "))
+    };
+    let mut header =
+        format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape_text}, }}");
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+    bytes.extend((header.len() as u16).to_le_bytes());
+    bytes.extend(header.as_bytes());
+    for v in values {
+        bytes.extend(v.to_le_bytes());
+    }
+    std::fs::write(path, bytes).unwrap();
+}
+
+/// A standing pose repeated: plausible joints (metres) for `frames` frames.
+fn joints_values(frames: usize) -> Vec<f32> {
+    use semboost_enhance::skeleton::{PARENTS, TARGET_OFFSETS};
+    let mut joints = [[0.0f32, 0.95, 0.0]; 22];
+    for j in 1..22 {
+        let parent = joints[PARENTS[j] as usize];
+        joints[j] = std::array::from_fn(|k| parent[k] + TARGET_OFFSETS[j][k]);
+    }
+    let pose: Vec<f32> = joints.iter().flatten().copied().collect();
+    pose.iter().copied().cycle().take(frames * 66).collect()
+}
+
+fn joints_file(dir: &Path, name: &str, frames: usize) {
+    raw_npy(&dir.join(name), &[frames, 22, 3], &joints_values(frames));
+}
+
+/// A one-joint-chain BVH nested `depth` joints deep.
+fn deep_bvh(depth: usize) -> String {
+    let mut s = String::from("HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n");
+    for i in 0..depth {
+        s.push_str(&format!("JOINT j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n"));
+    }
+    s.push_str("End Site\n{\nOFFSET 0 1 0\n}\n");
+    for _ in 0..=depth {
+        s.push_str("}\n");
+    }
+    s.push_str("MOTION\nFrames: 0\nFrame Time: 0.05\n");
+    s
+}
+
+/// A valid 22-joint BVH of `frames` frames at `frame_time`, exported by semboost itself.
+fn exported_bvh(dir: &Path, name: &str, frames: usize) {
+    joints_file(dir, "pose.npy", frames);
+    let out = Command::new(BIN)
+        .current_dir(dir)
+        .args(["bvh", "export", "--joints", "pose.npy", "--out", name])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+fn with_frame_time(dir: &Path, name: &str, frame_time: &str) {
+    exported_bvh(dir, "src.bvh", 10);
+    let text = std::fs::read_to_string(dir.join("src.bvh")).unwrap();
+    let line = text.lines().find(|l| l.starts_with("Frame Time")).unwrap();
+    let text = text.replace(line, &format!("Frame Time: {frame_time}"));
+    std::fs::write(dir.join(name), text).unwrap();
+}
+
+fn huge_model_config(dir: &Path) {
+    std::fs::write(
+        dir.join("huge.toml"),
+        "[model]\narch = \"camd\"\nlatent_dim = 65536\nnum_layers = 64\n",
+    )
+    .unwrap();
+}
+
+fn demo_copy_with_zero_std(dir: &Path) {
+    let model = dir.join("model");
+    std::fs::create_dir(&model).unwrap();
+    for entry in std::fs::read_dir(DEMO_MODEL).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), model.join(entry.file_name())).unwrap();
+    }
+    let mut std = vec![1.0f32; 263];
+    std[7] = 0.0;
+    raw_npy(&model.join("std.npy"), &[263], &std);
+}
+
+fn bad_cases() -> Vec<Case> {
+    let too_many_samples = (limits::MAX_SAMPLES + 1).to_string();
+    let too_many_steps = (limits::MAX_STEPS + 1).to_string();
+    let too_many_clips = (limits::MAX_SYNTH_CLIPS + 1).to_string();
+    let too_many_panels = (limits::MAX_RENDER_PANELS + 1).to_string();
+    let long_caption = "walk ".repeat(limits::MAX_CAPTION_CHARS / 5 + 1);
+    vec![
+        // --- crashes ---------------------------------------------------------------------
+        Case {
+            name: "bvh nested far deeper than MAX_BVH_DEPTH",
+            args: args(&["bvh", "import", "deep.bvh", "--out", "keep.npy"]),
+            make: |d| std::fs::write(d.join("deep.bvh"), deep_bvh(30_000)).unwrap(),
+            code: 1,
+            message: "deep.bvh",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "render of a bvh nested far too deep",
+            args: args(&["render", "deep.bvh", "--out", "keep.gif"]),
+            make: |d| std::fs::write(d.join("deep.bvh"), deep_bvh(30_000)).unwrap(),
+            code: 1,
+            message: "deep.bvh",
+            untouched: &["keep.gif"],
+        },
+        Case {
+            name: "--num-samples that overflows usize arithmetic",
+            args: args(&["generate", "--text", "a person walks", "--num-samples", "18446744073709551615", "--out", "keep.npy"]),
+            make: nothing,
+            code: 1,
+            message: "--num-samples must be between 1 and",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "model config far beyond MAX_MODEL_PARAMS (model-info)",
+            args: args(&["model-info", "--config", "huge.toml"]),
+            make: huge_model_config,
+            code: 1,
+            message: "parameters",
+            untouched: &[],
+        },
+        Case {
+            name: "generate --length beyond the model's window",
+            args: args(&["generate", "--text", "a person walks", "--length", "6000", "--out", "keep.npy"]),
+            make: nothing,
+            code: 1,
+            message: "outside 1..=",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "generate --length 0",
+            args: args(&["generate", "--text", "a person walks", "--length", "0", "--out", "keep.npy"]),
+            make: nothing,
+            code: 1,
+            message: "length 0 frames",
+            untouched: &["keep.npy"],
+        },
+        // --- runaway work ----------------------------------------------------------------
+        Case {
+            name: "--num-samples one past MAX_SAMPLES",
+            args: vec!["generate".into(), "--text".into(), "a person walks".into(), "--num-samples".into(), too_many_samples, "--out".into(), "keep.npy".into()],
+            make: nothing,
+            code: 1,
+            message: "--num-samples must be between 1 and",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "captions × samples beyond MAX_MOTIONS",
+            args: args(&["generate", "--prompts", "many.txt", "--num-samples", "64", "--out", "keep.npy"]),
+            make: |d| std::fs::write(d.join("many.txt"), "a person walks\n".repeat(5)).unwrap(),
+            code: 1,
+            message: "motions; one generate makes at most",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "--steps beyond MAX_STEPS",
+            args: vec!["generate".into(), "--text".into(), "a person walks".into(), "--steps".into(), too_many_steps, "--out".into(), "keep.npy".into()],
+            make: nothing,
+            code: 1,
+            message: "--steps must be between 1 and",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "--guidance NaN",
+            args: args(&["generate", "--text", "a person walks", "--guidance", "NaN", "--out", "keep.npy"]),
+            make: nothing,
+            code: 1,
+            message: "--guidance must be between 0 and",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "synth --clips u64::MAX",
+            args: args(&["synth", "--clips", "18446744073709551615", "--out", "ds"]),
+            make: nothing,
+            code: 1,
+            message: "--clips must be between 1 and",
+            untouched: &[],
+        },
+        Case {
+            name: "synth --clips one past MAX_SYNTH_CLIPS",
+            args: vec!["synth".into(), "--clips".into(), too_many_clips, "--out".into(), "ds".into()],
+            make: nothing,
+            code: 1,
+            message: "--clips must be between 1 and",
+            untouched: &[],
+        },
+        Case {
+            name: "render of a motion with huge coordinates",
+            args: args(&["render", "far.npy", "--out", "keep.gif"]),
+            make: |d| {
+                let mut v = joints_values(20);
+                v[5] = 5.0e7;
+                raw_npy(&d.join("far.npy"), &[20, 22, 3], &v);
+            },
+            code: 1,
+            message: "far.npy",
+            untouched: &["keep.gif"],
+        },
+        Case {
+            name: "render --panels beyond MAX_RENDER_PANELS",
+            args: vec!["render".into(), "j.npy".into(), "--strip".into(), "keep.png".into(), "--panels".into(), too_many_panels],
+            make: |d| joints_file(d, "j.npy", 20),
+            code: 1,
+            message: "--panels must be between 1 and",
+            untouched: &["keep.png"],
+        },
+        Case {
+            name: "bvh frame time 1e30",
+            args: args(&["bvh", "import", "slow.bvh", "--out", "keep.npy"]),
+            make: |d| with_frame_time(d, "slow.bvh", "1e30"),
+            code: 1,
+            message: "invalid frame time",
+            untouched: &["keep.npy"],
+        },
+        // --- outputs destroyed by a command that then fails ---------------------------------
+        Case {
+            name: "bvh import: second output in a missing folder",
+            args: args(&["bvh", "import", "ok.bvh", "--out", "keep.npy", "--rotations", "nodir/r.npy"]),
+            make: |d| exported_bvh(d, "ok.bvh", 10),
+            code: 1,
+            message: "nodir",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "generate: second output in a missing folder",
+            args: args(&["generate", "--text", "a person walks", "--steps", "2", "--out", "keep.npy", "--out", "nodir/x.gif"]),
+            make: nothing,
+            code: 1,
+            message: "nodir",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "render: strip in a missing folder",
+            args: args(&["render", "j.npy", "--out", "keep.gif", "--strip", "nodir/s.png"]),
+            make: |d| joints_file(d, "j.npy", 20),
+            code: 1,
+            message: "nodir",
+            untouched: &["keep.gif"],
+        },
+        Case {
+            name: "generate: the same output twice",
+            args: args(&["generate", "--text", "a person walks", "--steps", "2", "--out", "keep.npy", "--out", "keep.npy"]),
+            make: nothing,
+            code: 1,
+            message: "given for two outputs",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "encode: word output in a missing folder",
+            args: args(&["encode", "--text-encoder", "learned", "--text-weights", DEMO_MODEL, "--text", "a person walks", "--out", "keep.npy", "--words", "nodir/w.npy"]),
+            make: nothing,
+            code: 1,
+            message: "nodir",
+            untouched: &["keep.npy"],
+        },
+        // --- silently wrong results --------------------------------------------------------
+        Case {
+            name: "bvh export with all-zero quaternions",
+            args: args(&["bvh", "export", "--joints", "j.npy", "--rotations", "zero.npy", "--out", "keep.bvh"]),
+            make: |d| {
+                joints_file(d, "j.npy", 10);
+                raw_npy(&d.join("zero.npy"), &[10, 22, 4], &[0.0; 10 * 22 * 4]);
+            },
+            code: 1,
+            message: "quaternion norm",
+            untouched: &["keep.bvh"],
+        },
+        Case {
+            name: "bvh export of 0 frames",
+            args: args(&["bvh", "export", "--joints", "empty.npy", "--out", "keep.bvh"]),
+            make: |d| raw_npy(&d.join("empty.npy"), &[0, 22, 3], &[]),
+            code: 1,
+            message: "1..=200000 frames",
+            untouched: &["keep.bvh"],
+        },
+        Case {
+            name: "joints holding NaN",
+            args: args(&["render", "nan.npy", "--out", "keep.gif"]),
+            make: |d| {
+                let mut v = joints_values(10);
+                v[3] = f32::NAN;
+                raw_npy(&d.join("nan.npy"), &[10, 22, 3], &v);
+            },
+            code: 1,
+            message: "nan.npy: non-finite value",
+            untouched: &["keep.gif"],
+        },
+        Case {
+            name: "checkpoint with a std of 0",
+            args: args(&["generate", "--text", "a person walks", "--checkpoint", "model", "--steps", "2", "--out", "keep.npy"]),
+            make: demo_copy_with_zero_std,
+            code: 1,
+            message: "std of feature 7 is 0",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "caption longer than MAX_CAPTION_CHARS",
+            args: vec!["generate".into(), "--text".into(), long_caption, "--steps".into(), "2".into(), "--out".into(), "keep.npy".into()],
+            make: nothing,
+            code: 1,
+            message: "characters; at most",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "prompts file of blank lines",
+            args: args(&["generate", "--prompts", "blank.txt", "--out", "keep.npy"]),
+            make: |d| std::fs::write(d.join("blank.txt"), "\n  \n\n").unwrap(),
+            code: 1,
+            message: "blank.txt",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "enhance --dataset with a NaN feature file",
+            args: args(&["enhance", "--dataset", "ds", "--out", "enhanced"]),
+            make: |d| {
+                let out = Command::new(BIN)
+                    .current_dir(d)
+                    .args(["synth", "--clips", "3", "--out", "ds"])
+                    .output()
+                    .unwrap();
+                assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+                let mut v = vec![0.0f32; 60 * 263];
+                v[100] = f32::NAN;
+                raw_npy(&d.join("ds/new_joint_vecs/000001.npy"), &[60, 263], &v);
+            },
+            code: 1,
+            message: "000001.npy",
+            untouched: &[],
+        },
+        // --- unclear errors ------------------------------------------------------------------
+        Case {
+            name: "a missing input file is named once",
+            args: args(&["render", "missing.npy", "--out", "keep.gif"]),
+            make: nothing,
+            code: 1,
+            message: "missing.npy",
+            untouched: &["keep.gif"],
+        },
+        Case {
+            name: "unknown flag",
+            args: args(&["generate", "--txt", "a person walks"]),
+            make: nothing,
+            code: 2,
+            message: "--txt",
+            untouched: &[],
+        },
+    ]
+}
+
+fn run_in(dir: &Path, args: &[String]) -> (Output, Duration) {
+    let start = Instant::now();
+    let output = Command::new(BIN)
+        .current_dir(dir)
+        .args(args)
+        .env_remove("SEMBOOST_MODEL_DIR")
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    (output, start.elapsed())
+}
+
+#[test]
+fn every_bad_input_is_a_clean_error_that_touches_nothing() {
+    let mut failures = Vec::new();
+    for case in bad_cases() {
+        let dir = tempfile::tempdir().unwrap();
+        (case.make)(dir.path());
+        for file in case.untouched {
+            std::fs::write(dir.path().join(file), PRECIOUS).unwrap();
+        }
+        let (out, took) = run_in(dir.path(), &case.args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let mut problems = Vec::new();
+        if out.status.code() != Some(case.code) {
+            problems.push(format!("exit {:?}, expected {}", out.status.code(), case.code));
+        }
+        if !stderr.contains(case.message) {
+            problems.push(format!("stderr lacks {:?}", case.message));
+        }
+        if stderr.contains("panicked") || stderr.contains("RUST_BACKTRACE") {
+            problems.push("panicked".into());
+        }
+        if took > CASE_TIME_LIMIT {
+            problems.push(format!("took {took:?}"));
+        }
+        for file in case.untouched {
+            if std::fs::read(dir.path().join(file)).ok().as_deref() != Some(PRECIOUS) {
+                problems.push(format!("{file} was replaced"));
+            }
+        }
+        let leftovers: Vec<String> = walk(dir.path())
+            .into_iter()
+            .filter(|name| name.contains(".partial-") || name.contains(".tmp-"))
+            .collect();
+        if !leftovers.is_empty() {
+            problems.push(format!("temporary files left: {leftovers:?}"));
+        }
+        if !problems.is_empty() {
+            failures.push(format!("{}: {}\n    stderr: {}", case.name, problems.join("; "), stderr.trim()));
+        }
+    }
+    assert!(failures.is_empty(), "{} case(s) failed:\n{}", failures.len(), failures.join("\n"));
+}
+
+fn walk(dir: &Path) -> Vec<String> {
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap().flatten() {
+        let path = entry.path();
+        names.push(entry.file_name().to_string_lossy().into_owned());
+        if path.is_dir() {
+            names.extend(walk(&path));
+        }
+    }
+    names
+}
+
+/// A lossy step or an ignored option: the command succeeds and says so on stderr.
+struct WarnCase {
+    name: &'static str,
+    args: Vec<String>,
+    make: fn(&Path),
+    warning: &'static str,
+}
+
+#[test]
+fn lossy_steps_and_ignored_options_are_warned_about() {
+    let long_caption = "a person walks forward slowly and then ".repeat(8);
+    let cases = vec![
+        WarnCase {
+            name: "caption truncated to the encoder's tokens",
+            args: vec!["generate".into(), "--text".into(), long_caption, "--steps".into(), "2".into(), "--out".into(), "m.npy".into()],
+            make: nothing,
+            warning: "truncated to the encoder's",
+        },
+        WarnCase {
+            name: "--eta with ddpm",
+            args: args(&["generate", "--text", "a person walks", "--steps", "2", "--sampler", "ddpm", "--eta", "0.5", "--out", "m.npy"]),
+            make: nothing,
+            warning: "--eta applies to --sampler ddim",
+        },
+        WarnCase {
+            name: "--panels without --strip",
+            args: args(&["render", "j.npy", "--out", "m.gif", "--panels", "3", "--size", "96"]),
+            make: |d| joints_file(d, "j.npy", 4),
+            warning: "--panels applies to --strip",
+        },
+    ];
+    let mut failures = Vec::new();
+    for case in cases {
+        let dir = tempfile::tempdir().unwrap();
+        (case.make)(dir.path());
+        let (out, _) = run_in(dir.path(), &case.args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        if !out.status.success() || !stderr.contains(case.warning) {
+            failures.push(format!("{}: exit {:?}, stderr {}", case.name, out.status.code(), stderr.trim()));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The learned encoder of a checkpoint directory is usable from `encode` (it used to want a
+/// `text_encoder.json` no command writes).
+#[test]
+fn encode_reads_the_learned_encoder_of_a_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, _) = run_in(
+        dir.path(),
+        &args(&["encode", "--text-encoder", "learned", "--text-weights", DEMO_MODEL, "--text", "a person walks", "--text", "a person runs", "--out", "s.npy", "--words", "w.npy"]),
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let sentence = semboost_enhance::io::npy::read_array(&dir.path().join("s.npy")).unwrap();
+    assert_eq!(sentence.shape[0], 2);
+    let (a, b) = sentence.data.split_at(sentence.shape[1]);
+    assert_ne!(a, b, "two captions, two embeddings");
+    assert!(dir.path().join("w.npy").is_file());
+}
