@@ -493,6 +493,12 @@ fn lossy_steps_and_ignored_options_are_warned_about() {
             warning: "--eta applies to --sampler ddim",
         },
         WarnCase {
+            name: "--features without a .npy output",
+            args: args(&["generate", "--text", "a person walks", "--steps", "2", "--features", "--out", "m.bvh"]),
+            make: nothing,
+            warning: "--features applies to .npy outputs",
+        },
+        WarnCase {
             name: "--panels without --strip",
             args: args(&["render", "j.npy", "--out", "m.gif", "--panels", "3", "--size", "96"]),
             make: |d| joints_file(d, "j.npy", 4),

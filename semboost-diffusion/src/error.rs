@@ -9,6 +9,15 @@ pub enum DiffusionError {
     #[error("invalid diffusion configuration: {0}")]
     InvalidConfig(String),
 
+    /// A config or input file cannot be read or parsed (the message says which key or line).
+    #[error("{}: {message}", path.display())]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+
     /// A generation or editing request is impossible (segment lengths, keep ranges, joints,
     /// input width); checked before any sampling.
     #[error("invalid input: {0}")]

@@ -247,9 +247,10 @@ fn rotations_must_match_the_joints() {
     assert!(err.to_string().contains("bad_rot.npy") && err.to_string().contains("wrong shape"));
     // Zero quaternions are not rotations.
     npy::write_f32(&bad, &[8, 22, 4], &vec![0.0; 8 * 88]).unwrap();
-    semboost_enhance::assert_err!(
-        joints_file_to_features(&jp, Some(&bad), Representation::Rot269, &out),
-        Err(semboost_enhance::io::convert::ConvertError::Feature { .. })
+    let err = joints_file_to_features(&jp, Some(&bad), Representation::Rot269, &out).unwrap_err();
+    assert!(
+        err.to_string().contains("bad_rot.npy") && err.to_string().contains("quaternion norm"),
+        "{err}"
     );
     assert!(!out.exists());
 }

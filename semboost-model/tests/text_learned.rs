@@ -76,9 +76,15 @@ fn encoder_trains_jointly_with_a_head() {
 fn outputs_follow_the_shape_contract_and_long_captions_truncate() {
     let device = semboost_model::test_device();
     let encoder = LearnedEncoder::new(tokenizer(), tiny_config(), &device).unwrap();
-    let long = "a person walks forward ".repeat(435);
-    assert!(long.len() >= 10_000);
+    // Just under the caption limit (MAX_CAPTION_CHARS): long but accepted, then truncated.
+    let long = "a person walks forward ".repeat(434);
+    assert!(long.len() > 9_900 && long.len() <= semboost_enhance::limits::MAX_CAPTION_CHARS);
     let out = encoder.encode(&["a person walks", long.as_str()]).unwrap();
+    let too_long = format!("{long}{long}");
+    semboost_enhance::assert_err!(
+        encoder.encode(&[too_long.as_str()]),
+        Err(semboost_model::text::TextError::CaptionTooLong { index: 0, .. })
+    );
     assert_eq!(out.condition.sentence.dims(), [2, 16]);
     assert_eq!(out.condition.words.dims(), [2, 8, 16]);
     let mask = out
@@ -96,7 +102,7 @@ fn outputs_follow_the_shape_contract_and_long_captions_truncate() {
         out.warnings,
         [TextWarning::Truncated {
             index: 1,
-            tokens: 4 * 435,
+            tokens: 4 * 434,
             kept: 8
         }]
     );

@@ -76,6 +76,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     }
     args.sampling.check()?;
     check_motion_count(texts.len(), args.num_samples)?;
+    warn_features_without_npy(&args);
     let dir = crate::shipped_model::checkpoint_or_default(args.checkpoint.as_deref())?;
     // The error names the checkpoint file that is missing or wrong.
     let model = LoadedModel::load(&dir, &crate::backend::device()?)?;
@@ -166,6 +167,17 @@ fn prompts(args: &GenerateArgs) -> anyhow::Result<Vec<String>> {
         );
     }
     Ok(texts)
+}
+
+/// `--features` changes only `.npy` outputs: say so when there is none.
+pub fn warn_features_without_npy(args: &GenerateArgs) {
+    let npy = args
+        .out
+        .iter()
+        .any(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("npy")));
+    if args.features && !npy {
+        eprintln!("warning: --features applies to .npy outputs, and no --out is one: ignored");
+    }
 }
 
 /// `--num-samples` and the motion count against the stated limits, before the model loads.

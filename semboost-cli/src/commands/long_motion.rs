@@ -192,6 +192,7 @@ pub fn run(args: &GenerateArgs, captions: Vec<String>) -> anyhow::Result<()> {
         bail!("--num-samples applies to single captions; run a long motion again with another --seed for another sample");
     }
     args.sampling.check()?;
+    super::generate::warn_features_without_npy(args);
     let dir = crate::shipped_model::checkpoint_or_default(args.checkpoint.as_deref())?;
     let model = LoadedModel::load(&dir, &crate::backend::device()?)?;
     let lengths = segment_frames(args, captions.len(), model.max_frames())?;

@@ -174,12 +174,9 @@ pub struct ExperimentConfig {
 impl ExperimentConfig {
     /// Parses TOML text; `origin` names the file in errors.
     pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self> {
-        let config: Self = toml::from_str(text).map_err(|e| {
-            DiffusionError::config(format!(
-                "{}: {}",
-                origin.display(),
-                e.to_string().trim_end()
-            ))
+        let config: Self = toml::from_str(text).map_err(|e| DiffusionError::File {
+            path: origin.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
         })?;
         config.validate()?;
         Ok(config)
@@ -188,7 +185,10 @@ impl ExperimentConfig {
     /// Reads and parses a TOML file.
     pub fn from_file(path: &Path) -> Result<Self> {
         let text =
-            std::fs::read_to_string(path).map_err(|e| DiffusionError::checkpoint(path, e))?;
+            std::fs::read_to_string(path).map_err(|e| DiffusionError::File {
+                path: path.to_path_buf(),
+                message: format!("cannot read the config: {e}"),
+            })?;
         Self::from_toml_str(&text, path)
     }
 
