@@ -272,7 +272,14 @@ impl DenoiserConfig {
 
     /// Builds the model and loads a reference checkpoint (safetensors or `.pth/.pt`).
     pub fn load_reference(&self, path: &Path, device: &Device) -> Result<AnyDenoiser> {
-        self.load_reference_map(crate::import::WeightMap::open(path)?, device)
+        let model = self.load_reference_map(crate::import::WeightMap::open(path)?, device)?;
+        match crate::params::non_finite_param(&model) {
+            Some(name) => Err(ModelError::Format {
+                path: path.to_path_buf(),
+                message: format!("a weight of `{name}` holds NaN or infinite values"),
+            }),
+            None => Ok(model),
+        }
     }
 
     /// Builds the model and loads tensors already read from a reference checkpoint.

@@ -256,6 +256,28 @@ mod estimate_tests {
 
     /// The bound holds (and is not absurdly loose) for every preset and a small custom model.
     #[test]
+    fn a_nan_weight_is_found_and_named() {
+        use burn::module::Param;
+        let device = Default::default();
+        let config = DenoiserSpec::preset(Arch::Mdm).resolve().unwrap();
+        let DenoiserConfig::Mdm(mut c) = config else { unreachable!() };
+        c.latent_dim = 16;
+        c.num_layers = 1;
+        c.ff_size = 32;
+        let mut model = c.init(&device);
+        assert_eq!(non_finite_param(&model), None);
+        let [i, o] = model.pose_final.weight.val().dims();
+        let mut values = vec![0.5f32; i * o];
+        values[3] = f32::NAN;
+        model.pose_final.weight = Param::from_tensor(burn::tensor::Tensor::from_data(
+            burn::tensor::TensorData::new(values, [i, o]),
+            &device,
+        ));
+        let found = non_finite_param(&model).expect("the NaN is found");
+        assert!(found.contains("pose_final"), "{found}");
+    }
+
+    #[test]
     fn estimate_bounds_the_real_count() {
         let device = Default::default();
         let mut specs: Vec<DenoiserSpec> = [Arch::Mdm, Arch::DefeOnly, Arch::SadOnly, Arch::Camd, Arch::Ncamd]
@@ -279,4 +301,46 @@ mod estimate_tests {
             );
         }
     }
+}
+
+/// Collects the first float parameter holding a NaN or ±inf.
+#[derive(Default)]
+struct NonFiniteFinder {
+    path: Vec<String>,
+    found: Option<String>,
+}
+
+impl burn::module::ModuleVisitor for NonFiniteFinder {
+    fn enter_module(&mut self, name: &str, _container_type: &str) {
+        self.path.push(name.to_string());
+    }
+
+    fn exit_module(&mut self, _name: &str, _container_type: &str) {
+        self.path.pop();
+    }
+
+    fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<burn::tensor::Tensor<D>>) {
+        if self.found.is_some() {
+            return;
+        }
+        let values = param.val().into_data().convert::<f32>();
+        let bad = match values.as_slice::<f32>() {
+            Ok(v) => v.iter().any(|x| !x.is_finite()),
+            Err(_) => false,
+        };
+        if bad {
+            let module = self.path.join(".");
+            self.found = Some(if module.is_empty() { "(top level)".into() } else { module });
+        }
+    }
+}
+
+/// The module path of the first parameter of `module` that holds a non-finite value (the
+/// module it belongs to, e.g. `Camd.decoder.layers.0`), if any:
+/// a checkpoint with NaN weights would otherwise generate NaN motions without a word (issue
+/// #18). Reads every weight once (≈ 50 ms for the paper's 45.8 M parameters).
+pub fn non_finite_param<M: Module>(module: &M) -> Option<String> {
+    let mut finder = NonFiniteFinder::default();
+    module.visit(&mut finder);
+    finder.found
 }

@@ -175,6 +175,12 @@ impl LoadedModel {
         let model = template
             .try_load_record(record)
             .map_err(|e| ckpt_err(&weights, format!("weights do not match config.toml: {e}")))?;
+        if let Some(name) = semboost_model::params::non_finite_param(&model) {
+            return Err(ckpt_err(
+                &weights,
+                format!("a weight of `{name}` holds NaN or infinite values"),
+            ));
+        }
         let meta = dir
             .join(META_FILE)
             .is_file()
