@@ -2,6 +2,7 @@
 
 pub mod atomic;
 pub mod convert;
+pub mod disk;
 pub mod npy;
 pub mod output_group;
 

@@ -104,6 +104,24 @@ pub fn write_dataset(
     write_dataset_mix(root, config, Mix::Full, progress, cancel)
 }
 
+/// Disk use of one clip, rounded up from a measured run (joints, rotations, 263 and 269 features,
+/// captions: ≈ 260 kB at the longest lengths).
+const BYTES_PER_CLIP: u64 = 320 << 10;
+
+/// Refuses a dataset that would not fit the free space of `root`'s filesystem.
+fn check_free_space(root: &Path, clips: usize) -> Result<(), SynthError> {
+    let needed = BYTES_PER_CLIP.saturating_mul(clips as u64);
+    match crate::io::disk::available_bytes(root) {
+        Some(free) if needed > free => Err(SynthError::Config(format!(
+            "--clips {clips} needs about {:.1} GB but {} has {:.1} GB free",
+            needed as f64 / 1e9,
+            root.display(),
+            free as f64 / 1e9
+        ))),
+        _ => Ok(()),
+    }
+}
+
 /// [`write_dataset`] drawing programs from `mix` (e.g. [`Mix::Demo`] for the demo model).
 pub fn write_dataset_mix(
     root: &Path,
@@ -118,6 +136,7 @@ pub fn write_dataset_mix(
             config.clips
         )));
     }
+    check_free_space(root, config.clips)?;
     if config.threads > MAX_SYNTH_THREADS {
         return Err(SynthError::Config(format!(
             "--threads must be at most {MAX_SYNTH_THREADS}, got {}",
