@@ -133,6 +133,33 @@ fn demo_copy_with_zero_std(dir: &Path) {
     raw_npy(&model.join("std.npy"), &[263], &std);
 }
 
+const MDM_FIXTURE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../testdata/reference/denoisers/mdm");
+
+/// A copy of the MDM reference fixture in `dir/fx` whose input `name` is replaced.
+fn fixture_with(dir: &Path, name: &str, dtype: safetensors::Dtype, shape: &[usize], data: &[u8]) {
+    use safetensors::tensor::{SafeTensors, TensorView};
+    let fx = dir.join("fx");
+    std::fs::create_dir(&fx).unwrap();
+    for entry in std::fs::read_dir(MDM_FIXTURE).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), fx.join(entry.file_name())).unwrap();
+    }
+    let bytes = std::fs::read(fx.join("inputs.safetensors")).unwrap();
+    let inputs = SafeTensors::deserialize(&bytes).unwrap();
+    let mut tensors: Vec<(String, TensorView<'_>)> = inputs
+        .tensors()
+        .into_iter()
+        .filter(|(n, _)| n != name)
+        .collect();
+    tensors.push((name.to_string(), TensorView::new(dtype, shape.to_vec(), data).unwrap()));
+    let out = safetensors::serialize(tensors, None).unwrap();
+    std::fs::write(fx.join("inputs.safetensors"), out).unwrap();
+}
+
+fn i64_bytes(values: &[i64]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
 fn bad_cases() -> Vec<Case> {
     let too_many_samples = (limits::MAX_SAMPLES + 1).to_string();
     let too_many_steps = (limits::MAX_STEPS + 1).to_string();
@@ -188,6 +215,38 @@ fn bad_cases() -> Vec<Case> {
             code: 1,
             message: "length 0 frames",
             untouched: &["keep.npy"],
+        },
+        Case {
+            name: "forward: timestep beyond the embedding table",
+            args: args(&["forward", "--fixture", "fx", "--out", "keep.safetensors"]),
+            make: |d| fixture_with(d, "timesteps", safetensors::Dtype::I64, &[2], &i64_bytes(&[6000, 1])),
+            code: 1,
+            message: "invalid input `timesteps`: 6000 is outside 0..5000",
+            untouched: &["keep.safetensors"],
+        },
+        Case {
+            name: "forward: a batch of 3 timesteps for 2 motions",
+            args: args(&["forward", "--fixture", "fx", "--out", "keep.safetensors"]),
+            make: |d| fixture_with(d, "timesteps", safetensors::Dtype::I64, &[3], &i64_bytes(&[1, 2, 3])),
+            code: 1,
+            message: "3 values for a batch of 2",
+            untouched: &["keep.safetensors"],
+        },
+        Case {
+            name: "forward: x_t of the wrong width",
+            args: args(&["forward", "--fixture", "fx", "--out", "keep.safetensors"]),
+            make: |d| fixture_with(d, "x_t", safetensors::Dtype::F32, &[2, 196, 262], &vec![0u8; 2 * 196 * 262 * 4]),
+            code: 1,
+            message: "invalid input `x_t`",
+            untouched: &["keep.safetensors"],
+        },
+        Case {
+            name: "forward: x_t of 6000 frames",
+            args: args(&["forward", "--fixture", "fx", "--out", "keep.safetensors"]),
+            make: |d| fixture_with(d, "x_t", safetensors::Dtype::F32, &[2, 6000, 263], &vec![0u8; 2 * 6000 * 263 * 4]),
+            code: 1,
+            message: "invalid input `x_t`",
+            untouched: &["keep.safetensors"],
         },
         // --- runaway work ----------------------------------------------------------------
         Case {
