@@ -558,6 +558,16 @@ fn lossy_steps_and_ignored_options_are_warned_about() {
             warning: "--features applies to .npy outputs",
         },
         WarnCase {
+            name: "bvh export --girdles with given rotations",
+            args: args(&["bvh", "export", "--joints", "j.npy", "--rotations", "r.npy", "--girdles", "per-bone", "--out", "m.bvh"]),
+            make: |d| {
+                joints_file(d, "j.npy", 4);
+                let identity: Vec<f32> = [1.0, 0.0, 0.0, 0.0].repeat(4 * 22);
+                raw_npy(&d.join("r.npy"), &[4, 22, 4], &identity);
+            },
+            warning: "--girdles applies to rotations fitted",
+        },
+        WarnCase {
             name: "--panels without --strip",
             args: args(&["render", "j.npy", "--out", "m.gif", "--panels", "3", "--size", "96"]),
             make: |d| joints_file(d, "j.npy", 4),

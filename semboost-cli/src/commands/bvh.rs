@@ -96,6 +96,9 @@ pub fn run(args: BvhArgs) -> anyhow::Result<()> {
 
 fn export(args: ExportArgs) -> anyhow::Result<()> {
     check_output_path(&args.out)?;
+    if args.rotations.is_some() && args.girdles != GirdleArg::Rigid {
+        eprintln!("warning: --girdles applies to rotations fitted to positions; --rotations are written as given: ignored");
+    }
     let units = match args.units {
         Units::Cm => ExportUnits::Centimetres,
         Units::M => ExportUnits::Metres,
