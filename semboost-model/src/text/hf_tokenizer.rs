@@ -13,14 +13,24 @@ use super::TextError;
 /// Loads `tokenizer.json`, with its own padding and truncation switched off.
 pub fn load_tokenizer(path: &Path) -> Result<Tokenizer, TextError> {
     let json = read_utf8(path)?;
-    let mut tokenizer: Tokenizer = json
-        .parse()
-        .map_err(|e| TextError::tokenizer(Some(path), e))?;
+    let mut tokenizer = parse_tokenizer_json(&json, path)?;
     tokenizer.with_padding(None);
     tokenizer
         .with_truncation(None)
         .map_err(|e| TextError::tokenizer(Some(path), e))?;
     Ok(tokenizer)
+}
+
+/// Parses the text of a `tokenizer.json` (read from `path`, which errors name).
+///
+/// The JSON syntax is checked first: `tokenizers` 0.22 panics (`expect("Helper")` in its
+/// decoder deserializer) instead of erroring when the `"decoder"` value is malformed JSON.
+/// serde_json's recursion limit (128) also bounds the nesting before `tokenizers` sees it.
+pub(crate) fn parse_tokenizer_json(json: &str, path: &Path) -> Result<Tokenizer, TextError> {
+    serde_json::from_str::<serde::de::IgnoredAny>(json).map_err(|e| {
+        TextError::tokenizer(Some(path), format!("not valid JSON: {e}"))
+    })?;
+    json.parse().map_err(|e| TextError::tokenizer(Some(path), e))
 }
 
 /// Tokenizes each caption (with the file's special tokens, e.g. BERT's `[CLS] … [SEP]`) and
@@ -42,4 +52,30 @@ pub fn tokenize_batch(
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok(TokenBatch::from_rows(rows, len, pad_id, keep_last))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fuzzing found it: a syntax error inside the `"decoder"` value panicked inside
+    /// `tokenizers`; it is a typed error naming the file and the position.
+    #[test]
+    fn malformed_decoder_json_is_an_error_not_a_panic() {
+        let path = Path::new("tokenizer.json");
+        let json = "{\"decoder\": {\"type\": \"WordPiece\", \"prefix\": \"#\u{1}#\"}}";
+        let err = parse_tokenizer_json(json, path).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "tokenizer tokenizer.json: not valid JSON: control character (\\u0000-\\u001F) \
+             found while parsing a string at line 1 column 48"
+        );
+    }
+
+    #[test]
+    fn deep_nesting_is_an_error() {
+        let json = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
+        let err = parse_tokenizer_json(&json, Path::new("t.json")).unwrap_err();
+        assert!(err.to_string().contains("recursion limit exceeded"), "{err}");
+    }
 }

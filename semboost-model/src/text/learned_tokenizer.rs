@@ -15,6 +15,7 @@ use tokenizers::pre_tokenizers::whitespace::Whitespace;
 use tokenizers::{AddedToken, Tokenizer};
 
 use super::caption::{read_utf8, validate_captions, TokenBatch};
+use super::hf_tokenizer::parse_tokenizer_json;
 use super::TextError;
 
 /// Padding token, always id 0.
@@ -84,9 +85,7 @@ impl CaptionTokenizer {
     /// Loads a `tokenizer.json` written by [`CaptionTokenizer::save`].
     pub fn from_file(path: &Path) -> Result<Self, TextError> {
         let json = read_utf8(path)?;
-        let tokenizer: Tokenizer = json
-            .parse()
-            .map_err(|e| TextError::tokenizer(Some(path), e))?;
+        let tokenizer = parse_tokenizer_json(&json, path)?;
         Self::from_tokenizer(tokenizer, Some(path))
     }
 

@@ -36,6 +36,7 @@ pub use clip::ClipEncoder;
 pub use clip_text::{ClipLayer, ClipTextConfig, ClipTextModel, ClipWeightLayout};
 pub use clip_tokenizer::{ClipTokenizer, CLIP_CONTEXT_LENGTH};
 pub use error::TextError;
+pub use hf_tokenizer::{load_tokenizer, tokenize_batch};
 pub use learned::{LearnedEncoder, LearnedTextConfig, LearnedTextLayer, LearnedTextModel};
 pub use learned_tokenizer::{CaptionTokenizer, CaptionTokenizerConfig, PAD_TOKEN, UNK_TOKEN};
 pub use minilm::{MiniLmEncoder, MINILM_DEFAULT_TOKENS};

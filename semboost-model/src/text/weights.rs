@@ -158,6 +158,11 @@ impl WeightFile {
         &self.path
     }
 
+    /// The names of its floating-point tensors, in no particular order.
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.entries.keys().map(String::as_str)
+    }
+
     /// Whether a floating-point tensor of this name exists.
     pub fn contains(&self, name: &str) -> bool {
         self.entries.contains_key(name)
