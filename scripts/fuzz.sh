@@ -77,7 +77,7 @@ run() {
     # over 10 s is one too.
     if nice -n 10 "$BIN/$t" "$dir" -max_total_time="$secs" \
         -rss_limit_mb=2048 -malloc_limit_mb=2048 -timeout=10 -max_len="$(max_len "$t")" \
-        -workers=1 -jobs=1 -print_final_stats=1 -artifact_prefix="$FUZZ/artifacts/$t/" \
+        -print_final_stats=1 -artifact_prefix="$FUZZ/artifacts/$t/" \
         >"$log" 2>&1; then
         grep -E '^(Done|stat::number_of_executed_units|stat::peak_rss_mb)' "$log" | tr '\n' ' '
         grep -E '#[0-9]+[[:space:]]+DONE' "$log" | tail -1

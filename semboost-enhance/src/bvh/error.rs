@@ -30,12 +30,12 @@ pub enum BvhProblem {
     NonFinite(f32),
     #[error("no joints in HIERARCHY")]
     NoJoints,
-    #[error("hierarchy nested deeper than {limit} joints (limits::MAX_BVH_DEPTH)")]
-    TooDeep { limit: usize },
-    #[error("hierarchy has more than {limit} joints and end sites (limits::MAX_BVH_JOINTS)")]
-    TooManyJoints { limit: usize },
-    #[error("Frames: declares {declared} frames, more than the {limit} allowed (limits::MAX_MOTION_FRAMES)")]
-    TooManyFrames { declared: usize, limit: usize },
+    #[error("hierarchy nested deeper than {max} joints (limits::MAX_BVH_DEPTH)")]
+    TooDeep { max: usize },
+    #[error("hierarchy has more than {max} joints and end sites (limits::MAX_BVH_JOINTS)")]
+    TooManyJoints { max: usize },
+    #[error("Frames: declares {declared} frames; at most {max} are accepted (limits::MAX_MOTION_FRAMES)")]
+    DeclaredFrames { declared: usize, max: usize },
     #[error("joint name {0:?} appears twice")]
     DuplicateJoint(String),
     #[error("cannot map the 22 HumanML3D joints; missing: {}", .0.join(", "))]

@@ -161,7 +161,7 @@ fn parse_hierarchy(tokens: &mut Tokens<'_>, joints: &mut Vec<BvhJoint>) -> Resul
             return Err(BvhError::at(
                 line,
                 BvhProblem::TooManyJoints {
-                    limit: MAX_BVH_JOINTS,
+                    max: MAX_BVH_JOINTS,
                 },
             ));
         }
@@ -170,7 +170,7 @@ fn parse_hierarchy(tokens: &mut Tokens<'_>, joints: &mut Vec<BvhJoint>) -> Resul
                 return Err(BvhError::at(
                     line,
                     BvhProblem::TooDeep {
-                        limit: MAX_BVH_DEPTH,
+                        max: MAX_BVH_DEPTH,
                     },
                 ));
             }
@@ -327,9 +327,9 @@ fn parse_motion(
     if declared > MAX_MOTION_FRAMES {
         return Err(BvhError::at(
             i + 1,
-            BvhProblem::TooManyFrames {
+            BvhProblem::DeclaredFrames {
                 declared,
-                limit: MAX_MOTION_FRAMES,
+                max: MAX_MOTION_FRAMES,
             },
         ));
     }
@@ -417,7 +417,7 @@ mod tests {
     fn deep_nesting_is_an_error_not_a_stack_overflow() {
         for depth in [MAX_BVH_DEPTH + 1, 50_000] {
             let err = parse_bvh(&nested(depth)).unwrap_err();
-            assert_eq!(err.problem, BvhProblem::TooDeep { limit: MAX_BVH_DEPTH });
+            assert_eq!(err.problem, BvhProblem::TooDeep { max: MAX_BVH_DEPTH });
             // Root header is lines 1-5; joint k (1-based) starts on line 5 + 4(k-1) + 1.
             assert_eq!(err.line, Some(6 + 4 * (MAX_BVH_DEPTH - 1)));
         }
@@ -431,7 +431,7 @@ mod tests {
         }
         text.push_str("}\nMOTION\nFrames: 0\nFrame Time: 0.05\n");
         let err = parse_bvh(&text).unwrap_err();
-        assert_eq!(err.problem, BvhProblem::TooManyJoints { limit: MAX_BVH_JOINTS });
+        assert_eq!(err.problem, BvhProblem::TooManyJoints { max: MAX_BVH_JOINTS });
     }
 
     /// `Frames:` far beyond the limit (or beyond memory) is refused before anything is sized
@@ -443,9 +443,9 @@ mod tests {
             let err = parse_bvh(&two_joints.replace("FRAMES", frames)).unwrap_err();
             assert_eq!(
                 err.problem,
-                BvhProblem::TooManyFrames {
+                BvhProblem::DeclaredFrames {
                     declared: frames.parse().unwrap(),
-                    limit: MAX_MOTION_FRAMES
+                    max: MAX_MOTION_FRAMES
                 }
             );
         }
@@ -469,8 +469,8 @@ mod tests {
     #[test]
     fn multibyte_character_in_a_motion_key_is_a_syntax_error() {
         let text = nested(1);
-        for (from, to, line) in [("Frames:", "Frame€ 1", 7), ("Frame Time:", "Frame Tim€ 0.05", 8)] {
-            let bad = text.replacen(&format!("{from} {}", if line == 7 { "1" } else { "0.05" }), to, 1);
+        for (from, to, line) in [("Frames:", "Frame€ 1", 8), ("Frame Time:", "Frame Tim€ 0.05", 9)] {
+            let bad = text.replacen(&format!("{from} {}", if line == 8 { "1" } else { "0.05" }), to, 1);
             let err = parse_bvh(&bad).unwrap_err();
             assert_eq!(err.line, Some(line), "{to}");
             assert!(

@@ -1,6 +1,8 @@
 //! Caption lines of `texts/ID.txt`: `caption#word/POS word/POS ...#start#end` (start/end in
 //! seconds; 0.0 and 0.0 = the whole clip), as read by the T2M `Text2MotionDatasetV2`.
 
+use crate::limits::MAX_CAPTION_CHARS;
+
 /// One caption of a clip.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Caption {
@@ -30,7 +32,9 @@ impl Caption {
     }
 }
 
-/// Parses one line. NaN times count as 0.0, like the reference.
+/// Parses one line. NaN times count as 0.0, like the reference; infinite ones (which the
+/// reference's `int(start * 20)` cannot crop at) and captions over
+/// [`MAX_CAPTION_CHARS`] are errors.
 pub fn parse_caption_line(line: &str) -> Result<Caption, String> {
     let parts: Vec<&str> = line.trim().split('#').collect();
     if parts.len() < 4 {
@@ -39,11 +43,21 @@ pub fn parse_caption_line(line: &str) -> Result<Caption, String> {
             parts.len()
         ));
     }
+    let chars = parts[0].chars().count();
+    if chars > MAX_CAPTION_CHARS {
+        return Err(format!(
+            "caption has {chars} characters; at most {MAX_CAPTION_CHARS} are accepted \
+             (limits::MAX_CAPTION_CHARS)"
+        ));
+    }
     let time = |s: &str, what: &str| -> Result<f64, String> {
         let v: f64 = s
             .trim()
             .parse()
             .map_err(|_| format!("{what} time {s:?} is not a number"))?;
+        if v.is_infinite() {
+            return Err(format!("{what} time {s:?} is infinite, expected seconds"));
+        }
         Ok(if v.is_nan() { 0.0 } else { v })
     };
     Ok(Caption {
@@ -101,6 +115,16 @@ mod tests {
             end: 3.0,
         };
         assert_eq!(parse_caption_line(&format_caption_line(&c)).unwrap(), c);
+    }
+
+    #[test]
+    fn infinite_times_and_overlong_captions_are_errors() {
+        crate::assert_err!(parse_caption_line("x#x/X#inf#0"), Err(m) if m == "start time \"inf\" is infinite, expected seconds");
+        crate::assert_err!(parse_caption_line("x#x/X#0#-infinity"), Err(m) if m == "end time \"-infinity\" is infinite, expected seconds");
+        let long = format!("{}#w/X#0#0", "é".repeat(MAX_CAPTION_CHARS + 1));
+        crate::assert_err!(parse_caption_line(&long), Err(m) if m.starts_with("caption has 10001 characters; at most 10000"));
+        let longest = format!("{}#w/X#0#0", "é".repeat(MAX_CAPTION_CHARS));
+        assert_eq!(parse_caption_line(&longest).unwrap().text.chars().count(), MAX_CAPTION_CHARS);
     }
 
     #[test]

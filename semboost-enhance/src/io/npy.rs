@@ -13,6 +13,7 @@ use glam::{Quat, Vec3};
 use npyz::{TypeChar, WriterBuilder};
 
 use crate::io::atomic::atomic_write;
+use crate::limits::MAX_FILE_BYTES;
 use crate::skeleton::JOINTS;
 
 /// What went wrong with one `.npy` file (see [`NpyError`] for the file).
@@ -22,6 +23,8 @@ pub enum NpyProblem {
     Io(std::io::Error),
     #[error("not a valid .npy file (corrupt header): {0}")]
     CorruptHeader(String),
+    #[error("file of {bytes} bytes is larger than the {max} bytes accepted (limits::MAX_FILE_BYTES)")]
+    TooLarge { bytes: u64, max: u64 },
     #[error(
         "truncated data: the header promises {expected} bytes of data, the file holds {found}"
     )]
@@ -139,6 +142,7 @@ impl Features {
 
 /// Reads a float32 or float64 C-order `.npy` file as `f32`, rejecting NaN/Inf.
 pub fn read_array(path: &Path) -> Result<NpyArray, NpyError> {
+    check_file_size(path)?;
     let bytes = std::fs::read(path).map_err(|e| NpyError::new(path, e.into()))?;
     parse_array(&bytes).map_err(|p| NpyError::new(path, p))
 }
@@ -163,6 +167,7 @@ impl NpyReader {
     /// [`read_array`] into `out` (its buffers are reused; on error its contents are
     /// unspecified).
     pub fn read_into(&mut self, path: &Path, out: &mut NpyArray) -> Result<(), NpyError> {
+        check_file_size(path)?;
         let filled = self
             .fill_from(path)
             .map_err(|e| NpyError::new(path, e.into()))?;
@@ -191,10 +196,98 @@ impl NpyReader {
 
 /// Reads only the header: the shape of the array in `path` (for cheap directory checks).
 pub fn read_shape(path: &Path) -> Result<Vec<usize>, NpyError> {
-    let file = std::fs::File::open(path).map_err(|e| NpyError::new(path, e.into()))?;
-    let header = npyz::NpyHeader::from_reader(std::io::BufReader::new(file))
-        .map_err(|e| NpyError::new(path, header_problem(e)))?;
+    use std::io::Read;
+    let err = |p| NpyError::new(path, p);
+    let file = std::fs::File::open(path).map_err(|e| err(e.into()))?;
+    let file_len = file.metadata().map_err(|e| err(e.into()))?.len();
+    let mut reader = std::io::BufReader::new(file);
+    let mut head = Vec::with_capacity(PRE_HEADER_BYTES);
+    (&mut reader)
+        .take(PRE_HEADER_BYTES as u64)
+        .read_to_end(&mut head)
+        .map_err(|e| err(e.into()))?;
+    // The declared header length is checked against the file before it is read.
+    check_header(&head, file_len).map_err(err)?;
+    if let Some((declared, start)) = pre_header(&head) {
+        let wanted = (start as u64 + declared).saturating_sub(head.len() as u64);
+        (&mut reader)
+            .take(wanted)
+            .read_to_end(&mut head)
+            .map_err(|e| err(e.into()))?;
+        check_header(&head, file_len).map_err(err)?;
+    }
+    let header = npyz::NpyHeader::from_reader(head.as_slice().chain(reader))
+        .map_err(|e| err(header_problem(e)))?;
     Ok(header.shape().iter().map(|&d| d as usize).collect())
+}
+
+/// Refuses a file over [`MAX_FILE_BYTES`] before it is read into memory.
+fn check_file_size(path: &Path) -> Result<(), NpyError> {
+    let bytes = std::fs::metadata(path)
+        .map_err(|e| NpyError::new(path, e.into()))?
+        .len();
+    if bytes > MAX_FILE_BYTES {
+        return Err(NpyError::new(
+            path,
+            NpyProblem::TooLarge {
+                bytes,
+                max: MAX_FILE_BYTES,
+            },
+        ));
+    }
+    Ok(())
+}
+
+/// Magic, version and header length of format version 2 and 3 (version 1's are 10 bytes).
+const PRE_HEADER_BYTES: usize = 12;
+
+/// Deepest bracket nesting accepted in a header: numpy's own headers nest at most a few deep
+/// (structured dtypes), and npyz's parser (`py_literal`) backtracks exponentially in the depth:
+/// fuzzing found a 267-byte header with 20 nested `{` that parsed for minutes (issue #18).
+const MAX_HEADER_NESTING: usize = 8;
+
+/// The header length a `.npy` declares and where the header starts, from its first bytes;
+/// `None` when they are no `.npy` pre-header (npyz then gives its own error).
+fn pre_header(bytes: &[u8]) -> Option<(u64, usize)> {
+    if bytes.get(..6)? != b"\x93NUMPY" {
+        return None;
+    }
+    match bytes.get(6)? {
+        1 => Some((u64::from(u16::from_le_bytes(bytes.get(8..10)?.try_into().ok()?)), 10)),
+        2 | 3 => Some((u64::from(u32::from_le_bytes(bytes.get(8..12)?.try_into().ok()?)), 12)),
+        _ => None,
+    }
+}
+
+/// Checks what npyz would trust in the first bytes of a `.npy` of `file_len` bytes: the declared
+/// header length (npyz allocates it before reading: up to 4 GiB in versions 2 and 3, so a
+/// 12-byte file could ask for 4 GiB) and, when the header is among `bytes`, its nesting.
+fn check_header(bytes: &[u8], file_len: u64) -> Result<(), NpyProblem> {
+    let Some((declared, start)) = pre_header(bytes) else {
+        return Ok(());
+    };
+    let available = file_len.saturating_sub(start as u64);
+    if declared > available {
+        return Err(NpyProblem::CorruptHeader(format!(
+            "the header declares {declared} bytes but the file has {available} after the preamble"
+        )));
+    }
+    if let Some(text) = bytes.get(start..start + declared as usize) {
+        let mut depth = 0usize;
+        for &b in text {
+            match b {
+                b'(' | b'[' | b'{' => depth += 1,
+                b')' | b']' | b'}' => depth = depth.saturating_sub(1),
+                _ => {}
+            }
+            if depth > MAX_HEADER_NESTING {
+                return Err(NpyProblem::CorruptHeader(format!(
+                    "brackets nested more than {MAX_HEADER_NESTING} deep (a numpy header nests a few)"
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn header_problem(e: std::io::Error) -> NpyProblem {
@@ -301,6 +394,7 @@ fn decode_into(
 
 /// Header through npyz (general, with npyz's error messages).
 fn npyz_header(bytes: &[u8]) -> Result<Header, NpyProblem> {
+    check_header(bytes, bytes.len() as u64)?;
     let mut rest = bytes;
     let header = npyz::NpyHeader::from_reader(&mut rest).map_err(header_problem)?;
     if header.order() == npyz::Order::Fortran {
@@ -717,6 +811,60 @@ mod tests {
             }
         );
         assert!(fast_header(b"\x93NUMPY\x01\x00\x17\x00{'fortran_order': True}").is_none());
+    }
+
+    /// A version-2 header declaring 4 GiB in a 16-byte file is a corrupt header, not a 4 GiB
+    /// allocation (npyz allocates the declared length before reading), from bytes and from a file.
+    #[test]
+    fn header_length_beyond_the_file_is_an_error_before_allocating() {
+        let bytes = b"\x93NUMPY\x02\x00\xff\xff\xff\xff{'de";
+        let expected = "not a valid .npy file (corrupt header): the header declares 4294967295 \
+                        bytes but the file has 4 after the preamble";
+        let err = read_array_from_bytes(bytes, "x.npy").unwrap_err();
+        assert_eq!(err.problem.to_string(), expected);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.npy");
+        std::fs::write(&path, bytes).unwrap();
+        assert_eq!(read_shape(&path).unwrap_err().problem.to_string(), expected);
+        // A version-1 header claims at most 64 KiB, still checked against the file.
+        let err = read_array_from_bytes(b"\x93NUMPY\x01\x00\x00\x01{}", "y.npy").unwrap_err();
+        assert!(err.to_string().contains("declares 256 bytes but the file has 2"), "{err}");
+    }
+
+    /// A header promising 10^12 elements in a small file is refused by size before any buffer
+    /// is made for them.
+    #[test]
+    fn huge_shape_in_a_small_file_is_truncated_data() {
+        let header = "{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000,), }";
+        let mut huge = b"\x93NUMPY\x01\x00".to_vec();
+        huge.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        huge.extend_from_slice(header.as_bytes());
+        huge.extend_from_slice(&[0; 8]);
+        let err = read_array_from_bytes(&huge, "h.npy").unwrap_err();
+        assert!(
+            matches!(err.problem, NpyProblem::Truncated { expected: 4_000_000_000_000, found: 8 }),
+            "{err}"
+        );
+    }
+
+    /// Fuzzing found it (fuzz/artifacts timeout): nested brackets made npyz's header parser
+    /// backtrack for minutes; deep nesting is refused first, in bytes and in files.
+    #[test]
+    fn deeply_nested_header_is_refused_quickly() {
+        let text = format!("{{'descr': [({}'a', '<f2')], 'shape': (1,), 'fortran_order': False}}", "{".repeat(20));
+        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+        bytes.extend_from_slice(&(text.len() as u16).to_le_bytes());
+        bytes.extend_from_slice(text.as_bytes());
+        let expected = "not a valid .npy file (corrupt header): brackets nested more than 8 deep \
+                        (a numpy header nests a few)";
+        let start = std::time::Instant::now();
+        let err = read_array_from_bytes(&bytes, "n.npy").unwrap_err();
+        assert_eq!(err.problem.to_string(), expected);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("n.npy");
+        std::fs::write(&path, &bytes).unwrap();
+        assert_eq!(read_shape(&path).unwrap_err().problem.to_string(), expected);
+        assert!(start.elapsed().as_secs() < 1);
     }
 
     #[test]

@@ -21,10 +21,15 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
+use semboost_enhance::limits::MAX_FILE_BYTES;
+
 /// Deepest attribute nesting walked (module trees are a few tens deep).
 pub const MAX_DEPTH: usize = 256;
 /// Largest `data.pkl` read into memory.
 const MAX_PICKLE_BYTES: u64 = 256 << 20;
+/// Deflate expands data at most ~1032-fold; a zip entry claiming more than this times its
+/// compressed size is not believed when sizing a buffer.
+const RESERVE_RATIO: u64 = 1032;
 /// Largest stack or memo the machine keeps (entries).
 const MAX_ENTRIES: usize = 1 << 24;
 
@@ -175,9 +180,19 @@ impl TorchScriptArchive {
                     path: self.path.clone(),
                     message: format!("tensor `{name}`: storage {entry} missing: {e}"),
                 })?;
-            let needed = numel as u64 * dtype.size() as u64;
+            let needed = storage_bytes(numel, dtype).ok_or_else(|| ArchiveError {
+                path: self.path.clone(),
+                message: format!(
+                    "tensor `{name}`: storage {entry} of {numel} elements is larger than the \
+                     {MAX_FILE_BYTES} bytes accepted (limits::MAX_FILE_BYTES)"
+                ),
+            })?;
             let extent = extent(&t.shape, &t.stride, t.offset);
-            if size < needed || extent.is_none_or(|e| e > numel) {
+            // More elements than the storage holds would be a broadcast view (stride 0): never
+            // in a state dict, and its gathered copy could be any size.
+            let count = t.shape.iter().try_fold(1usize, |acc, &n| acc.checked_mul(n));
+            if size < needed || extent.is_none_or(|e| e > numel) || count.is_none_or(|c| c > numel)
+            {
                 return Err(ArchiveError {
                     path: self.path.clone(),
                     message: format!(
@@ -207,14 +222,19 @@ impl TorchScriptArchive {
             .ok_or_else(|| err(format!("no tensor `{name}`")))?;
         let (dtype, numel) = self.storages[&t.storage];
         let entry = format!("{}data/{}", self.prefix, t.storage);
-        let bytes = read_entry(
-            &mut self.zip.borrow_mut(),
-            &entry,
-            numel as u64 * dtype.size() as u64,
-        )
+        // `open` checked the size (check_extents).
+        let limit = storage_bytes(numel, dtype).unwrap_or(MAX_FILE_BYTES);
+        let bytes = read_entry(&mut self.zip.borrow_mut(), &entry, limit)
         .map_err(|m| err(format!("{entry}: {m}")))?;
         Ok(gather(&bytes, t, dtype.size()))
     }
+}
+
+/// Bytes of a storage of `numel` elements, `None` beyond [`MAX_FILE_BYTES`] (or `u64`).
+fn storage_bytes(numel: usize, dtype: ArchiveDtype) -> Option<u64> {
+    (numel as u64)
+        .checked_mul(dtype.size() as u64)
+        .filter(|&b| b <= MAX_FILE_BYTES)
 }
 
 fn read_entry(zip: &mut zip::ZipArchive<File>, name: &str, limit: u64) -> Result<Vec<u8>, String> {
@@ -223,7 +243,10 @@ fn read_entry(zip: &mut zip::ZipArchive<File>, name: &str, limit: u64) -> Result
     if size > limit {
         return Err(format!("{size} bytes, more than the {limit} expected"));
     }
-    let mut bytes = Vec::with_capacity(size as usize);
+    // The size is the zip's own claim: reserve no more than the compressed bytes could plausibly
+    // hold, and let the read (capped at `limit`) grow the buffer to what is really there.
+    let reserve = size.min(file.compressed_size().saturating_mul(RESERVE_RATIO));
+    let mut bytes = Vec::with_capacity(reserve as usize);
     file.take(limit)
         .read_to_end(&mut bytes)
         .map_err(|e| e.to_string())?;
@@ -865,6 +888,82 @@ mod tests {
         assert_eq!(extent(&[3, 2], &[1, 3], 0), Some(6));
         assert_eq!(extent(&[3, 2], &[1, 3], 1), Some(7));
         assert_eq!(extent(&[usize::MAX, 2], &[2, 1], 0), None);
+    }
+
+    /// A one-tensor TorchScript archive: tensor `w` of `shape`/`stride` on a float32 storage
+    /// declaring `numel` elements, whose data entry holds `data_bytes` bytes.
+    fn archive(dir: &Path, numel: i64, shape: &[i32], stride: &[i32], data_bytes: usize) -> PathBuf {
+        use std::io::Write;
+        let uni = |s: &str| [&[b'X'][..], &(s.len() as u32).to_le_bytes(), s.as_bytes()].concat();
+        let ints = |xs: &[i32]| {
+            let mut t = vec![b'('];
+            for x in xs {
+                t.push(b'J');
+                t.extend_from_slice(&x.to_le_bytes());
+            }
+            t.push(b't');
+            t
+        };
+        let mut pkl = b"\x80\x02c__torch__\nTiny\n)\x81}(".to_vec();
+        pkl.extend(uni("w"));
+        pkl.extend_from_slice(b"ctorch._utils\n_rebuild_tensor_v2\n((");
+        pkl.extend(uni("storage"));
+        pkl.extend_from_slice(b"ctorch\nFloatStorage\n");
+        pkl.extend(uni("0"));
+        pkl.extend(uni("cpu"));
+        pkl.extend_from_slice(&[0x8a, 8]); // LONG1, 8 bytes
+        pkl.extend_from_slice(&numel.to_le_bytes());
+        pkl.extend_from_slice(b"tQK\x00");
+        pkl.extend(ints(shape));
+        pkl.extend(ints(stride));
+        pkl.extend_from_slice(b"\x89ccollections\nOrderedDict\n)RtRub.");
+        let path = dir.join("tiny.pt");
+        let mut zip = zip::ZipWriter::new(File::create(&path).unwrap());
+        let options = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Stored);
+        for (name, bytes) in [
+            ("tiny/data.pkl", pkl),
+            ("tiny/constants.pkl", b"\x80\x02).".to_vec()),
+            ("tiny/data/0", vec![0u8; data_bytes]),
+        ] {
+            zip.start_file(name, options).unwrap();
+            zip.write_all(&bytes).unwrap();
+        }
+        zip.finish().unwrap();
+        path
+    }
+
+    #[test]
+    fn a_small_archive_reads() {
+        let dir = tempfile::tempdir().unwrap();
+        let archive = TorchScriptArchive::open(&archive(dir.path(), 6, &[3, 2], &[1, 3], 24)).unwrap();
+        assert_eq!(archive.tensors["w"].shape, vec![3, 2]);
+        assert_eq!(archive.read("w").unwrap().len(), 24);
+    }
+
+    /// A stride-0 view of 10^12 elements on a one-element storage passed the extent check and
+    /// sized a 4 TB buffer; a view must not have more elements than its storage.
+    #[test]
+    fn a_view_larger_than_its_storage_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = archive(dir.path(), 1, &[1_000_000, 1_000_000], &[0, 0], 4);
+        let err = TorchScriptArchive::open(&path).unwrap_err();
+        assert!(
+            err.message.contains("tensor `w` of shape [1000000, 1000000] does not fit its storage"),
+            "{err}"
+        );
+    }
+
+    /// A storage of 2^31 float32 elements (8 GiB) is refused before any of it is read.
+    #[test]
+    fn a_storage_beyond_the_file_limit_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = archive(dir.path(), 1 << 31, &[2], &[1], 8);
+        let err = TorchScriptArchive::open(&path).unwrap_err();
+        assert!(
+            err.message.contains("larger than the 4294967296 bytes accepted (limits::MAX_FILE_BYTES)"),
+            "{err}"
+        );
     }
 
     #[test]

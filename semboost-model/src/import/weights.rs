@@ -86,6 +86,13 @@ impl WeightMap {
                 Some(stem) => (stem.to_string(), "weight"),
                 None => (key.trim_end_matches("in_proj_bias").to_string(), "bias"),
             };
+            if element_count(&raw.shape) != Some(raw.data.len()) {
+                return Err(self.format_error(format!(
+                    "`{key}` of shape {:?} holds {} values",
+                    raw.shape,
+                    raw.data.len()
+                )));
+            }
             if raw.shape.is_empty() || !raw.shape[0].is_multiple_of(3) {
                 return Err(self.format_error(format!(
                     "`{key}` of shape {:?} cannot be split into q/k/v thirds",
@@ -206,13 +213,17 @@ pub fn read_pytorch(path: &Path) -> Result<BTreeMap<String, RawTensor>> {
         let width = tensor.dtype().size();
         let shape = tensor.shape().to_vec();
         let bytes = tensor.read().map_err(|e| io_error(path, e))?;
-        out.insert(
-            name,
-            RawTensor {
-                shape,
-                data: decode(&bytes, width, decode_with),
-            },
-        );
+        let data = decode(&bytes, width, decode_with);
+        if element_count(&shape) != Some(data.len()) {
+            return Err(format_error(
+                path,
+                format!(
+                    "tensor `{name}` of shape {shape:?} has {} values in the file",
+                    data.len()
+                ),
+            ));
+        }
+        out.insert(name, RawTensor { shape, data });
     }
     Ok(out)
 }
@@ -243,6 +254,11 @@ fn read_torchscript(path: &Path) -> Result<BTreeMap<String, RawTensor>> {
         );
     }
     Ok(out)
+}
+
+/// Elements of a tensor of `shape`; `None` on overflow.
+fn element_count(shape: &[usize]) -> Option<usize> {
+    shape.iter().try_fold(1usize, |acc, &d| acc.checked_mul(d))
 }
 
 fn decode(bytes: &[u8], width: usize, f: impl Fn(&[u8]) -> f32) -> Vec<f32> {
@@ -302,6 +318,20 @@ mod tests {
         );
         assert_eq!(map.tensors["l.self_attn.wk.weight"].shape, vec![2, 2]);
         assert!(map.tensors.contains_key("l.self_attn.wo.weight"));
+    }
+
+    /// A packed tensor whose values do not fill its shape is an error naming it, not a slice
+    /// panic while splitting it.
+    #[test]
+    fn packed_in_proj_shorter_than_its_shape_is_an_error() {
+        let mut t = BTreeMap::new();
+        t.insert("l.in_proj_weight".into(), raw(vec![6, 2], vec![0.0; 5]));
+        let err = WeightMap::from_tensors("x.pt", t).unpack_attention().unwrap_err();
+        assert_eq!(err.to_string(), ModelError::Format {
+            path: "x.pt".into(),
+            message: "`l.in_proj_weight` of shape [6, 2] holds 5 values".into(),
+        }.to_string());
+        assert_eq!(element_count(&[usize::MAX, 2]), None);
     }
 
     #[test]

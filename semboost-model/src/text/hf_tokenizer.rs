@@ -23,11 +23,12 @@ pub fn load_tokenizer(path: &Path) -> Result<Tokenizer, TextError> {
 
 /// Parses the text of a `tokenizer.json` (read from `path`, which errors name).
 ///
-/// The JSON syntax is checked first: `tokenizers` 0.22 panics (`expect("Helper")` in its
-/// decoder deserializer) instead of erroring when the `"decoder"` value is malformed JSON.
-/// serde_json's recursion limit (128) also bounds the nesting before `tokenizers` sees it.
+/// The JSON is parsed once on its own first: `tokenizers` 0.22 panics (`expect("Helper")` in its
+/// decoder deserializer) instead of erroring when the `"decoder"` value is malformed JSON or
+/// nests deeper than serde_json's recursion limit (128). A `Value` (unlike `IgnoredAny`, which
+/// skips without counting depth) hits both errors here, so `tokenizers` never meets them.
 pub(crate) fn parse_tokenizer_json(json: &str, path: &Path) -> Result<Tokenizer, TextError> {
-    serde_json::from_str::<serde::de::IgnoredAny>(json).map_err(|e| {
+    serde_json::from_str::<serde_json::Value>(json).map_err(|e| {
         TextError::tokenizer(Some(path), format!("not valid JSON: {e}"))
     })?;
     json.parse().map_err(|e| TextError::tokenizer(Some(path), e))
@@ -68,13 +69,16 @@ mod tests {
         assert_eq!(
             err.to_string(),
             "tokenizer tokenizer.json: not valid JSON: control character (\\u0000-\\u001F) \
-             found while parsing a string at line 1 column 48"
+             found while parsing a string at line 1 column 47"
         );
     }
 
     #[test]
     fn deep_nesting_is_an_error() {
-        let json = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
+        // 100 000 nested arrays where tokenizers buffers an untagged enum: serde_json's depth
+        // limit, not the stack, ends it.
+        let depth = 100_000;
+        let json = format!("{{\"decoder\": {}{}}}", "[".repeat(depth), "]".repeat(depth));
         let err = parse_tokenizer_json(&json, Path::new("t.json")).unwrap_err();
         assert!(err.to_string().contains("recursion limit exceeded"), "{err}");
     }
