@@ -12,7 +12,11 @@ fn tokenizers() -> &'static (ClipTokenizer, CaptionTokenizer) {
     static TOKENIZERS: OnceLock<(ClipTokenizer, CaptionTokenizer)> = OnceLock::new();
     TOKENIZERS.get_or_init(|| {
         let clip = ClipTokenizer::new(77).expect("CLIP's context length is valid");
-        let captions = ["a person walks forward.", "a man jumps up and down", "someone waves"];
+        let captions = [
+            "a person walks forward.",
+            "a man jumps up and down",
+            "someone waves",
+        ];
         let learned = CaptionTokenizer::train(&captions, &CaptionTokenizerConfig::new())
             .expect("training on fixed captions works");
         (clip, learned)

@@ -169,9 +169,7 @@ fn parse_hierarchy(tokens: &mut Tokens<'_>, joints: &mut Vec<BvhJoint>) -> Resul
             if open.len() >= MAX_BVH_DEPTH {
                 return Err(BvhError::at(
                     line,
-                    BvhProblem::TooDeep {
-                        max: MAX_BVH_DEPTH,
-                    },
+                    BvhProblem::TooDeep { max: MAX_BVH_DEPTH },
                 ));
             }
             open.push(parse_joint_header(tokens, joints, Some(index))?);
@@ -391,16 +389,22 @@ fn header_value<'a>(line_no: usize, line: &'a str, key: &str) -> Result<&'a str,
 mod tests {
     use super::*;
 
-    const ROOT_HEADER: &str = "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n";
+    const ROOT_HEADER: &str =
+        "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n";
 
     /// A root with `depth - 1` nested joints (one channel each) and one frame.
     fn nested(depth: usize) -> String {
         let mut text = String::from(ROOT_HEADER);
         for i in 1..depth {
-            text.push_str(&format!("JOINT J{i}\n{{\nOFFSET 0 1 0\nCHANNELS 1 Zrotation\n"));
+            text.push_str(&format!(
+                "JOINT J{i}\n{{\nOFFSET 0 1 0\nCHANNELS 1 Zrotation\n"
+            ));
         }
         text.push_str(&"}\n".repeat(depth));
-        text.push_str(&format!("MOTION\nFrames: 1\nFrame Time: 0.05\n0 0 0{}\n", " 0".repeat(depth - 1)));
+        text.push_str(&format!(
+            "MOTION\nFrames: 1\nFrame Time: 0.05\n0 0 0{}\n",
+            " 0".repeat(depth - 1)
+        ));
         text
     }
 
@@ -408,7 +412,10 @@ mod tests {
     fn nesting_up_to_the_depth_limit_parses() {
         let bvh = parse_bvh(&nested(MAX_BVH_DEPTH)).unwrap();
         assert_eq!(bvh.joints.len(), MAX_BVH_DEPTH);
-        assert_eq!(bvh.joints[MAX_BVH_DEPTH - 1].parent, Some(MAX_BVH_DEPTH - 2));
+        assert_eq!(
+            bvh.joints[MAX_BVH_DEPTH - 1].parent,
+            Some(MAX_BVH_DEPTH - 2)
+        );
     }
 
     /// A hierarchy 50 000 deep (issue #18: it overflowed the stack of `bvh import`) is an error
@@ -431,7 +438,12 @@ mod tests {
         }
         text.push_str("}\nMOTION\nFrames: 0\nFrame Time: 0.05\n");
         let err = parse_bvh(&text).unwrap_err();
-        assert_eq!(err.problem, BvhProblem::TooManyJoints { max: MAX_BVH_JOINTS });
+        assert_eq!(
+            err.problem,
+            BvhProblem::TooManyJoints {
+                max: MAX_BVH_JOINTS
+            }
+        );
     }
 
     /// `Frames:` far beyond the limit (or beyond memory) is refused before anything is sized
@@ -450,7 +462,13 @@ mod tests {
             );
         }
         let err = parse_bvh(&two_joints.replace("FRAMES", "200000")).unwrap_err();
-        assert_eq!(err.problem, BvhProblem::FrameCount { declared: 200_000, found: 1 });
+        assert_eq!(
+            err.problem,
+            BvhProblem::FrameCount {
+                declared: 200_000,
+                found: 1
+            }
+        );
     }
 
     /// A huge CHANNELS count does not size an allocation either.
@@ -460,7 +478,10 @@ mod tests {
         let err = parse_bvh(&text).unwrap_err();
         assert_eq!(
             err.problem,
-            BvhProblem::ChannelDeclaration { declared: 1_000_000_000_000_000_000, listed: 3 }
+            BvhProblem::ChannelDeclaration {
+                declared: 1_000_000_000_000_000_000,
+                listed: 3
+            }
         );
     }
 
@@ -469,8 +490,15 @@ mod tests {
     #[test]
     fn multibyte_character_in_a_motion_key_is_a_syntax_error() {
         let text = nested(1);
-        for (from, to, line) in [("Frames:", "Frame€ 1", 8), ("Frame Time:", "Frame Tim€ 0.05", 9)] {
-            let bad = text.replacen(&format!("{from} {}", if line == 8 { "1" } else { "0.05" }), to, 1);
+        for (from, to, line) in [
+            ("Frames:", "Frame€ 1", 8),
+            ("Frame Time:", "Frame Tim€ 0.05", 9),
+        ] {
+            let bad = text.replacen(
+                &format!("{from} {}", if line == 8 { "1" } else { "0.05" }),
+                to,
+                1,
+            );
             let err = parse_bvh(&bad).unwrap_err();
             assert_eq!(err.line, Some(line), "{to}");
             assert!(

@@ -124,7 +124,10 @@ mod tests {
         let long = format!("{}#w/X#0#0", "é".repeat(MAX_CAPTION_CHARS + 1));
         crate::assert_err!(parse_caption_line(&long), Err(m) if m.starts_with("caption has 10001 characters; at most 10000"));
         let longest = format!("{}#w/X#0#0", "é".repeat(MAX_CAPTION_CHARS));
-        assert_eq!(parse_caption_line(&longest).unwrap().text.chars().count(), MAX_CAPTION_CHARS);
+        assert_eq!(
+            parse_caption_line(&longest).unwrap().text.chars().count(),
+            MAX_CAPTION_CHARS
+        );
     }
 
     #[test]

@@ -23,7 +23,9 @@ pub enum NpyProblem {
     Io(std::io::Error),
     #[error("not a valid .npy file (corrupt header): {0}")]
     CorruptHeader(String),
-    #[error("file of {bytes} bytes is larger than the {max} bytes accepted (limits::MAX_FILE_BYTES)")]
+    #[error(
+        "file of {bytes} bytes is larger than the {max} bytes accepted (limits::MAX_FILE_BYTES)"
+    )]
     TooLarge { bytes: u64, max: u64 },
     #[error(
         "truncated data: the header promises {expected} bytes of data, the file holds {found}"
@@ -253,8 +255,14 @@ fn pre_header(bytes: &[u8]) -> Option<(u64, usize)> {
         return None;
     }
     match bytes.get(6)? {
-        1 => Some((u64::from(u16::from_le_bytes(bytes.get(8..10)?.try_into().ok()?)), 10)),
-        2 | 3 => Some((u64::from(u32::from_le_bytes(bytes.get(8..12)?.try_into().ok()?)), 12)),
+        1 => Some((
+            u64::from(u16::from_le_bytes(bytes.get(8..10)?.try_into().ok()?)),
+            10,
+        )),
+        2 | 3 => Some((
+            u64::from(u32::from_le_bytes(bytes.get(8..12)?.try_into().ok()?)),
+            12,
+        )),
         _ => None,
     }
 }
@@ -828,7 +836,11 @@ mod tests {
         assert_eq!(read_shape(&path).unwrap_err().problem.to_string(), expected);
         // A version-1 header claims at most 64 KiB, still checked against the file.
         let err = read_array_from_bytes(b"\x93NUMPY\x01\x00\x00\x01{}", "y.npy").unwrap_err();
-        assert!(err.to_string().contains("declares 256 bytes but the file has 2"), "{err}");
+        assert!(
+            err.to_string()
+                .contains("declares 256 bytes but the file has 2"),
+            "{err}"
+        );
     }
 
     /// A header promising 10^12 elements in a small file is refused by size before any buffer
@@ -842,7 +854,13 @@ mod tests {
         huge.extend_from_slice(&[0; 8]);
         let err = read_array_from_bytes(&huge, "h.npy").unwrap_err();
         assert!(
-            matches!(err.problem, NpyProblem::Truncated { expected: 4_000_000_000_000, found: 8 }),
+            matches!(
+                err.problem,
+                NpyProblem::Truncated {
+                    expected: 4_000_000_000_000,
+                    found: 8
+                }
+            ),
             "{err}"
         );
     }
@@ -851,7 +869,10 @@ mod tests {
     /// backtrack for minutes; deep nesting is refused first, in bytes and in files.
     #[test]
     fn deeply_nested_header_is_refused_quickly() {
-        let text = format!("{{'descr': [({}'a', '<f2')], 'shape': (1,), 'fortran_order': False}}", "{".repeat(20));
+        let text = format!(
+            "{{'descr': [({}'a', '<f2')], 'shape': (1,), 'fortran_order': False}}",
+            "{".repeat(20)
+        );
         let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
         bytes.extend_from_slice(&(text.len() as u16).to_le_bytes());
         bytes.extend_from_slice(text.as_bytes());

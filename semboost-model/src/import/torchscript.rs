@@ -190,7 +190,10 @@ impl TorchScriptArchive {
             let extent = extent(&t.shape, &t.stride, t.offset);
             // More elements than the storage holds would be a broadcast view (stride 0): never
             // in a state dict, and its gathered copy could be any size.
-            let count = t.shape.iter().try_fold(1usize, |acc, &n| acc.checked_mul(n));
+            let count = t
+                .shape
+                .iter()
+                .try_fold(1usize, |acc, &n| acc.checked_mul(n));
             if size < needed || extent.is_none_or(|e| e > numel) || count.is_none_or(|c| c > numel)
             {
                 return Err(ArchiveError {
@@ -225,7 +228,7 @@ impl TorchScriptArchive {
         // `open` checked the size (check_extents).
         let limit = storage_bytes(numel, dtype).unwrap_or(MAX_FILE_BYTES);
         let bytes = read_entry(&mut self.zip.borrow_mut(), &entry, limit)
-        .map_err(|m| err(format!("{entry}: {m}")))?;
+            .map_err(|m| err(format!("{entry}: {m}")))?;
         Ok(gather(&bytes, t, dtype.size()))
     }
 }
@@ -892,7 +895,13 @@ mod tests {
 
     /// A one-tensor TorchScript archive: tensor `w` of `shape`/`stride` on a float32 storage
     /// declaring `numel` elements, whose data entry holds `data_bytes` bytes.
-    fn archive(dir: &Path, numel: i64, shape: &[i32], stride: &[i32], data_bytes: usize) -> PathBuf {
+    fn archive(
+        dir: &Path,
+        numel: i64,
+        shape: &[i32],
+        stride: &[i32],
+        data_bytes: usize,
+    ) -> PathBuf {
         use std::io::Write;
         let uni = |s: &str| [&[b'X'][..], &(s.len() as u32).to_le_bytes(), s.as_bytes()].concat();
         let ints = |xs: &[i32]| {
@@ -936,7 +945,8 @@ mod tests {
     #[test]
     fn a_small_archive_reads() {
         let dir = tempfile::tempdir().unwrap();
-        let archive = TorchScriptArchive::open(&archive(dir.path(), 6, &[3, 2], &[1, 3], 24)).unwrap();
+        let archive =
+            TorchScriptArchive::open(&archive(dir.path(), 6, &[3, 2], &[1, 3], 24)).unwrap();
         assert_eq!(archive.tensors["w"].shape, vec![3, 2]);
         assert_eq!(archive.read("w").unwrap().len(), 24);
     }
@@ -949,7 +959,8 @@ mod tests {
         let path = archive(dir.path(), 1, &[1_000_000, 1_000_000], &[0, 0], 4);
         let err = TorchScriptArchive::open(&path).unwrap_err();
         assert!(
-            err.message.contains("tensor `w` of shape [1000000, 1000000] does not fit its storage"),
+            err.message
+                .contains("tensor `w` of shape [1000000, 1000000] does not fit its storage"),
             "{err}"
         );
     }
@@ -961,7 +972,8 @@ mod tests {
         let path = archive(dir.path(), 1 << 31, &[2], &[1], 8);
         let err = TorchScriptArchive::open(&path).unwrap_err();
         assert!(
-            err.message.contains("larger than the 4294967296 bytes accepted (limits::MAX_FILE_BYTES)"),
+            err.message
+                .contains("larger than the 4294967296 bytes accepted (limits::MAX_FILE_BYTES)"),
             "{err}"
         );
     }

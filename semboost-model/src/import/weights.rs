@@ -326,11 +326,17 @@ mod tests {
     fn packed_in_proj_shorter_than_its_shape_is_an_error() {
         let mut t = BTreeMap::new();
         t.insert("l.in_proj_weight".into(), raw(vec![6, 2], vec![0.0; 5]));
-        let err = WeightMap::from_tensors("x.pt", t).unpack_attention().unwrap_err();
-        assert_eq!(err.to_string(), ModelError::Format {
-            path: "x.pt".into(),
-            message: "`l.in_proj_weight` of shape [6, 2] holds 5 values".into(),
-        }.to_string());
+        let err = WeightMap::from_tensors("x.pt", t)
+            .unpack_attention()
+            .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            ModelError::Format {
+                path: "x.pt".into(),
+                message: "`l.in_proj_weight` of shape [6, 2] holds 5 values".into(),
+            }
+            .to_string()
+        );
         assert_eq!(element_count(&[usize::MAX, 2]), None);
     }
 

@@ -28,10 +28,10 @@ pub fn load_tokenizer(path: &Path) -> Result<Tokenizer, TextError> {
 /// nests deeper than serde_json's recursion limit (128). A `Value` (unlike `IgnoredAny`, which
 /// skips without counting depth) hits both errors here, so `tokenizers` never meets them.
 pub(crate) fn parse_tokenizer_json(json: &str, path: &Path) -> Result<Tokenizer, TextError> {
-    serde_json::from_str::<serde_json::Value>(json).map_err(|e| {
-        TextError::tokenizer(Some(path), format!("not valid JSON: {e}"))
-    })?;
-    json.parse().map_err(|e| TextError::tokenizer(Some(path), e))
+    serde_json::from_str::<serde_json::Value>(json)
+        .map_err(|e| TextError::tokenizer(Some(path), format!("not valid JSON: {e}")))?;
+    json.parse()
+        .map_err(|e| TextError::tokenizer(Some(path), e))
 }
 
 /// Tokenizes each caption (with the file's special tokens, e.g. BERT's `[CLS] … [SEP]`) and
@@ -78,8 +78,15 @@ mod tests {
         // 100 000 nested arrays where tokenizers buffers an untagged enum: serde_json's depth
         // limit, not the stack, ends it.
         let depth = 100_000;
-        let json = format!("{{\"decoder\": {}{}}}", "[".repeat(depth), "]".repeat(depth));
+        let json = format!(
+            "{{\"decoder\": {}{}}}",
+            "[".repeat(depth),
+            "]".repeat(depth)
+        );
         let err = parse_tokenizer_json(&json, Path::new("t.json")).unwrap_err();
-        assert!(err.to_string().contains("recursion limit exceeded"), "{err}");
+        assert!(
+            err.to_string().contains("recursion limit exceeded"),
+            "{err}"
+        );
     }
 }
