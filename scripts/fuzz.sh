@@ -12,8 +12,9 @@
 # Needs the nightly toolchain and cargo-fuzz (`cargo install cargo-fuzz`). Builds go to
 # $CARGO_TARGET_DIR (default /work/target-fuzz, outside the main workspace's target dir), the
 # corpus to fuzz/corpus/TARGET (seeded from fuzz/seeds/ and the test files on first use), crash
-# inputs to fuzz/artifacts/TARGET/ and logs to runs/fuzz/; FUZZ_NO_BUILD=1 skips the build. One fuzzing process at a time, under
-# `nice`, so the machine stays usable. Exit status: 0 when no target found anything.
+# inputs to fuzz/artifacts/TARGET/ and logs to runs/fuzz/; FUZZ_NO_BUILD=1 skips the build.
+# One fuzzing process at a time, under `nice`, so the machine stays usable. Exit status: 0 when
+# no target found anything.
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -103,7 +104,7 @@ case "${1:-}" in
         t="${2:?usage: scripts/fuzz.sh repro TARGET FILE}"
         build && RUST_BACKTRACE=1 "$BIN/$t" -rss_limit_mb=2048 -malloc_limit_mb=2048 -timeout=10 "${3:?}"
         ;;
-    "" | -h | --help) sed -n '2,16p' "$0" ;;
+    "" | -h | --help) sed -n '2,17p' "$0" ;;
     *)
         t="$1"
         if ! printf '%s\n' "${TARGETS[@]}" | grep -qx "$t"; then

@@ -229,6 +229,13 @@ impl TorchScriptArchive {
         let limit = storage_bytes(numel, dtype).unwrap_or(MAX_FILE_BYTES);
         let bytes = read_entry(&mut self.zip.borrow_mut(), &entry, limit)
             .map_err(|m| err(format!("{entry}: {m}")))?;
+        // The zip's size claim was checked in `open`; what it really holds may be less.
+        if (bytes.len() as u64) < limit {
+            return Err(err(format!(
+                "{entry}: holds {} bytes, its {numel} elements need {limit}",
+                bytes.len()
+            )));
+        }
         Ok(gather(&bytes, t, dtype.size()))
     }
 }
@@ -975,6 +982,25 @@ mod tests {
             err.message
                 .contains("larger than the 4294967296 bytes accepted (limits::MAX_FILE_BYTES)"),
             "{err}"
+        );
+    }
+
+    /// Fuzzing found it: a stored zip entry claiming 24 bytes with a compressed size of 0 read
+    /// as 0 bytes, and gathering the tensor from it panicked out of bounds.
+    #[test]
+    fn a_storage_shorter_than_its_zip_claim_is_an_error() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../testdata/fuzz/torchscript_short_storage.pt");
+        let archive = TorchScriptArchive::open(&path).unwrap();
+        let errors: Vec<String> = archive
+            .tensors
+            .keys()
+            .filter_map(|name| archive.read(name).err())
+            .map(|e| e.message)
+            .collect();
+        assert_eq!(
+            errors,
+            ["tiny/data/0: holds 0 bytes, its 6 elements need 24"]
         );
     }
 
