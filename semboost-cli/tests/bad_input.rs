@@ -450,6 +450,20 @@ fn bad_cases() -> Vec<Case> {
             untouched: &["keep.gif"],
         },
         Case {
+            name: "a BOM-prefixed BVH is read (its error is about the motion, not the BOM)",
+            args: args(&["bvh", "import", "bom.bvh", "--out", "keep.npy"]),
+            make: |d| {
+                exported_bvh(d, "src.bvh", 10);
+                let text = std::fs::read_to_string(d.join("src.bvh")).unwrap();
+                // Cut the last frame line: a frame-count error proves the BOM was skipped.
+                let cut = text.trim_end().rsplit_once('\n').unwrap().0;
+                std::fs::write(d.join("bom.bvh"), format!("\u{feff}{cut}\n")).unwrap();
+            },
+            code: 1,
+            message: "declares 10 frame(s) but the file has 9",
+            untouched: &["keep.npy"],
+        },
+        Case {
             name: "unknown flag",
             args: args(&["generate", "--txt", "a person walks"]),
             make: nothing,
