@@ -49,8 +49,7 @@ fn raw_npy(path: &Path, shape: &[usize], values: &[f32]) {
     } else {
         format!("({})", dims.join(", "))
     };
-    let mut header =
-        format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape_text}, }}");
+    let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape_text}, }}");
     while (10 + header.len() + 1) % 64 != 0 {
         header.push(' ');
     }
@@ -84,7 +83,9 @@ fn joints_file(dir: &Path, name: &str, frames: usize) {
 fn deep_bvh(depth: usize) -> String {
     let mut s = String::from("HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n");
     for i in 0..depth {
-        s.push_str(&format!("JOINT j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n"));
+        s.push_str(&format!(
+            "JOINT j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n"
+        ));
     }
     s.push_str("End Site\n{\nOFFSET 0 1 0\n}\n");
     for _ in 0..=depth {
@@ -102,7 +103,11 @@ fn exported_bvh(dir: &Path, name: &str, frames: usize) {
         .args(["bvh", "export", "--joints", "pose.npy", "--out", name])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 fn with_frame_time(dir: &Path, name: &str, frame_time: &str) {
@@ -133,7 +138,10 @@ fn demo_copy_with_zero_std(dir: &Path) {
     raw_npy(&model.join("std.npy"), &[263], &std);
 }
 
-const MDM_FIXTURE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../testdata/reference/denoisers/mdm");
+const MDM_FIXTURE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../testdata/reference/denoisers/mdm"
+);
 
 /// A copy of the MDM reference fixture in `dir/fx` whose input `name` is replaced.
 fn fixture_with(dir: &Path, name: &str, dtype: safetensors::Dtype, shape: &[usize], data: &[u8]) {
@@ -151,7 +159,10 @@ fn fixture_with(dir: &Path, name: &str, dtype: safetensors::Dtype, shape: &[usiz
         .into_iter()
         .filter(|(n, _)| n != name)
         .collect();
-    tensors.push((name.to_string(), TensorView::new(dtype, shape.to_vec(), data).unwrap()));
+    tensors.push((
+        name.to_string(),
+        TensorView::new(dtype, shape.to_vec(), data).unwrap(),
+    ));
     let out = safetensors::serialize(tensors, None).unwrap();
     std::fs::write(fx.join("inputs.safetensors"), out).unwrap();
 }
@@ -186,7 +197,15 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "--num-samples that overflows usize arithmetic",
-            args: args(&["generate", "--text", "a person walks", "--num-samples", "18446744073709551615", "--out", "keep.npy"]),
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--num-samples",
+                "18446744073709551615",
+                "--out",
+                "keep.npy",
+            ]),
             make: nothing,
             code: 1,
             message: "--num-samples must be between 1 and",
@@ -202,7 +221,15 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "generate --length beyond the model's window",
-            args: args(&["generate", "--text", "a person walks", "--length", "6000", "--out", "keep.npy"]),
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--length",
+                "6000",
+                "--out",
+                "keep.npy",
+            ]),
             make: nothing,
             code: 1,
             message: "outside 1..=",
@@ -210,7 +237,15 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "generate --length 0",
-            args: args(&["generate", "--text", "a person walks", "--length", "0", "--out", "keep.npy"]),
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--length",
+                "0",
+                "--out",
+                "keep.npy",
+            ]),
             make: nothing,
             code: 1,
             message: "length 0 frames",
@@ -219,7 +254,15 @@ fn bad_cases() -> Vec<Case> {
         Case {
             name: "forward: timestep beyond the embedding table",
             args: args(&["forward", "--fixture", "fx", "--out", "keep.safetensors"]),
-            make: |d| fixture_with(d, "timesteps", safetensors::Dtype::I64, &[2], &i64_bytes(&[6000, 1])),
+            make: |d| {
+                fixture_with(
+                    d,
+                    "timesteps",
+                    safetensors::Dtype::I64,
+                    &[2],
+                    &i64_bytes(&[6000, 1]),
+                )
+            },
             code: 1,
             message: "invalid input `timesteps`: 6000 is outside 0..5000",
             untouched: &["keep.safetensors"],
@@ -227,7 +270,15 @@ fn bad_cases() -> Vec<Case> {
         Case {
             name: "forward: a batch of 3 timesteps for 2 motions",
             args: args(&["forward", "--fixture", "fx", "--out", "keep.safetensors"]),
-            make: |d| fixture_with(d, "timesteps", safetensors::Dtype::I64, &[3], &i64_bytes(&[1, 2, 3])),
+            make: |d| {
+                fixture_with(
+                    d,
+                    "timesteps",
+                    safetensors::Dtype::I64,
+                    &[3],
+                    &i64_bytes(&[1, 2, 3]),
+                )
+            },
             code: 1,
             message: "3 values for a batch of 2",
             untouched: &["keep.safetensors"],
@@ -235,7 +286,15 @@ fn bad_cases() -> Vec<Case> {
         Case {
             name: "forward: x_t of the wrong width",
             args: args(&["forward", "--fixture", "fx", "--out", "keep.safetensors"]),
-            make: |d| fixture_with(d, "x_t", safetensors::Dtype::F32, &[2, 196, 262], &vec![0u8; 2 * 196 * 262 * 4]),
+            make: |d| {
+                fixture_with(
+                    d,
+                    "x_t",
+                    safetensors::Dtype::F32,
+                    &[2, 196, 262],
+                    &vec![0u8; 2 * 196 * 262 * 4],
+                )
+            },
             code: 1,
             message: "invalid input `x_t`",
             untouched: &["keep.safetensors"],
@@ -243,7 +302,15 @@ fn bad_cases() -> Vec<Case> {
         Case {
             name: "forward: x_t of 6000 frames",
             args: args(&["forward", "--fixture", "fx", "--out", "keep.safetensors"]),
-            make: |d| fixture_with(d, "x_t", safetensors::Dtype::F32, &[2, 6000, 263], &vec![0u8; 2 * 6000 * 263 * 4]),
+            make: |d| {
+                fixture_with(
+                    d,
+                    "x_t",
+                    safetensors::Dtype::F32,
+                    &[2, 6000, 263],
+                    &vec![0u8; 2 * 6000 * 263 * 4],
+                )
+            },
             code: 1,
             message: "invalid input `x_t`",
             untouched: &["keep.safetensors"],
@@ -251,7 +318,15 @@ fn bad_cases() -> Vec<Case> {
         // --- runaway work ----------------------------------------------------------------
         Case {
             name: "--num-samples one past MAX_SAMPLES",
-            args: vec!["generate".into(), "--text".into(), "a person walks".into(), "--num-samples".into(), too_many_samples, "--out".into(), "keep.npy".into()],
+            args: vec![
+                "generate".into(),
+                "--text".into(),
+                "a person walks".into(),
+                "--num-samples".into(),
+                too_many_samples,
+                "--out".into(),
+                "keep.npy".into(),
+            ],
             make: nothing,
             code: 1,
             message: "--num-samples must be between 1 and",
@@ -259,7 +334,15 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "captions × samples beyond MAX_MOTIONS",
-            args: args(&["generate", "--prompts", "many.txt", "--num-samples", "64", "--out", "keep.npy"]),
+            args: args(&[
+                "generate",
+                "--prompts",
+                "many.txt",
+                "--num-samples",
+                "64",
+                "--out",
+                "keep.npy",
+            ]),
             make: |d| std::fs::write(d.join("many.txt"), "a person walks\n".repeat(5)).unwrap(),
             code: 1,
             message: "motions; one generate makes at most",
@@ -267,7 +350,15 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "--steps beyond MAX_STEPS",
-            args: vec!["generate".into(), "--text".into(), "a person walks".into(), "--steps".into(), too_many_steps, "--out".into(), "keep.npy".into()],
+            args: vec![
+                "generate".into(),
+                "--text".into(),
+                "a person walks".into(),
+                "--steps".into(),
+                too_many_steps,
+                "--out".into(),
+                "keep.npy".into(),
+            ],
             make: nothing,
             code: 1,
             message: "--steps must be between 1 and",
@@ -275,7 +366,15 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "--guidance NaN",
-            args: args(&["generate", "--text", "a person walks", "--guidance", "NaN", "--out", "keep.npy"]),
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--guidance",
+                "NaN",
+                "--out",
+                "keep.npy",
+            ]),
             make: nothing,
             code: 1,
             message: "--guidance must be between 0 and",
@@ -291,7 +390,13 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "synth --clips one past MAX_SYNTH_CLIPS",
-            args: vec!["synth".into(), "--clips".into(), too_many_clips, "--out".into(), "ds".into()],
+            args: vec![
+                "synth".into(),
+                "--clips".into(),
+                too_many_clips,
+                "--out".into(),
+                "ds".into(),
+            ],
             make: nothing,
             code: 1,
             message: "--clips must be between 1 and",
@@ -311,7 +416,14 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "render --panels beyond MAX_RENDER_PANELS",
-            args: vec!["render".into(), "j.npy".into(), "--strip".into(), "keep.png".into(), "--panels".into(), too_many_panels],
+            args: vec![
+                "render".into(),
+                "j.npy".into(),
+                "--strip".into(),
+                "keep.png".into(),
+                "--panels".into(),
+                too_many_panels,
+            ],
             make: |d| joints_file(d, "j.npy", 20),
             code: 1,
             message: "--panels must be between 1 and",
@@ -328,7 +440,15 @@ fn bad_cases() -> Vec<Case> {
         // --- outputs destroyed by a command that then fails ---------------------------------
         Case {
             name: "bvh import: second output in a missing folder",
-            args: args(&["bvh", "import", "ok.bvh", "--out", "keep.npy", "--rotations", "nodir/r.npy"]),
+            args: args(&[
+                "bvh",
+                "import",
+                "ok.bvh",
+                "--out",
+                "keep.npy",
+                "--rotations",
+                "nodir/r.npy",
+            ]),
             make: |d| exported_bvh(d, "ok.bvh", 10),
             code: 1,
             message: "nodir",
@@ -336,7 +456,17 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "generate: second output in a missing folder",
-            args: args(&["generate", "--text", "a person walks", "--steps", "2", "--out", "keep.npy", "--out", "nodir/x.gif"]),
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--steps",
+                "2",
+                "--out",
+                "keep.npy",
+                "--out",
+                "nodir/x.gif",
+            ]),
             make: nothing,
             code: 1,
             message: "nodir",
@@ -344,7 +474,14 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "render: strip in a missing folder",
-            args: args(&["render", "j.npy", "--out", "keep.gif", "--strip", "nodir/s.png"]),
+            args: args(&[
+                "render",
+                "j.npy",
+                "--out",
+                "keep.gif",
+                "--strip",
+                "nodir/s.png",
+            ]),
             make: |d| joints_file(d, "j.npy", 20),
             code: 1,
             message: "nodir",
@@ -352,7 +489,17 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "generate: the same output twice",
-            args: args(&["generate", "--text", "a person walks", "--steps", "2", "--out", "keep.npy", "--out", "keep.npy"]),
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--steps",
+                "2",
+                "--out",
+                "keep.npy",
+                "--out",
+                "keep.npy",
+            ]),
             make: nothing,
             code: 1,
             message: "given for two outputs",
@@ -360,7 +507,19 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "encode: word output in a missing folder",
-            args: args(&["encode", "--text-encoder", "learned", "--text-weights", DEMO_MODEL, "--text", "a person walks", "--out", "keep.npy", "--words", "nodir/w.npy"]),
+            args: args(&[
+                "encode",
+                "--text-encoder",
+                "learned",
+                "--text-weights",
+                DEMO_MODEL,
+                "--text",
+                "a person walks",
+                "--out",
+                "keep.npy",
+                "--words",
+                "nodir/w.npy",
+            ]),
             make: nothing,
             code: 1,
             message: "nodir",
@@ -369,7 +528,16 @@ fn bad_cases() -> Vec<Case> {
         // --- silently wrong results --------------------------------------------------------
         Case {
             name: "bvh export with all-zero quaternions",
-            args: args(&["bvh", "export", "--joints", "j.npy", "--rotations", "zero.npy", "--out", "keep.bvh"]),
+            args: args(&[
+                "bvh",
+                "export",
+                "--joints",
+                "j.npy",
+                "--rotations",
+                "zero.npy",
+                "--out",
+                "keep.bvh",
+            ]),
             make: |d| {
                 joints_file(d, "j.npy", 10);
                 raw_npy(&d.join("zero.npy"), &[10, 22, 4], &[0.0; 10 * 22 * 4]);
@@ -380,7 +548,14 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "bvh export of 0 frames",
-            args: args(&["bvh", "export", "--joints", "empty.npy", "--out", "keep.bvh"]),
+            args: args(&[
+                "bvh",
+                "export",
+                "--joints",
+                "empty.npy",
+                "--out",
+                "keep.bvh",
+            ]),
             make: |d| raw_npy(&d.join("empty.npy"), &[0, 22, 3], &[]),
             code: 1,
             message: "1..=200000 frames",
@@ -400,7 +575,17 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "checkpoint with a std of 0",
-            args: args(&["generate", "--text", "a person walks", "--checkpoint", "model", "--steps", "2", "--out", "keep.npy"]),
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--checkpoint",
+                "model",
+                "--steps",
+                "2",
+                "--out",
+                "keep.npy",
+            ]),
             make: demo_copy_with_zero_std,
             code: 1,
             message: "std of feature 7 is 0",
@@ -408,7 +593,15 @@ fn bad_cases() -> Vec<Case> {
         },
         Case {
             name: "caption longer than MAX_CAPTION_CHARS",
-            args: vec!["generate".into(), "--text".into(), long_caption, "--steps".into(), "2".into(), "--out".into(), "keep.npy".into()],
+            args: vec![
+                "generate".into(),
+                "--text".into(),
+                long_caption,
+                "--steps".into(),
+                "2".into(),
+                "--out".into(),
+                "keep.npy".into(),
+            ],
             make: nothing,
             code: 1,
             message: "characters; at most",
@@ -431,7 +624,11 @@ fn bad_cases() -> Vec<Case> {
                     .args(["synth", "--clips", "3", "--out", "ds"])
                     .output()
                     .unwrap();
-                assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+                assert!(
+                    out.status.success(),
+                    "{}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
                 let mut v = vec![0.0f32; 60 * 263];
                 v[100] = f32::NAN;
                 raw_npy(&d.join("ds/new_joint_vecs/000001.npy"), &[60, 263], &v);
@@ -499,7 +696,11 @@ fn every_bad_input_is_a_clean_error_that_touches_nothing() {
         let stderr = String::from_utf8_lossy(&out.stderr);
         let mut problems = Vec::new();
         if out.status.code() != Some(case.code) {
-            problems.push(format!("exit {:?}, expected {}", out.status.code(), case.code));
+            problems.push(format!(
+                "exit {:?}, expected {}",
+                out.status.code(),
+                case.code
+            ));
         }
         if !stderr.contains(case.message) {
             problems.push(format!("stderr lacks {:?}", case.message));
@@ -523,10 +724,20 @@ fn every_bad_input_is_a_clean_error_that_touches_nothing() {
             problems.push(format!("temporary files left: {leftovers:?}"));
         }
         if !problems.is_empty() {
-            failures.push(format!("{}: {}\n    stderr: {}", case.name, problems.join("; "), stderr.trim()));
+            failures.push(format!(
+                "{}: {}\n    stderr: {}",
+                case.name,
+                problems.join("; "),
+                stderr.trim()
+            ));
         }
     }
-    assert!(failures.is_empty(), "{} case(s) failed:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} case(s) failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 fn walk(dir: &Path) -> Vec<String> {
@@ -555,25 +766,65 @@ fn lossy_steps_and_ignored_options_are_warned_about() {
     let cases = vec![
         WarnCase {
             name: "caption truncated to the encoder's tokens",
-            args: vec!["generate".into(), "--text".into(), long_caption, "--steps".into(), "2".into(), "--out".into(), "m.npy".into()],
+            args: vec![
+                "generate".into(),
+                "--text".into(),
+                long_caption,
+                "--steps".into(),
+                "2".into(),
+                "--out".into(),
+                "m.npy".into(),
+            ],
             make: nothing,
             warning: "truncated to the encoder's",
         },
         WarnCase {
             name: "--eta with ddpm",
-            args: args(&["generate", "--text", "a person walks", "--steps", "2", "--sampler", "ddpm", "--eta", "0.5", "--out", "m.npy"]),
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--steps",
+                "2",
+                "--sampler",
+                "ddpm",
+                "--eta",
+                "0.5",
+                "--out",
+                "m.npy",
+            ]),
             make: nothing,
             warning: "--eta applies to --sampler ddim",
         },
         WarnCase {
             name: "--features without a .npy output",
-            args: args(&["generate", "--text", "a person walks", "--steps", "2", "--features", "--out", "m.bvh"]),
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--steps",
+                "2",
+                "--features",
+                "--out",
+                "m.bvh",
+            ]),
             make: nothing,
             warning: "--features applies to .npy outputs",
         },
         WarnCase {
             name: "bvh export --girdles with given rotations",
-            args: args(&["bvh", "export", "--joints", "j.npy", "--rotations", "r.npy", "--girdles", "per-bone", "--out", "m.bvh"]),
+            args: args(&[
+                "bvh",
+                "export",
+                "--joints",
+                "j.npy",
+                "--rotations",
+                "r.npy",
+                "--girdles",
+                "per-bone",
+                "--out",
+                "m.bvh",
+            ]),
             make: |d| {
                 joints_file(d, "j.npy", 4);
                 let identity: Vec<f32> = [1.0, 0.0, 0.0, 0.0].repeat(4 * 22);
@@ -583,7 +834,9 @@ fn lossy_steps_and_ignored_options_are_warned_about() {
         },
         WarnCase {
             name: "--panels without --strip",
-            args: args(&["render", "j.npy", "--out", "m.gif", "--panels", "3", "--size", "96"]),
+            args: args(&[
+                "render", "j.npy", "--out", "m.gif", "--panels", "3", "--size", "96",
+            ]),
             make: |d| joints_file(d, "j.npy", 4),
             warning: "--panels applies to --strip",
         },
@@ -595,7 +848,12 @@ fn lossy_steps_and_ignored_options_are_warned_about() {
         let (out, _) = run_in(dir.path(), &case.args);
         let stderr = String::from_utf8_lossy(&out.stderr);
         if !out.status.success() || !stderr.contains(case.warning) {
-            failures.push(format!("{}: exit {:?}, stderr {}", case.name, out.status.code(), stderr.trim()));
+            failures.push(format!(
+                "{}: exit {:?}, stderr {}",
+                case.name,
+                out.status.code(),
+                stderr.trim()
+            ));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
@@ -608,9 +866,27 @@ fn encode_reads_the_learned_encoder_of_a_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let (out, _) = run_in(
         dir.path(),
-        &args(&["encode", "--text-encoder", "learned", "--text-weights", DEMO_MODEL, "--text", "a person walks", "--text", "a person runs", "--out", "s.npy", "--words", "w.npy"]),
+        &args(&[
+            "encode",
+            "--text-encoder",
+            "learned",
+            "--text-weights",
+            DEMO_MODEL,
+            "--text",
+            "a person walks",
+            "--text",
+            "a person runs",
+            "--out",
+            "s.npy",
+            "--words",
+            "w.npy",
+        ]),
     );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let sentence = semboost_enhance::io::npy::read_array(&dir.path().join("s.npy")).unwrap();
     assert_eq!(sentence.shape[0], 2);
     let (a, b) = sentence.data.split_at(sentence.shape[1]);

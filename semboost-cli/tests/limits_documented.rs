@@ -70,5 +70,9 @@ fn the_readme_table_states_every_limit_with_its_value() {
         code.keys().cloned().collect::<Vec<_>>(),
         "limits.rs declares limits this test does not list (add them here and to the README)"
     );
-    assert_eq!(readme_limits(), code, "README \"Errors and limits\" vs semboost_enhance::limits");
+    assert_eq!(
+        readme_limits(),
+        code,
+        "README \"Errors and limits\" vs semboost_enhance::limits"
+    );
 }

@@ -407,16 +407,28 @@ impl AnyDenoiser {
             );
         }
         if timesteps.len() != b {
-            return bad("timesteps", format!("{} values for a batch of {b}", timesteps.len()));
+            return bad(
+                "timesteps",
+                format!("{} values for a batch of {b}", timesteps.len()),
+            );
         }
-        if let Some(t) = timesteps.iter().find(|t| !(0..SINUSOID_ROWS as i64).contains(t)) {
+        if let Some(t) = timesteps
+            .iter()
+            .find(|t| !(0..SINUSOID_ROWS as i64).contains(t))
+        {
             return bad("timesteps", format!("{t} is outside 0..{SINUSOID_ROWS}"));
         }
-        let (sentence, words, word_mask) =
-            (text.sentence.dims(), text.words.dims(), text.word_mask.dims());
+        let (sentence, words, word_mask) = (
+            text.sentence.dims(),
+            text.words.dims(),
+            text.word_mask.dims(),
+        );
         let d = self.text_dim();
         if sentence != [b, d] {
-            return bad("text_sentence", format!("shape {sentence:?}; expected [{b}, {d}]"));
+            return bad(
+                "text_sentence",
+                format!("shape {sentence:?}; expected [{b}, {d}]"),
+            );
         }
         if words[0] != b || words[2] != d || words[1] == 0 || word_mask != [b, words[1]] {
             return bad(
@@ -453,19 +465,45 @@ mod tests {
             word_mask: Tensor::<2, Int>::ones([b, k], &device).bool(),
         };
         let f = model.feature_dim();
-        model.check_inputs([2, 40, f], &[0, 999], &text(2, 3, 16), None).unwrap();
+        model
+            .check_inputs([2, 40, f], &[0, 999], &text(2, 3, 16), None)
+            .unwrap();
         let name_of = |r: Result<()>| match r {
             Err(ModelError::InvalidInput { name, .. }) => name,
             other => panic!("expected InvalidInput, got {other:?}"),
         };
-        assert_eq!(name_of(model.check_inputs([2, 41, f], &[0, 1], &text(2, 3, 16), None)), "x_t");
-        assert_eq!(name_of(model.check_inputs([2, 0, f], &[0, 1], &text(2, 3, 16), None)), "x_t");
-        assert_eq!(name_of(model.check_inputs([2, 40, f + 1], &[0, 1], &text(2, 3, 16), None)), "x_t");
-        assert_eq!(name_of(model.check_inputs([2, 40, f], &[0], &text(2, 3, 16), None)), "timesteps");
-        assert_eq!(name_of(model.check_inputs([2, 40, f], &[0, -1], &text(2, 3, 16), None)), "timesteps");
-        assert_eq!(name_of(model.check_inputs([2, 40, f], &[0, 5000], &text(2, 3, 16), None)), "timesteps");
-        assert_eq!(name_of(model.check_inputs([2, 40, f], &[0, 1], &text(3, 3, 16), None)), "text_sentence");
-        assert_eq!(name_of(model.check_inputs([2, 40, f], &[0, 1], &text(2, 3, 8), None)), "text_sentence");
+        assert_eq!(
+            name_of(model.check_inputs([2, 41, f], &[0, 1], &text(2, 3, 16), None)),
+            "x_t"
+        );
+        assert_eq!(
+            name_of(model.check_inputs([2, 0, f], &[0, 1], &text(2, 3, 16), None)),
+            "x_t"
+        );
+        assert_eq!(
+            name_of(model.check_inputs([2, 40, f + 1], &[0, 1], &text(2, 3, 16), None)),
+            "x_t"
+        );
+        assert_eq!(
+            name_of(model.check_inputs([2, 40, f], &[0], &text(2, 3, 16), None)),
+            "timesteps"
+        );
+        assert_eq!(
+            name_of(model.check_inputs([2, 40, f], &[0, -1], &text(2, 3, 16), None)),
+            "timesteps"
+        );
+        assert_eq!(
+            name_of(model.check_inputs([2, 40, f], &[0, 5000], &text(2, 3, 16), None)),
+            "timesteps"
+        );
+        assert_eq!(
+            name_of(model.check_inputs([2, 40, f], &[0, 1], &text(3, 3, 16), None)),
+            "text_sentence"
+        );
+        assert_eq!(
+            name_of(model.check_inputs([2, 40, f], &[0, 1], &text(2, 3, 8), None)),
+            "text_sentence"
+        );
         assert_eq!(
             name_of(model.check_inputs([2, 40, f], &[0, 1], &text(2, 3, 16), Some([2, 39]))),
             "frame_mask"

@@ -260,7 +260,9 @@ mod estimate_tests {
         use burn::module::Param;
         let device = Default::default();
         let config = DenoiserSpec::preset(Arch::Mdm).resolve().unwrap();
-        let DenoiserConfig::Mdm(mut c) = config else { unreachable!() };
+        let DenoiserConfig::Mdm(mut c) = config else {
+            unreachable!()
+        };
         c.latent_dim = 16;
         c.num_layers = 1;
         c.ff_size = 32;
@@ -280,10 +282,16 @@ mod estimate_tests {
     #[test]
     fn estimate_bounds_the_real_count() {
         let device = Default::default();
-        let mut specs: Vec<DenoiserSpec> = [Arch::Mdm, Arch::DefeOnly, Arch::SadOnly, Arch::Camd, Arch::Ncamd]
-            .into_iter()
-            .map(DenoiserSpec::preset)
-            .collect();
+        let mut specs: Vec<DenoiserSpec> = [
+            Arch::Mdm,
+            Arch::DefeOnly,
+            Arch::SadOnly,
+            Arch::Camd,
+            Arch::Ncamd,
+        ]
+        .into_iter()
+        .map(DenoiserSpec::preset)
+        .collect();
         let mut small = DenoiserSpec::preset(Arch::Camd);
         small.latent_dim = Some(64);
         small.num_layers = Some(2);
@@ -319,7 +327,10 @@ impl burn::module::ModuleVisitor for NonFiniteFinder {
         self.path.pop();
     }
 
-    fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<burn::tensor::Tensor<D>>) {
+    fn visit_float<const D: usize>(
+        &mut self,
+        param: &burn::module::Param<burn::tensor::Tensor<D>>,
+    ) {
         if self.found.is_some() {
             return;
         }
@@ -330,7 +341,11 @@ impl burn::module::ModuleVisitor for NonFiniteFinder {
         };
         if bad {
             let module = self.path.join(".");
-            self.found = Some(if module.is_empty() { "(top level)".into() } else { module });
+            self.found = Some(if module.is_empty() {
+                "(top level)".into()
+            } else {
+                module
+            });
         }
     }
 }

@@ -293,12 +293,7 @@ impl Fixture {
                 ),
                 _ => (self.float::<3>(&format!("x_t{case}"), device)?, None),
             };
-            model.check_inputs(
-                x_t.dims(),
-                &t,
-                &text,
-                mask.as_ref().map(|m| m.dims()),
-            )?;
+            model.check_inputs(x_t.dims(), &t, &text, mask.as_ref().map(|m| m.dims()))?;
             let model = match (model, case.as_str()) {
                 (AnyDenoiser::Mdm(m), "_maskframes") => {
                     AnyDenoiser::Mdm(m.clone().with_mask_frames(true))
@@ -321,7 +316,10 @@ impl Fixture {
         if shape.len() != 2 || shape.iter().product::<usize>() != data.len() {
             return Err(format_err(
                 &self.dir,
-                format!("`frame_mask` has shape {shape:?} and {} values; expected (B, N)", data.len()),
+                format!(
+                    "`frame_mask` has shape {shape:?} and {} values; expected (B, N)",
+                    data.len()
+                ),
             ));
         }
         let valid: Vec<bool> = data.iter().map(|&v| v != 0).collect();

@@ -188,7 +188,9 @@ fn import(args: ImportArgs) -> anyhow::Result<()> {
     let motion = import_bvh(&bvh, &options).map_err(|e| e.in_file(&args.input))?;
     let mut outputs = OutputGroup::new();
     outputs.stage(&args.out, |tmp| npy::write_joints(tmp, &motion.joints))?;
-    outputs.stage(&rot_path, |tmp| npy::write_rotations(tmp, &motion.rotations))?;
+    outputs.stage(&rot_path, |tmp| {
+        npy::write_rotations(tmp, &motion.rotations)
+    })?;
     outputs.commit()?;
     println!(
         "wrote {} and {} ({} frames at 20 fps from {} at {:.2} fps, {} m per file unit)",

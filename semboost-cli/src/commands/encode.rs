@@ -10,8 +10,8 @@ use semboost_diffusion::checkpoint::{LoadedModel, CONFIG_FILE};
 use semboost_enhance::io::npy::write_f32;
 use semboost_enhance::io::{check_output_paths, OutputGroup};
 use semboost_model::text::{
-    read_caption_file, validate_captions, ClipEncoder, EncodedText, LearnedEncoder,
-    MiniLmEncoder, TextEncoder, MINILM_DEFAULT_TOKENS,
+    read_caption_file, validate_captions, ClipEncoder, EncodedText, LearnedEncoder, MiniLmEncoder,
+    TextEncoder, MINILM_DEFAULT_TOKENS,
 };
 
 /// Which text encoder to run.
@@ -74,7 +74,9 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
             .map(PathBuf::as_path),
     )?;
     if args.text_encoder != EncoderKind::Minilm && args.max_tokens != MINILM_DEFAULT_TOKENS {
-        bail!("--max-tokens applies to --text-encoder minilm only (the others have a fixed context)");
+        bail!(
+            "--max-tokens applies to --text-encoder minilm only (the others have a fixed context)"
+        );
     }
     let device = crate::backend::device()?;
     let (name, encoded) = encode(&args, &refs, &device)?;
@@ -131,7 +133,13 @@ fn encode(
             let model = LoadedModel::load(dir, device)?;
             let warnings = model.caption_warnings(texts)?;
             let condition = model.encode_texts(texts)?;
-            return Ok(("learned", EncodedText { condition, warnings }));
+            return Ok((
+                "learned",
+                EncodedText {
+                    condition,
+                    warnings,
+                },
+            ));
         }
     }
     let encoder = load_encoder(args, device)?;

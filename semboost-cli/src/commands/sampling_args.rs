@@ -3,9 +3,9 @@
 
 use anyhow::bail;
 use clap::Args;
-use semboost_enhance::limits::{MAX_GUIDANCE, MAX_STEPS};
 use semboost_diffusion::checkpoint::LoadedModel;
 use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind};
+use semboost_enhance::limits::{MAX_GUIDANCE, MAX_STEPS};
 
 use super::generate::SamplerArg;
 
@@ -34,10 +34,16 @@ impl SamplingArgs {
     /// model's own T); options that do nothing with the chosen sampler are warned about.
     pub fn check(&self) -> anyhow::Result<()> {
         if !(1..=MAX_STEPS).contains(&self.steps) {
-            bail!("--steps must be between 1 and {MAX_STEPS}, got {}", self.steps);
+            bail!(
+                "--steps must be between 1 and {MAX_STEPS}, got {}",
+                self.steps
+            );
         }
         if !(self.guidance.is_finite() && (0.0..=MAX_GUIDANCE).contains(&self.guidance)) {
-            bail!("--guidance must be between 0 and {MAX_GUIDANCE}, got {}", self.guidance);
+            bail!(
+                "--guidance must be between 0 and {MAX_GUIDANCE}, got {}",
+                self.guidance
+            );
         }
         if !(self.eta.is_finite() && (0.0..=1.0).contains(&self.eta)) {
             bail!("--eta must be between 0 and 1, got {}", self.eta);

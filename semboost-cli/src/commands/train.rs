@@ -473,7 +473,11 @@ fn report_skipped(skipped: &[(String, String)]) {
     for (reason, ids) in by_reason {
         let shown: Vec<&str> = ids.iter().take(EXAMPLES).copied().collect();
         let more = ids.len().saturating_sub(EXAMPLES);
-        let tail = if more > 0 { format!(" and {more} more") } else { String::new() };
+        let tail = if more > 0 {
+            format!(" and {more} more")
+        } else {
+            String::new()
+        };
         eprintln!(
             "warning: {} clip(s) skipped: {reason} ({}{tail})",
             ids.len(),

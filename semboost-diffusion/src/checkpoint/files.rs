@@ -267,7 +267,11 @@ fn read_stats(dir: &Path, dim: usize) -> Result<FeatureStats> {
     };
     match stats.problem() {
         Some(problem) => {
-            let file = if problem.starts_with("mean") { MEAN_FILE } else { STD_FILE };
+            let file = if problem.starts_with("mean") {
+                MEAN_FILE
+            } else {
+                STD_FILE
+            };
             Err(ckpt_err(&dir.join(file), problem))
         }
         None => Ok(stats),

@@ -239,7 +239,10 @@ fn resampled_count(frames: usize, frame_time: f64, fps: f64) -> usize {
         return frames;
     }
     let duration = (frames - 1) as f64 * frame_time;
-    (duration / target_dt + 1e-9).floor().min(usize::MAX as f64 / 2.0) as usize + 1
+    (duration / target_dt + 1e-9)
+        .floor()
+        .min(usize::MAX as f64 / 2.0) as usize
+        + 1
 }
 
 /// Resamples local frames from `frame_time` seconds per frame to `fps`.

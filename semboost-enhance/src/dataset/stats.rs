@@ -116,8 +116,14 @@ mod tests {
     fn a_zero_or_non_finite_std_is_a_problem() {
         let stats = |mean: Vec<f32>, std: Vec<f32>| FeatureStats { mean, std };
         assert_eq!(stats(vec![0.0, 1.0], vec![1.0, 0.5]).problem(), None);
-        assert!(stats(vec![0.0, 1.0], vec![1.0, 0.0]).problem().unwrap().starts_with("std of feature 1 is 0"));
-        assert!(stats(vec![f32::NAN, 1.0], vec![1.0, 1.0]).problem().unwrap().starts_with("mean of feature 0"));
+        assert!(stats(vec![0.0, 1.0], vec![1.0, 0.0])
+            .problem()
+            .unwrap()
+            .starts_with("std of feature 1 is 0"));
+        assert!(stats(vec![f32::NAN, 1.0], vec![1.0, 1.0])
+            .problem()
+            .unwrap()
+            .starts_with("mean of feature 0"));
         assert!(stats(vec![0.0], vec![-1.0]).problem().is_some());
         assert!(stats(vec![0.0], vec![1.0, 2.0]).problem().is_some());
     }

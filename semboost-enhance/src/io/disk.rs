@@ -6,7 +6,9 @@ use std::path::Path;
 /// Bytes available to this user on the filesystem holding `path` (or its nearest existing
 /// ancestor); `None` where the platform or the call cannot tell.
 pub fn available_bytes(path: &Path) -> Option<u64> {
-    let existing = path.ancestors().find(|p| p.exists() && !p.as_os_str().is_empty())?;
+    let existing = path
+        .ancestors()
+        .find(|p| p.exists() && !p.as_os_str().is_empty())?;
     available_at(existing)
 }
 

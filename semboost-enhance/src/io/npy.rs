@@ -663,7 +663,9 @@ pub fn read_joints(path: &Path) -> Result<Vec<[Vec3; JOINTS]>, NpyError> {
             NpyProblem::OutOfRange {
                 index: unravel(i, &array.shape),
                 value: array.data[i],
-                expected: format!("a joint coordinate within ±{MAX_ABS_COORD_M} m (is the file in metres?)"),
+                expected: format!(
+                    "a joint coordinate within ±{MAX_ABS_COORD_M} m (is the file in metres?)"
+                ),
             },
         ));
     }

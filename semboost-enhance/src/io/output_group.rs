@@ -52,7 +52,9 @@ pub fn check_output_path(path: &Path) -> Result<(), OutputError> {
 }
 
 /// Checks every path with [`check_output_path`] and that no path repeats.
-pub fn check_output_paths<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Result<(), OutputError> {
+pub fn check_output_paths<'a>(
+    paths: impl IntoIterator<Item = &'a Path>,
+) -> Result<(), OutputError> {
     let mut seen = std::collections::HashSet::new();
     for path in paths {
         check_output_path(path)?;
@@ -132,7 +134,10 @@ fn temp_sibling(path: &Path, index: usize) -> PathBuf {
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
-    path.with_file_name(format!(".{stem}.partial-{}-{index}{ext}", std::process::id()))
+    path.with_file_name(format!(
+        ".{stem}.partial-{}-{index}{ext}",
+        std::process::id()
+    ))
 }
 
 #[cfg(test)]
@@ -151,11 +156,19 @@ mod tests {
         let mut group = OutputGroup::new();
         group.stage(&a, |p| write(p, "new a")).unwrap();
         group.stage(&b, |p| write(p, "new b")).unwrap();
-        assert_eq!(std::fs::read_to_string(&a).unwrap(), "old", "nothing replaced before commit");
+        assert_eq!(
+            std::fs::read_to_string(&a).unwrap(),
+            "old",
+            "nothing replaced before commit"
+        );
         assert_eq!(group.commit().unwrap(), vec![a.clone(), b.clone()]);
         assert_eq!(std::fs::read_to_string(&a).unwrap(), "new a");
         assert_eq!(std::fs::read_to_string(&b).unwrap(), "new b");
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "no temporaries left");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            2,
+            "no temporaries left"
+        );
     }
 
     #[test]
@@ -171,7 +184,11 @@ mod tests {
         })();
         crate::assert_err!(result, Err(_));
         assert_eq!(std::fs::read_to_string(&keep).unwrap(), "precious");
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "the staged temp is gone");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            1,
+            "the staged temp is gone"
+        );
     }
 
     #[test]
@@ -179,7 +196,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let missing = dir.path().join("nodir/r.npy");
         crate::assert_err!(check_output_path(&missing), Err(OutputError::MissingDirectory { dir, .. }) if dir.ends_with("nodir"));
-        crate::assert_err!(check_output_path(dir.path()), Err(OutputError::IsDirectory(_)));
+        crate::assert_err!(
+            check_output_path(dir.path()),
+            Err(OutputError::IsDirectory(_))
+        );
         let a = dir.path().join("a.npy");
         crate::assert_err!(
             check_output_paths([a.as_path(), a.as_path()]),
