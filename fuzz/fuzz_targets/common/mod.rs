@@ -15,3 +15,23 @@ pub fn scratch_file(data: &[u8], ext: &str) -> PathBuf {
     std::fs::write(&path, data).expect("the fuzzer's scratch file must be writable");
     path
 }
+
+/// Feeds `data`, saved with extension `ext`, to both checkpoint readers: the denoiser's
+/// (`WeightMap`, with the q/k/v unpacking) and the text encoders' (`WeightFile`, every tensor
+/// read at the shape it declares).
+#[cfg(feature = "model")]
+pub fn read_checkpoint(data: &[u8], ext: &str) {
+    use semboost_model::import::WeightMap;
+    use semboost_model::text::WeightFile;
+    let path = scratch_file(data, ext);
+    if let Ok(mut map) = WeightMap::open(&path) {
+        let _ = map.unpack_attention();
+    }
+    if let Ok(file) = WeightFile::open(&path) {
+        let names: Vec<String> = file.names().map(String::from).collect();
+        for name in names {
+            let shape = file.shape(&name).map(<[usize]>::to_vec).unwrap_or_default();
+            let _ = file.read(&name, &shape);
+        }
+    }
+}

@@ -157,9 +157,6 @@ fn prompts(args: &GenerateArgs) -> anyhow::Result<Vec<String>> {
         (None, Some(path)) => read_caption_file(path)?,
         (None, None) => bail!("give --text \"...\" or --prompts FILE"),
     };
-    if texts.is_empty() {
-        bail!("no caption to generate from (the prompts file has no non-blank line)");
-    }
     if let Some(i) = texts.iter().position(|t| t.trim().is_empty()) {
         bail!(
             "caption {} is empty; describe the motion, e.g. --text \"a person walks forward\"",

@@ -45,6 +45,13 @@ impl LongMotionArgs {
     }
 }
 
+/// The `|`-separated values of `s`; `what` names a value in the error.
+fn split_values<T: FromStr>(s: &str, what: &str) -> Result<Vec<T>, String> {
+    s.split('|')
+        .map(|v| v.trim().parse().map_err(|_| format!("{v:?} is not {what}")))
+        .collect()
+}
+
 /// `--length 120` or `--length "120|100|120"` (frames; checked once the captions are known).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameList(pub Vec<i64>);
@@ -52,14 +59,7 @@ pub struct FrameList(pub Vec<i64>);
 impl FromStr for FrameList {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        s.split('|')
-            .map(|v| {
-                v.trim()
-                    .parse::<i64>()
-                    .map_err(|_| format!("{v:?} is not a whole number of frames"))
-            })
-            .collect::<Result<_, _>>()
-            .map(Self)
+        split_values(s, "a whole number of frames").map(Self)
     }
 }
 
@@ -70,14 +70,7 @@ pub struct SecondsList(pub Vec<f64>);
 impl FromStr for SecondsList {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        s.split('|')
-            .map(|v| {
-                v.trim()
-                    .parse::<f64>()
-                    .map_err(|_| format!("{v:?} is not a number of seconds"))
-            })
-            .collect::<Result<_, _>>()
-            .map(Self)
+        split_values(s, "a number of seconds").map(Self)
     }
 }
 

@@ -30,9 +30,8 @@ pub fn load_motion(path: &Path, bvh_options: &ImportOptions) -> anyhow::Result<M
     }
     let array = npy::read_array(path)?;
     match array.shape.as_slice() {
-        // The joints reader checks frames and coordinates too (not just the shape).
         [_, j, 3] if *j == JOINTS => Ok(Motion {
-            joints: npy::read_joints(path)?,
+            joints: npy::joints_from_array(path, &array)?,
         }),
         [_, f] if *f == 263 || *f == 269 => {
             let features = Features {

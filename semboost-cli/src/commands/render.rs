@@ -9,8 +9,7 @@ use semboost_enhance::bvh::ImportOptions;
 use semboost_enhance::io::{check_output_paths, OutputGroup};
 
 use super::motion_input::{dataset_caption, load_motion};
-use crate::render::{render_gif, render_strip, RenderOptions};
-use semboost_enhance::limits::MAX_RENDER_PANELS;
+use crate::render::{check_panels, render_gif, render_strip, RenderOptions};
 
 /// Keyframes of a strip unless `--panels` says otherwise.
 const DEFAULT_PANELS: usize = 5;
@@ -44,8 +43,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         bail!("nothing to write: give --out OUT.gif and/or --strip OUT.png");
     }
     check_output_paths(args.out.iter().chain(&args.strip).map(PathBuf::as_path))?;
-    check_render_flags(&args)?;
-    let motion = load_motion(&args.input, &ImportOptions::default())?;
+    // Every flag is checked before the motion is read (the renderer checks them again).
     let options = RenderOptions {
         size: args.size,
         fps: args.fps,
@@ -54,6 +52,12 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             .clone()
             .or_else(|| dataset_caption(&args.input)),
     };
+    options.check()?;
+    check_panels(args.panels)?;
+    if args.strip.is_none() && args.panels != DEFAULT_PANELS {
+        eprintln!("warning: --panels applies to --strip, which is not given: ignored");
+    }
+    let motion = load_motion(&args.input, &ImportOptions::default())?;
     let mut outputs = OutputGroup::new();
     if let Some(out) = &args.out {
         outputs.stage(out, |tmp| render_gif(&motion.joints, &options, tmp))?;
@@ -78,26 +82,6 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             strip.display(),
             args.panels.min(motion.joints.len())
         );
-    }
-    Ok(())
-}
-
-/// The flags' ranges, before the motion is loaded (the renderer checks them again).
-fn check_render_flags(args: &RenderArgs) -> anyhow::Result<()> {
-    let options = RenderOptions {
-        size: args.size,
-        fps: args.fps,
-        caption: None,
-    };
-    options.check()?;
-    if !(1..=MAX_RENDER_PANELS).contains(&args.panels) {
-        bail!(
-            "--panels must be between 1 and {MAX_RENDER_PANELS}, got {}",
-            args.panels
-        );
-    }
-    if args.strip.is_none() && args.panels != DEFAULT_PANELS {
-        eprintln!("warning: --panels applies to --strip, which is not given: ignored");
     }
     Ok(())
 }

@@ -382,6 +382,14 @@ pub fn render_gif(
     write_file(out, &bytes)
 }
 
+/// A strip has 1..=[`MAX_RENDER_PANELS`] panels.
+pub fn check_panels(panels: usize) -> anyhow::Result<()> {
+    if !(1..=MAX_RENDER_PANELS).contains(&panels) {
+        bail!("--panels must be between 1 and {MAX_RENDER_PANELS}, got {panels}");
+    }
+    Ok(())
+}
+
 /// Frames shown in a strip of `panels` panels: evenly spaced, first and last included.
 pub fn keyframes(frames: usize, panels: usize) -> Vec<usize> {
     let panels = panels.clamp(1, frames.max(1));
@@ -402,9 +410,7 @@ pub fn strip_canvas(
 ) -> anyhow::Result<Canvas> {
     options.check()?;
     check_joints(joints)?;
-    if !(1..=MAX_RENDER_PANELS).contains(&panels) {
-        bail!("--panels must be between 1 and {MAX_RENDER_PANELS}, got {panels}");
-    }
+    check_panels(panels)?;
     let side = (options.size * 2 / 3).max(MIN_SIZE);
     let keys = keyframes(joints.len(), panels);
     let scene = Scene::new(joints, side, None);

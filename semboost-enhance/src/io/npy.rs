@@ -653,10 +653,15 @@ fn expect_motion_frames(path: &Path, array: &NpyArray) -> Result<(), NpyError> {
 
 /// Reads joint positions (T, 22, 3).
 pub fn read_joints(path: &Path) -> Result<Vec<[Vec3; JOINTS]>, NpyError> {
-    let array = read_array(path)?;
+    joints_from_array(path, &read_array(path)?)
+}
+
+/// Joint positions from an array already read from `path` (checked as [`read_joints`] checks:
+/// shape, frame count, coordinate range), for callers that look at the shape first.
+pub fn joints_from_array(path: &Path, array: &NpyArray) -> Result<Vec<[Vec3; JOINTS]>, NpyError> {
     let ok = array.shape.len() == 3 && array.shape[1] == JOINTS && array.shape[2] == 3;
-    expect_shape(path, &array, ok, "(T, 22, 3) joint positions")?;
-    expect_motion_frames(path, &array)?;
+    expect_shape(path, array, ok, "(T, 22, 3) joint positions")?;
+    expect_motion_frames(path, array)?;
     if let Some(i) = array.data.iter().position(|v| v.abs() > MAX_ABS_COORD_M) {
         return Err(NpyError::new(
             path,
