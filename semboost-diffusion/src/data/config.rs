@@ -59,8 +59,9 @@ pub struct SynthSource {
     /// Also write 90°/180°/270° turned copies with their own captions (with `enhance`).
     #[serde(default)]
     pub augment_rotations: bool,
-    /// Program distribution: `"full"` (HumanML3D-like, up to 199 frames) or `"demo"` (the demo
-    /// vocabulary, every clip within `[data] max_motion_length` frames).
+    /// Program distribution: `"full"` (HumanML3D-like, up to 199 frames), `"demo"` (the demo
+    /// vocabulary) or `"everyday"` (everyday prompts: sit, crouch, circle, … with richer
+    /// wordings), the last two with every clip within `[data] max_motion_length` frames.
     #[serde(default)]
     pub mix: SynthMix,
 }
@@ -74,6 +75,8 @@ pub enum SynthMix {
     Full,
     /// [`semboost_enhance::synth::Mix::Demo`] with the window `max_frames`.
     Demo,
+    /// [`semboost_enhance::synth::Mix::Everyday`] with the window `max_frames`.
+    Everyday,
 }
 
 impl SynthMix {
@@ -82,6 +85,7 @@ impl SynthMix {
         match self {
             SynthMix::Full => semboost_enhance::synth::Mix::Full,
             SynthMix::Demo => semboost_enhance::synth::Mix::Demo { max_frames },
+            SynthMix::Everyday => semboost_enhance::synth::Mix::Everyday { max_frames },
         }
     }
 }

@@ -32,11 +32,19 @@ pub enum ActionKind {
     Kick,
     Idle,
     LookAround,
+    /// Sits down (on a chair the scene does not show): the pelvis lowers to seat height.
+    Sit,
+    /// Rises from sitting to standing.
+    StandUp,
+    /// Goes down into a low crouch and holds it.
+    Crouch,
+    /// Walks a full circle.
+    Circle,
 }
 
 impl ActionKind {
     /// Every kind, in declaration order.
-    pub const ALL: [ActionKind; 13] = [
+    pub const ALL: [ActionKind; 17] = [
         ActionKind::Walk,
         ActionKind::Jog,
         ActionKind::Run,
@@ -50,6 +58,10 @@ impl ActionKind {
         ActionKind::Kick,
         ActionKind::Idle,
         ActionKind::LookAround,
+        ActionKind::Sit,
+        ActionKind::StandUp,
+        ActionKind::Crouch,
+        ActionKind::Circle,
     ];
 
     /// Whether the feet keep stepping (the gait planner drives them).
@@ -62,6 +74,7 @@ impl ActionKind {
                 | ActionKind::Sidestep
                 | ActionKind::WalkBackwards
                 | ActionKind::Turn
+                | ActionKind::Circle
         )
     }
 
@@ -86,6 +99,10 @@ impl ActionKind {
             ActionKind::Kick => "kick",
             ActionKind::Idle => "idle",
             ActionKind::LookAround => "look_around",
+            ActionKind::Sit => "sit",
+            ActionKind::StandUp => "stand_up",
+            ActionKind::Crouch => "crouch",
+            ActionKind::Circle => "circle",
         }
     }
 }
@@ -244,6 +261,25 @@ pub enum Action {
     LookAround {
         sweeps: u32,
     },
+    /// Lowers the pelvis by `drop_m` onto a seat; `stand_up` rises again before the end.
+    Sit {
+        drop_m: f32,
+        stand_up: bool,
+    },
+    /// Starts seated (pelvis `drop_m` below standing) and stands up.
+    StandUp {
+        drop_m: f32,
+    },
+    /// A deep crouch (`depth_m` pelvis drop) held; `stand_up` rises again before the end.
+    Crouch {
+        depth_m: f32,
+        stand_up: bool,
+    },
+    /// Walks one full circle, turning towards `side`.
+    Circle {
+        side: Side,
+        speed_mps: f32,
+    },
 }
 
 impl Action {
@@ -264,6 +300,10 @@ impl Action {
             Action::Kick { .. } => ActionKind::Kick,
             Action::Idle => ActionKind::Idle,
             Action::LookAround { .. } => ActionKind::LookAround,
+            Action::Sit { .. } => ActionKind::Sit,
+            Action::StandUp { .. } => ActionKind::StandUp,
+            Action::Crouch { .. } => ActionKind::Crouch,
+            Action::Circle { .. } => ActionKind::Circle,
         }
     }
 
@@ -273,13 +313,14 @@ impl Action {
             Action::Travel {
                 gait, speed_mps, ..
             } => match gait {
-                Gait::Walk => 1.5 + 0.35 * speed_mps,
+                Gait::Walk => walk_cadence(*speed_mps),
                 Gait::Jog => 2.45 + 0.1 * speed_mps,
                 Gait::Run => 2.7 + 0.1 * speed_mps,
             },
             Action::Sidestep { .. } => 1.7,
             Action::WalkBackwards { .. } => 1.8,
             Action::Turn { .. } => 1.9,
+            Action::Circle { speed_mps, .. } => walk_cadence(*speed_mps),
             _ => 0.0,
         }
     }
@@ -296,6 +337,11 @@ impl Action {
             _ => 0.4,
         }
     }
+}
+
+/// Steps per second of a walk at `speed_mps`.
+fn walk_cadence(speed_mps: f32) -> f32 {
+    1.5 + 0.35 * speed_mps
 }
 
 /// One action and where it sits in the clip.
@@ -358,10 +404,9 @@ impl Program {
     }
 }
 
-/// Draws one action.
-fn sample_action(rng: &mut impl Rng) -> Action {
-    // Weights: locomotion is the bulk of HumanML3D; every kind still appears often.
-    const WEIGHTS: [(ActionKind, u32); 13] = [
+/// Action weights of the full mix: locomotion is the bulk of HumanML3D; every kind of issue #4
+/// still appears often.
+const FULL_MIX_WEIGHTS: [(ActionKind, u32); 13] = [
         (ActionKind::Walk, 16),
         (ActionKind::Jog, 7),
         (ActionKind::Run, 6),
@@ -375,18 +420,24 @@ fn sample_action(rng: &mut impl Rng) -> Action {
         (ActionKind::Kick, 6),
         (ActionKind::Idle, 4),
         (ActionKind::LookAround, 5),
-    ];
-    let total: u32 = WEIGHTS.iter().map(|w| w.1).sum();
+];
+
+/// Draws one action.
+fn sample_action(rng: &mut impl Rng) -> Action {
+    action_of_kind(weighted_kind(rng, &FULL_MIX_WEIGHTS), rng)
+}
+
+/// A kind drawn with the given weights.
+pub(crate) fn weighted_kind(rng: &mut impl Rng, weights: &[(ActionKind, u32)]) -> ActionKind {
+    let total: u32 = weights.iter().map(|w| w.1).sum();
     let mut pick = rng.random_range(0..total);
-    let mut kind = ActionKind::Walk;
-    for (k, w) in WEIGHTS {
+    for &(kind, w) in weights {
         if pick < w {
-            kind = k;
-            break;
+            return kind;
         }
         pick -= w;
     }
-    action_of_kind(kind, rng)
+    ActionKind::Walk
 }
 
 /// Draws the parameters of an action of `kind`.
@@ -465,6 +516,21 @@ pub fn action_of_kind(kind: ActionKind, rng: &mut impl Rng) -> Action {
         ActionKind::LookAround => Action::LookAround {
             sweeps: rng.random_range(1..=2),
         },
+        ActionKind::Sit => Action::Sit {
+            drop_m: rng.random_range(0.36..0.46),
+            stand_up: rng.random_bool(0.4),
+        },
+        ActionKind::StandUp => Action::StandUp {
+            drop_m: rng.random_range(0.36..0.46),
+        },
+        ActionKind::Crouch => Action::Crouch {
+            depth_m: rng.random_range(0.42..0.55),
+            stand_up: rng.random_bool(0.4),
+        },
+        ActionKind::Circle => Action::Circle {
+            side: Side::random(rng),
+            speed_mps: rng.random_range(0.8..1.2),
+        },
     }
 }
 
@@ -482,6 +548,12 @@ pub fn natural_frames(action: &Action, rng: &mut impl Rng) -> usize {
         Action::Kick { reps, .. } => 0.6 + 1.1 * *reps as f32,
         Action::Idle => rng.random_range(1.5..3.0),
         Action::LookAround { sweeps } => 0.8 + 1.6 * *sweeps as f32,
+        Action::Sit { stand_up: true, .. } | Action::Crouch { stand_up: true, .. } => {
+            rng.random_range(3.5..5.0)
+        }
+        Action::Sit { .. } | Action::Crouch { .. } => rng.random_range(2.5..4.0),
+        Action::StandUp { .. } => rng.random_range(2.0..3.0),
+        Action::Circle { .. } => rng.random_range(5.0..6.0),
     };
     (seconds * FPS).round() as usize
 }
@@ -495,6 +567,10 @@ pub(crate) fn min_frames(action: &Action) -> usize {
         Action::Squat { reps, .. } => 0.3 + 1.4 * *reps as f32,
         Action::Kick { reps, .. } => 0.4 + 1.0 * *reps as f32,
         Action::LookAround { sweeps } => 0.6 + 1.3 * *sweeps as f32,
+        Action::Sit { stand_up: true, .. } | Action::Crouch { stand_up: true, .. } => 2.6,
+        Action::Sit { .. } | Action::Crouch { .. } | Action::StandUp { .. } => 1.6,
+        // A full circle at a walk needs a few seconds or it becomes a turn on the spot.
+        Action::Circle { .. } => 4.0,
         _ => 1.3,
     };
     (seconds * FPS).ceil() as usize
@@ -576,12 +652,15 @@ mod tests {
     }
 
     #[test]
-    fn every_kind_is_drawn() {
+    fn every_full_mix_kind_is_drawn() {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut seen = std::collections::BTreeSet::new();
         for _ in 0..400 {
             seen.extend(sample_program(&mut rng).kinds());
         }
-        assert_eq!(seen.len(), ActionKind::ALL.len());
+        // The full mix keeps the 13 kinds of issue #4 (its clips, and so the published numbers
+        // of docs/results.md, stay as they were); the everyday kinds come with later mixes.
+        assert_eq!(seen.len(), FULL_MIX_WEIGHTS.len());
+        assert!(seen.iter().all(|k| FULL_MIX_WEIGHTS.iter().any(|w| w.0 == *k)));
     }
 }

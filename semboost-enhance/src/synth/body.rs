@@ -178,6 +178,7 @@ pub fn body_curves(program: &Program, stand_height: f32, rng: &mut impl Rng) -> 
 /// (lean radians, nominal pelvis height, arm swing gain, minimum elbow bend) of an action.
 fn posture(action: &Action, stand: f32) -> (f32, f32, f32, f32) {
     match action {
+        Action::Circle { .. } => (0.05, stand * 0.995, 0.9, 0.0),
         Action::Travel { gait, .. } => match gait {
             Gait::Walk => (0.05, stand * 0.995, 0.9, 0.0),
             Gait::Jog => (0.12, stand * 0.965, 1.1, 1.25),
@@ -266,6 +267,25 @@ fn apply_action(c: &mut BodyCurves, seg: &super::action::Segment, squat_arms_for
                     arm[t].abd += d(20.0) * w;
                 }
             }
+            Action::Sit { drop_m, stand_up } => {
+                let k = seat_profile(s, *stand_up);
+                lower_pelvis(c, t, drop_m * k, SIT_BACK, SIT_LEAN);
+                // Leaning forward to get the weight over the feet while going down or up.
+                c.lean[t] += 0.35 * transition(s, *stand_up);
+            }
+            Action::StandUp { drop_m } => {
+                let k = 1.0 - smoothstep((s - 0.25) / 0.5);
+                lower_pelvis(c, t, drop_m * k, SIT_BACK, SIT_LEAN);
+                c.lean[t] += 0.35 * bump(u, seg.frames / 4, seg.frames * 3 / 4);
+            }
+            Action::Crouch { depth_m, stand_up } => {
+                let k = seat_profile(s, *stand_up);
+                lower_pelvis(c, t, depth_m * k, CROUCH_BACK, CROUCH_LEAN);
+                if squat_arms_forward {
+                    let pose = ArmPose::new(d(60.0), d(10.0), d(0.0), d(35.0));
+                    set_arms(c, t, Hands::Both, pose, k);
+                }
+            }
             Action::Jump { .. } => {}
             _ => {}
         }
@@ -293,6 +313,45 @@ fn apply_action(c: &mut BodyCurves, seg: &super::action::Segment, squat_arms_for
             }
         }
     }
+}
+
+/// Hips pushed back per metre of pelvis drop when sitting (onto a seat behind the feet).
+const SIT_BACK: f32 = 0.6;
+/// Torso lean (radians) per metre of drop when seated: nearly upright.
+const SIT_LEAN: f32 = 0.3;
+/// Hips back per metre of drop in a crouch: the weight stays over the feet.
+const CROUCH_BACK: f32 = 0.4;
+/// Torso lean per metre of drop in a crouch (folded forward, like a deep squat).
+const CROUCH_LEAN: f32 = 1.4;
+
+/// Lowers the pelvis by `drop` m, pushing the hips back and leaning the torso in proportion.
+fn lower_pelvis(c: &mut BodyCurves, t: usize, drop: f32, back: f32, lean: f32) {
+    c.pelvis_height[t] -= drop;
+    c.pelvis_back[t] = c.pelvis_back[t].max(back * drop);
+    c.lean[t] += lean * drop;
+}
+
+/// How far down (0..1) a sit or crouch is at `s` of its segment: down in the first 30 %, held,
+/// and — with `stand_up` — back up over the last 30 %.
+fn seat_profile(s: f32, stand_up: bool) -> f32 {
+    let down = smoothstep(s / 0.3);
+    if stand_up {
+        down.min(smoothstep((1.0 - s) / 0.3))
+    } else {
+        down
+    }
+}
+
+/// 0→1→0 over each going-down / getting-up phase of [`seat_profile`].
+fn transition(s: f32, stand_up: bool) -> f32 {
+    let phase = |x: f32| (std::f32::consts::PI * x.clamp(0.0, 1.0)).sin();
+    let down = if s < 0.3 { phase(s / 0.3) } else { 0.0 };
+    let up = if stand_up && s > 0.7 {
+        phase((s - 0.7) / 0.3)
+    } else {
+        0.0
+    };
+    down.max(up)
 }
 
 /// Squat depth over one repetition: down, brief hold, up.

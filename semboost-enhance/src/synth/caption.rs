@@ -11,17 +11,28 @@ use rand::seq::IndexedRandom;
 use rand::Rng;
 
 use super::action::{Action, Gait, Hands, Pace, Program, RaiseStyle, Side};
+use super::wording::{self, Wording};
 
 /// How many times to redraw when a paraphrase repeats an earlier one.
 const MAX_REDRAWS: usize = 24;
 
 /// `count` distinct captions for `program` (fewer only if the vocabulary runs out).
 pub fn captions(program: &Program, count: usize, rng: &mut impl Rng) -> Vec<String> {
+    captions_in(program, count, Wording::Classic, rng)
+}
+
+/// [`captions`] in the vocabulary `wording`.
+pub fn captions_in(
+    program: &Program,
+    count: usize,
+    wording: Wording,
+    rng: &mut impl Rng,
+) -> Vec<String> {
     let mut out: Vec<String> = Vec::with_capacity(count);
     let mut tries = 0;
     while out.len() < count && tries < count * MAX_REDRAWS {
         tries += 1;
-        let c = caption(program, rng);
+        let c = caption_in(program, wording, rng);
         if !out.contains(&c) {
             out.push(c);
         }
@@ -34,21 +45,13 @@ pub fn captions(program: &Program, count: usize, rng: &mut impl Rng) -> Vec<Stri
 
 /// One caption.
 pub fn caption(program: &Program, rng: &mut impl Rng) -> String {
-    let subject = *[
-        "a person",
-        "a man",
-        "someone",
-        "the person",
-        "a person",
-        "the man",
-    ]
-    .choose(rng)
-    .expect("non-empty");
-    let phrases: Vec<String> = program
-        .segments
-        .iter()
-        .map(|s| verb_phrase(&s.action, rng))
-        .collect();
+    caption_in(program, Wording::Classic, rng)
+}
+
+/// One caption in the vocabulary `wording`.
+pub fn caption_in(program: &Program, wording: Wording, rng: &mut impl Rng) -> String {
+    let (subject, female) = wording::subject(wording, rng);
+    let phrases = wording::verb_phrases(program, wording, rng);
     let body = match phrases.as_slice() {
         [a] => format!("{subject} {a}"),
         [a, b] => match rng.random_range(0..5) {
@@ -66,7 +69,7 @@ pub fn caption(program: &Program, rng: &mut impl Rng) -> String {
         },
         [] => format!("{subject} stands still"),
     };
-    let mut text = format!("{body}.");
+    let mut text = format!("{}.", wording::for_subject(body, female));
     if rng.random_bool(0.5) {
         // About half of HumanML3D's captions start with a capital letter.
         let mut chars = text.chars();
@@ -290,6 +293,68 @@ pub fn verb_phrase(action: &Action, rng: &mut impl Rng) -> String {
             ],
         )
         .into(),
+        Action::Sit { stand_up: false, .. } => pick(
+            rng,
+            &[
+                "sits down",
+                "sits down on a chair",
+                "takes a seat",
+                "sits on a chair",
+            ],
+        )
+        .into(),
+        Action::Sit { stand_up: true, .. } => pick(
+            rng,
+            &[
+                "sits down and stands back up",
+                "sits on a chair and then gets up",
+                "takes a seat and stands up again",
+                "sits down for a moment and gets back up",
+            ],
+        )
+        .into(),
+        Action::StandUp { .. } => pick(
+            rng,
+            &[
+                "stands up",
+                "gets up from a chair",
+                "rises from the chair",
+                "stands up from sitting",
+            ],
+        )
+        .into(),
+        Action::Crouch {
+            stand_up: false, ..
+        } => pick(
+            rng,
+            &[
+                "crouches down",
+                "crouches low",
+                "gets down into a crouch",
+                "crouches down and stays low",
+            ],
+        )
+        .into(),
+        Action::Crouch { stand_up: true, .. } => pick(
+            rng,
+            &[
+                "crouches down and stands back up",
+                "crouches low and then rises",
+                "goes down into a crouch and stands up again",
+            ],
+        )
+        .into(),
+        Action::Circle { side, .. } => pick(
+            rng,
+            &[
+                "walks in a circle",
+                "walks around in a circle",
+                "walks in a circle to the {s}",
+                "walks a full circle",
+                "circles around",
+            ],
+        )
+        .replace("{s}", side_word(*side)),
     }
 }
 

@@ -207,7 +207,7 @@ pub fn write_dataset_mix(
     writer.write_split(Split::Val, &names(&splits[1]))?;
     writer.write_split(Split::Test, &names(&splits[2]))?;
     writer.write_split(Split::All, &names(&(0..config.clips).collect::<Vec<_>>()))?;
-    let summary = summarize(config, &summaries, &splits);
+    let summary = summarize(config, mix, &summaries, &splits);
     let path = root.join("synth_stats.json");
     let json = serde_json::to_vec_pretty(&summary).expect("stats serialise");
     atomic_write_bytes(&path, &json).map_err(|source| SynthError::Io { path, source })?;
@@ -271,7 +271,12 @@ pub fn split_ids(clips: usize, seed: u64) -> [Vec<usize>; 3] {
     [train_ids, val_ids, test_ids]
 }
 
-fn summarize(config: &SynthConfig, clips: &[ClipSummary], splits: &[Vec<usize>; 3]) -> SynthStats {
+fn summarize(
+    config: &SynthConfig,
+    mix: Mix,
+    clips: &[ClipSummary],
+    splits: &[Vec<usize>; 3],
+) -> SynthStats {
     let frames: usize = clips.iter().map(|c| c.frames).sum();
     let mut action_clips = BTreeMap::new();
     let mut segments = BTreeMap::new();
@@ -287,7 +292,7 @@ fn summarize(config: &SynthConfig, clips: &[ClipSummary], splits: &[Vec<usize>; 
     SynthStats {
         clips: clips.len(),
         seed: config.seed,
-        captions: clips.len() * super::CAPTIONS_PER_CLIP,
+        captions: clips.len() * mix.wording().captions_per_clip(),
         frames,
         hours: frames as f64 / FPS as f64 / 3600.0,
         mean_frames: frames as f64 / clips.len().max(1) as f64,

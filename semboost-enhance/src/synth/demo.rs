@@ -14,9 +14,11 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use super::wording::Wording;
+
 use super::action::{
-    action_of_kind, min_frames, natural_frames, Action, ActionKind, Gait, Hands, Program, Side,
-    MAX_FRAMES, MIN_FRAMES,
+    action_of_kind, min_frames, natural_frames, weighted_kind, Action, ActionKind, Gait, Hands,
+    Program, Side, MAX_FRAMES, MIN_FRAMES,
 };
 
 /// Share of demo clips that are a walk-first story (walk → turn → wave, walk → turn, …).
@@ -60,6 +62,9 @@ pub enum Mix {
     Full,
     /// The demo mix of this module, every clip `MIN_FRAMES..=max_frames` frames long.
     Demo { max_frames: usize },
+    /// The everyday mix of [`super::everyday`] (richer wordings, six captions per clip), every
+    /// clip `MIN_FRAMES..=max_frames` frames long.
+    Everyday { max_frames: usize },
 }
 
 impl Mix {
@@ -68,15 +73,38 @@ impl Mix {
         match self {
             Mix::Full => super::action::sample_program(rng),
             Mix::Demo { max_frames } => sample_demo_program(rng, max_frames),
+            Mix::Everyday { max_frames } => {
+                super::everyday::sample_everyday_program(rng, max_frames)
+            }
+        }
+    }
+
+    /// The caption vocabulary of the mix's clips.
+    pub fn wording(self) -> Wording {
+        match self {
+            Mix::Full | Mix::Demo { .. } => Wording::Classic,
+            Mix::Everyday { .. } => Wording::Everyday,
+        }
+    }
+
+    /// The mix's name in configs (`[data] synth.mix`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Mix::Full => "full",
+            Mix::Demo { .. } => "demo",
+            Mix::Everyday { .. } => "everyday",
         }
     }
 
     /// A problem with the parameters, if any.
     pub fn check(self) -> Result<(), String> {
         match self {
-            Mix::Demo { max_frames } if !(MIN_FRAMES..=MAX_FRAMES).contains(&max_frames) => {
+            Mix::Demo { max_frames } | Mix::Everyday { max_frames }
+                if !(MIN_FRAMES..=MAX_FRAMES).contains(&max_frames) =>
+            {
                 Err(format!(
-                    "demo mix: max_frames must lie in {MIN_FRAMES}..={MAX_FRAMES}, got {max_frames}"
+                    "{} mix: max_frames must lie in {MIN_FRAMES}..={MAX_FRAMES}, got {max_frames}",
+                    self.name()
                 ))
             }
             _ => Ok(()),
@@ -124,7 +152,7 @@ fn random_actions(rng: &mut impl Rng) -> Vec<Action> {
     };
     let mut actions: Vec<Action> = Vec::with_capacity(count);
     while actions.len() < count {
-        let kind = weighted_kind(rng);
+        let kind = weighted_kind(rng, &DEMO_WEIGHTS);
         if actions.last().is_some_and(|a| a.kind() == kind) {
             continue;
         }
@@ -133,21 +161,9 @@ fn random_actions(rng: &mut impl Rng) -> Vec<Action> {
     actions
 }
 
-fn weighted_kind(rng: &mut impl Rng) -> ActionKind {
-    let total: u32 = DEMO_WEIGHTS.iter().map(|w| w.1).sum();
-    let mut pick = rng.random_range(0..total);
-    for (kind, w) in DEMO_WEIGHTS {
-        if pick < w {
-            return kind;
-        }
-        pick -= w;
-    }
-    ActionKind::Walk
-}
-
 /// An action of `kind` with the demo mix's parameter tweaks (straight walks, quarter and half
 /// turns, clear jumps, waves mostly with one hand).
-fn demo_action(kind: ActionKind, rng: &mut impl Rng) -> Action {
+pub(super) fn demo_action(kind: ActionKind, rng: &mut impl Rng) -> Action {
     let mut action = action_of_kind(kind, rng);
     match &mut action {
         Action::Travel {
@@ -176,7 +192,7 @@ fn demo_action(kind: ActionKind, rng: &mut impl Rng) -> Action {
 /// Segment lengths: natural lengths (never below an action's minimum), scaled so the clip lasts
 /// a drawn `SHORTEST_SHARE..=1` of `max_frames` — squeezing only the slack above the minimums,
 /// stretching by at most [`MAX_STRETCH`].
-fn fit_lengths(actions: &[Action], max_frames: usize, rng: &mut impl Rng) -> Vec<usize> {
+pub(super) fn fit_lengths(actions: &[Action], max_frames: usize, rng: &mut impl Rng) -> Vec<usize> {
     let mins: Vec<usize> = actions.iter().map(min_frames).collect();
     let mut frames: Vec<usize> = actions
         .iter()
@@ -260,7 +276,7 @@ mod tests {
                 .filter(|c| c.contains("turns around"))
                 .count();
         }
-        assert_eq!(kinds.len(), ActionKind::ALL.len());
+        assert_eq!(kinds.len(), DEMO_WEIGHTS.len());
         // 30 % stories × 8/20 walk-turn-wave ≈ 12 % of 600 clips.
         assert!(stories > 40, "{stories}");
         assert!(around > 30, "{around}");

@@ -212,6 +212,7 @@ fn gait_timing(program: &Program, traj: &Trajectory, t: usize) -> (f32, f32) {
 /// Swing apex above the floor for a stepping action (m).
 fn swing_height(action: &Action, dist: f32) -> f32 {
     let base = match action {
+        Action::Circle { .. } => 0.07,
         Action::Travel { gait, .. } => match gait {
             super::action::Gait::Walk => 0.07,
             super::action::Gait::Jog => 0.14,

@@ -27,6 +27,8 @@ pub mod gait;
 pub mod pos;
 pub mod rig;
 pub mod trajectory;
+pub mod everyday;
+pub mod wording;
 
 use glam::{Quat, Vec2, Vec3};
 use rand::{Rng, SeedableRng};
@@ -39,6 +41,7 @@ use gait::{foot_target, plan_steps, FootTarget, ANKLE_HEIGHT};
 
 pub use dataset::{write_dataset, write_dataset_mix, SynthConfig, SynthError, SynthStats};
 pub use demo::Mix;
+pub use wording::Wording;
 
 /// Number of paraphrases written per clip.
 pub const CAPTIONS_PER_CLIP: usize = 3;
@@ -57,7 +60,7 @@ pub struct SynthClip {
     pub planted: Vec<[bool; 2]>,
     /// Heading at frame 0 (radians about +Y; 0 faces +Z).
     pub initial_heading: f32,
-    /// [`CAPTIONS_PER_CLIP`] paraphrases.
+    /// Paraphrases: [`CAPTIONS_PER_CLIP`], or [`Wording::captions_per_clip`] of the mix.
     pub captions: Vec<String>,
 }
 
@@ -87,11 +90,16 @@ pub fn generate_clip(seed: u64, index: u64) -> SynthClip {
 pub fn generate_clip_in(mix: Mix, seed: u64, index: u64) -> SynthClip {
     let mut rng = clip_rng(seed, index);
     let program = mix.sample(&mut rng);
-    generate_program(program, &mut rng)
+    generate_program_in(program, mix.wording(), &mut rng)
 }
 
-/// Animates and captions a given program.
+/// Animates and captions a given program (in the classic wording).
 pub fn generate_program(program: Program, rng: &mut impl Rng) -> SynthClip {
+    generate_program_in(program, Wording::Classic, rng)
+}
+
+/// Animates a given program and captions it in the vocabulary `wording`.
+pub fn generate_program_in(program: Program, wording: Wording, rng: &mut impl Rng) -> SynthClip {
     let heading = rng.random_range(0.0..std::f32::consts::TAU);
     let start = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
     let half_width = rng.random_range(0.09..0.13);
@@ -119,7 +127,7 @@ pub fn generate_program(program: Program, rng: &mut impl Rng) -> SynthClip {
         rotations.push(local);
         root.push(pos);
     }
-    let captions = caption::captions(&program, CAPTIONS_PER_CLIP, rng);
+    let captions = caption::captions_in(&program, wording.captions_per_clip(), wording, rng);
     SynthClip {
         program,
         joints,

@@ -133,6 +133,48 @@ const LEXICON: &[(&str, &str, &str)] = &[
     ("three", "three", "NUM"),
     ("90", "90", "NUM"),
     ("180", "180", "NUM"),
+    // Words of the everyday vocabulary (synth::wording) and of the seated / crouched / circle
+    // actions; verb forms come from wording::VERBS.
+    ("an", "an", "DET"),
+    ("one", "one", "NUM"),
+    ("few", "few", "ADJ"),
+    ("her", "her", "DET"),
+    ("she", "she", "PRON"),
+    ("herself", "herself", "PRON"),
+    ("himself", "himself", "PRON"),
+    ("somebody", "somebody", "PRON"),
+    ("there", "there", "ADV"),
+    ("woman", "woman", "NOUN"),
+    ("guy", "guy", "NOUN"),
+    ("is", "be", "AUX"),
+    ("about", "about", "ADP"),
+    ("behind", "behind", "ADP"),
+    ("onto", "onto", "ADP"),
+    ("towards", "towards", "ADP"),
+    ("without", "without", "ADP"),
+    ("for", "for", "ADP"),
+    ("again", "again", "ADV"),
+    ("briefly", "briefly", "ADV"),
+    ("just", "just", "ADV"),
+    ("quietly", "quietly", "ADV"),
+    ("round", "round", "ADV"),
+    ("low", "low", "ADV"),
+    ("big", "big", "ADJ"),
+    ("circular", "circular", "ADJ"),
+    ("other", "other", "ADJ"),
+    ("air", "air", "NOUN"),
+    ("bench", "bench", "NOUN"),
+    ("bit", "bit", "NOUN"),
+    ("chair", "chair", "NOUN"),
+    ("crouch", "crouch", "NOUN"),
+    ("face", "face", "VERB"),
+    ("feet", "foot", "NOUN"),
+    ("jump", "jump", "NOUN"),
+    ("moment", "moment", "NOUN"),
+    ("reverse", "reverse", "NOUN"),
+    ("seat", "seat", "NOUN"),
+    ("goodbye", "goodbye", "INTJ"),
+    ("hi", "hi", "INTJ"),
 ];
 
 /// Words that make a following "left"/"right" an adjective.
@@ -155,6 +197,7 @@ fn lookup(word: &str) -> Option<(&'static str, &'static str)> {
         .iter()
         .find(|(w, _, _)| *w == word)
         .map(|(_, lemma, pos)| (*lemma, *pos))
+        .or_else(|| super::wording::verb_lemma(word).map(|lemma| (lemma, "VERB")))
 }
 
 /// `lemma/POS` tokens of a caption.

@@ -82,6 +82,10 @@ pub fn plan_trajectory(program: &Program, start_xz: Vec2, start_heading: f32) ->
                     yaw_rate[t] =
                         side.sign() * degrees.to_radians() * turn_rate(s) / seg.frames as f32;
                 }
+                Action::Circle { side, .. } => {
+                    // Rescaled to exactly one turn below, like a turn's angle.
+                    yaw_rate[t] = side.sign() * std::f32::consts::TAU / seg.frames as f32 * env;
+                }
                 _ => {}
             }
             if seg.action.kind().is_travelling() {
@@ -110,7 +114,7 @@ pub fn plan_trajectory(program: &Program, start_xz: Vec2, start_heading: f32) ->
 /// Body-frame (forward, rightward) velocity of a travelling action (m/s).
 fn body_velocity(action: &Action) -> (f32, f32) {
     match action {
-        Action::Travel { speed_mps, .. } => (*speed_mps, 0.0),
+        Action::Travel { speed_mps, .. } | Action::Circle { speed_mps, .. } => (*speed_mps, 0.0),
         Action::Sidestep { side, speed_mps } => (0.0, -side.sign() * speed_mps),
         Action::WalkBackwards { speed_mps, .. } => (-speed_mps, 0.0),
         _ => (0.0, 0.0),
@@ -144,12 +148,12 @@ fn turn_rate(s: f32) -> f32 {
     2.0 * (std::f32::consts::PI * x).sin().powi(2) / inner
 }
 
-/// Yaw rates smoothed like velocities, then rescaled per turn segment so the stated angle is
-/// exactly what the person turns.
+/// Yaw rates smoothed like velocities, then rescaled per turn (and circle) segment so the stated
+/// angle is exactly what the person turns.
 fn smooth_keeping_turns(program: &Program, yaw_rate: &[f32]) -> Vec<f32> {
     let mut out = gaussian_smooth(yaw_rate, VELOCITY_SMOOTH_SIGMA);
     for seg in &program.segments {
-        if seg.action.kind() != ActionKind::Turn {
+        if !matches!(seg.action.kind(), ActionKind::Turn | ActionKind::Circle) {
             continue;
         }
         let want: f32 = yaw_rate[seg.start..seg.end()].iter().sum();
