@@ -10,6 +10,7 @@
 
 pub mod augment;
 pub mod bvh;
+pub mod cleanup;
 pub mod dataset;
 pub mod enhance;
 pub mod features;

@@ -118,7 +118,13 @@ fn action_words(kind: ActionKind) -> &'static [&'static str] {
         ActionKind::Idle => &["stands", "stays", "remains"],
         ActionKind::LookAround => &["looks around", "glances around", "side to side"],
         ActionKind::Sit => &["sits", "seat"],
-        ActionKind::StandUp => &["stands up", "gets up", "rises", "to his feet", "to her feet"],
+        ActionKind::StandUp => &[
+            "stands up",
+            "gets up",
+            "rises",
+            "to his feet",
+            "to her feet",
+        ],
         ActionKind::Crouch => &["crouch", "ducks"],
         ActionKind::Circle => &["circle"],
     }

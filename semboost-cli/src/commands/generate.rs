@@ -8,11 +8,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 use clap::{Args, ValueEnum};
+use glam::Vec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use semboost_diffusion::checkpoint::LoadedModel;
 use semboost_diffusion::generate::{frames_for_seconds, GeneratedMotion};
+use semboost_enhance::cleanup;
 use semboost_enhance::limits::{MAX_MOTIONS, MAX_SAMPLES};
-use semboost_enhance::skeleton::FPS;
+use semboost_enhance::skeleton::{FPS, JOINTS};
 use semboost_model::text::read_caption_file;
 
 use super::long_motion::{self, FrameList, LongMotionArgs, SecondsList};
@@ -53,6 +55,10 @@ pub struct GenerateArgs {
     /// Write raw (denormalised) features instead of joints to .npy outputs.
     #[arg(long)]
     pub features: bool,
+    /// Joints as the model made them: no foot-contact cleanup (smoothing, bone lengths, planted
+    /// feet, floor; semboost_enhance::cleanup).
+    #[arg(long)]
+    pub raw_joints: bool,
     /// Output file(s): .npy, .bvh, .gif or .png; repeat for several formats. With several
     /// motions, `_<k>` is inserted before the extension.
     #[arg(long, required = true)]
@@ -113,8 +119,18 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         ControlFlow::Continue(())
     });
     bar.finish_and_clear();
-    let motions = motions?;
+    let mut motions = motions?;
+    for m in &mut motions {
+        clean_up_joints(&args, &mut m.joints);
+    }
     write_motions(&args, &motions)
+}
+
+/// The foot-contact cleanup of every joint output, unless `--raw-joints`.
+pub(super) fn clean_up_joints(args: &GenerateArgs, joints: &mut [[Vec3; JOINTS]]) {
+    if !args.raw_joints {
+        cleanup::clean_up(joints, &cleanup::CleanupConfig::default());
+    }
 }
 
 /// Every `--out` of every motion (numbered `_<k>` when there are several), all or nothing.

@@ -216,7 +216,8 @@ pub fn run(args: &GenerateArgs, captions: Vec<String>) -> anyhow::Result<()> {
         ControlFlow::Continue(())
     });
     bar.finish_and_clear();
-    let long = long?;
+    let mut long = long?;
+    super::generate::clean_up_joints(args, &mut long.motion.joints);
     let report = report_json(&long, &plan, args, &dir)?;
     let output = MotionOutput {
         joints: &long.motion.joints,

@@ -8,10 +8,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use glam::Vec3;
-use semboost_enhance::bvh::{bvh_from_features, write_bvh_file, ExportUnits};
+use semboost_enhance::bvh::{
+    bvh_from_joints, bvh_from_rotations, write_bvh_file, Bvh, ExportUnits,
+};
+use semboost_enhance::features::{recover_rotations_269, FEATURE_DIM_269};
 use semboost_enhance::io::npy::{self, Features};
 use semboost_enhance::io::{check_output_paths, OutputGroup};
-use semboost_enhance::skeleton::{FPS, JOINTS};
+use semboost_enhance::skeleton::{FPS, JOINTS, TARGET_OFFSETS};
 
 use crate::render::{render_gif, render_strip, RenderOptions};
 
@@ -99,15 +102,26 @@ pub fn write_files(
     Ok(())
 }
 
+/// The motion's BVH: 269-wide models carry their own joint rotations (driven along the output's
+/// root path), 263 gets a fit to the output's joints — so a cleaned-up motion's BVH is the
+/// cleaned one.
+fn motion_bvh(motion: &MotionOutput<'_>) -> anyhow::Result<Bvh> {
+    let units = ExportUnits::Centimetres;
+    Ok(match motion.features.dim {
+        FEATURE_DIM_269 => {
+            let rotations = recover_rotations_269(motion.features)?;
+            let root: Vec<_> = motion.joints.iter().map(|frame| frame[0]).collect();
+            bvh_from_rotations(&rotations, &root, &TARGET_OFFSETS, FPS, units)
+        }
+        _ => bvh_from_joints(motion.joints, FPS, units),
+    })
+}
+
 fn write_one(path: &Path, kind: OutputKind, motion: &MotionOutput<'_>) -> anyhow::Result<()> {
     match kind {
         OutputKind::Npy if motion.write_features => npy::write_features(path, motion.features)?,
         OutputKind::Npy => npy::write_joints(path, motion.joints)?,
-        OutputKind::Bvh => {
-            // 269-wide models carry their own joint rotations; 263 gets a fit to the joints.
-            let bvh = bvh_from_features(motion.features, FPS, ExportUnits::Centimetres)?;
-            write_bvh_file(path, &bvh)?;
-        }
+        OutputKind::Bvh => write_bvh_file(path, &motion_bvh(motion)?)?,
         OutputKind::Gif | OutputKind::Png => {
             let options = RenderOptions {
                 size: RENDER_SIZE,

@@ -407,19 +407,19 @@ impl Program {
 /// Action weights of the full mix: locomotion is the bulk of HumanML3D; every kind of issue #4
 /// still appears often.
 const FULL_MIX_WEIGHTS: [(ActionKind, u32); 13] = [
-        (ActionKind::Walk, 16),
-        (ActionKind::Jog, 7),
-        (ActionKind::Run, 6),
-        (ActionKind::Sidestep, 5),
-        (ActionKind::WalkBackwards, 5),
-        (ActionKind::Turn, 9),
-        (ActionKind::Jump, 7),
-        (ActionKind::Squat, 6),
-        (ActionKind::Wave, 8),
-        (ActionKind::RaiseArms, 8),
-        (ActionKind::Kick, 6),
-        (ActionKind::Idle, 4),
-        (ActionKind::LookAround, 5),
+    (ActionKind::Walk, 16),
+    (ActionKind::Jog, 7),
+    (ActionKind::Run, 6),
+    (ActionKind::Sidestep, 5),
+    (ActionKind::WalkBackwards, 5),
+    (ActionKind::Turn, 9),
+    (ActionKind::Jump, 7),
+    (ActionKind::Squat, 6),
+    (ActionKind::Wave, 8),
+    (ActionKind::RaiseArms, 8),
+    (ActionKind::Kick, 6),
+    (ActionKind::Idle, 4),
+    (ActionKind::LookAround, 5),
 ];
 
 /// Draws one action.
@@ -661,6 +661,8 @@ mod tests {
         // The full mix keeps the 13 kinds of issue #4 (its clips, and so the published numbers
         // of docs/results.md, stay as they were); the everyday kinds come with later mixes.
         assert_eq!(seen.len(), FULL_MIX_WEIGHTS.len());
-        assert!(seen.iter().all(|k| FULL_MIX_WEIGHTS.iter().any(|w| w.0 == *k)));
+        assert!(seen
+            .iter()
+            .all(|k| FULL_MIX_WEIGHTS.iter().any(|w| w.0 == *k)));
     }
 }

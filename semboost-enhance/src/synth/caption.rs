@@ -293,7 +293,9 @@ pub fn verb_phrase(action: &Action, rng: &mut impl Rng) -> String {
             ],
         )
         .into(),
-        Action::Sit { stand_up: false, .. } => pick(
+        Action::Sit {
+            stand_up: false, ..
+        } => pick(
             rng,
             &[
                 "sits down",

@@ -23,11 +23,11 @@ pub mod body;
 pub mod caption;
 pub mod dataset;
 pub mod demo;
+pub mod everyday;
 pub mod gait;
 pub mod pos;
 pub mod rig;
 pub mod trajectory;
-pub mod everyday;
 pub mod wording;
 
 use glam::{Quat, Vec2, Vec3};

@@ -133,7 +133,11 @@ pub(super) fn subject(wording: Wording, rng: &mut impl Rng) -> (&'static str, bo
 
 /// One verb phrase per segment: the classic phrase, or in the everyday vocabulary half the time
 /// one of its extra wordings, all in one drawn tense.
-pub(super) fn verb_phrases(program: &super::action::Program, wording: Wording, rng: &mut impl Rng) -> Vec<String> {
+pub(super) fn verb_phrases(
+    program: &super::action::Program,
+    wording: Wording,
+    rng: &mut impl Rng,
+) -> Vec<String> {
     let classic = |rng: &mut _| {
         program
             .segments
@@ -299,7 +303,10 @@ fn extra_phrase(action: &Action, rng: &mut impl Rng) -> Option<String> {
             reps, forward_m, ..
         } => {
             let verb = if *forward_m > 0.0 {
-                pick(rng, &["does a jump forward", "leaps ahead", "jumps forward high"])
+                pick(
+                    rng,
+                    &["does a jump forward", "leaps ahead", "jumps forward high"],
+                )
             } else {
                 pick(
                     rng,
@@ -447,17 +454,26 @@ mod tests {
             in_tense("sits on a chair and then gets up", Tense::Past),
             "sat on a chair and then got up"
         );
-        assert_eq!(in_tense("side steps to his left", Tense::Past), "side steps to his left");
+        assert_eq!(
+            in_tense("side steps to his left", Tense::Past),
+            "side steps to his left"
+        );
         assert_eq!(in_tense("walks forward", Tense::Present), "walks forward");
     }
 
     #[test]
     fn a_female_subject_gets_her_pronouns() {
         assert_eq!(
-            for_subject("a woman waves his right hand. after that, he sits".into(), true),
+            for_subject(
+                "a woman waves his right hand. after that, he sits".into(),
+                true
+            ),
             "a woman waves her right hand. after that, she sits"
         );
-        assert_eq!(for_subject("a man waves his hand".into(), false), "a man waves his hand");
+        assert_eq!(
+            for_subject("a man waves his hand".into(), false),
+            "a man waves his hand"
+        );
     }
 
     #[test]
@@ -476,9 +492,15 @@ mod tests {
             female += usize::from(lower.contains("woman"));
             distinct.insert(c);
         }
-        assert!(unknown.is_empty(), "words missing from the lexicon: {unknown:?}");
+        assert!(
+            unknown.is_empty(),
+            "words missing from the lexicon: {unknown:?}"
+        );
         assert!(distinct.len() > 1000, "{}", distinct.len());
-        assert!(past > 150 && progressive > 150 && female > 150, "{past} {progressive} {female}");
+        assert!(
+            past > 150 && progressive > 150 && female > 150,
+            "{past} {progressive} {female}"
+        );
     }
 
     #[test]
