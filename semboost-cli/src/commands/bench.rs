@@ -1,6 +1,7 @@
 //! `semboost bench`: the headline timings of issue #9 in under a minute — denoiser forwards at
-//! the paper's size, one guided sampler step, whole 20- and 50-step generations, a 3-caption
-//! DoubleTake long motion (`long_3x196_20`, issue #19), a training step
+//! the paper's size, one guided sampler step, whole 20- and 50-step generations, the shipped
+//! model's 6 s generation (`shipped_generate_6s_50`, issue #22), a 3-caption DoubleTake long
+//! motion (`long_3x196_20`, issue #19), a training step
 //! and the backend's matmul rate — as a table or as JSON
 //! (`{"backend", "threads", "results": [{"name", "ms", "gflops"}]}`, `ms` = median), on the
 //! global `--device`.
@@ -47,6 +48,11 @@ const GUIDANCE: f32 = 2.5;
 const LONG_SEGMENTS: usize = 3;
 /// Name of the long-motion timing: 3 segments of 196 frames, 20 steps.
 const LONG_NAME: &str = "long_3x196_20";
+/// Name of the shipped-model timing: what `semboost generate --text …` does after loading.
+const SHIPPED_NAME: &str = "shipped_generate_6s_50";
+/// Length of the shipped-model timing (issue #22: a 6 s motion in at most 1 s on 2 cores).
+const SHIPPED_SECONDS: f64 = 6.0;
+
 /// Matmuls timed back to back per GEMM sample, so one read-back is amortised.
 const GEMM_CALLS: usize = 20;
 
@@ -136,6 +142,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             let ms = time_generate(&camd_model, steps, reps, &device)?;
             results.push(BenchResult::new(&name, ms, Some(steps as f64 * flops)));
         }
+    }
+    if args.wants(SHIPPED_NAME) {
+        let ms = time_shipped_generate(args.reps.min(3), &device)?;
+        results.push(BenchResult::new(SHIPPED_NAME, ms, None));
     }
     if args.wants(LONG_NAME) {
         let ms = time_long_motion(&camd_model, LONG_SEGMENTS, 20, args.reps.min(3), &device)?;
@@ -355,6 +365,39 @@ fn time_generate(
     });
     match failure {
         Some(e) => Err(e).context("sampling"),
+        None => Ok(ms),
+    }
+}
+
+/// The shipped model (embedded checkpoint) generating one 6 s motion the way `semboost generate`
+/// does by default: text encoding, 50 guided DDIM steps, joint recovery and the foot-contact
+/// cleanup (loading the checkpoint is not timed).
+fn time_shipped_generate(reps: usize, device: &Device) -> anyhow::Result<f64> {
+    let dir = crate::shipped_model::checkpoint_or_default(None)?;
+    let model = semboost_diffusion::checkpoint::LoadedModel::load(&dir, device)?;
+    let frames = semboost_diffusion::generate::frames_for_seconds(SHIPPED_SECONDS)?;
+    let sampler = SamplerConfig {
+        kind: SamplerKind::Ddim,
+        respacing: Respacing::for_steps(50, model.config.diffusion.steps),
+        guidance_scale: Some(GUIDANCE),
+        ..SamplerConfig::default()
+    };
+    let mut failure = None;
+    let ms = median_ms_cold(reps, || {
+        let generated = model.generate(&["a person walks forward"], frames, &sampler, &mut |_| {
+            ControlFlow::Continue(())
+        });
+        match generated {
+            Ok(mut motions) => {
+                for m in &mut motions {
+                    semboost_enhance::cleanup::clean_up(&mut m.joints, &Default::default());
+                }
+            }
+            Err(e) => failure = Some(e),
+        }
+    });
+    match failure {
+        Some(e) => Err(e).context("shipped-model generation"),
         None => Ok(ms),
     }
 }
