@@ -62,7 +62,7 @@ Physical checks on every sample (PHYSICAL table):
   the sinking). No velocity cap (HumanML3D's contact rule caps the speed at sqrt(0.002) m/frame,
   ~0.9 m/s): a cap would drop exactly the fastest-sliding frames. A sample passes when its
   skating <= 1.2 x the mean over real clips (--real; when not given, REAL_CLIPS = 64 clips made
-  with `semboost synth --seed 0`: the full procedural mix, as synth has no --mix option).
+  with `semboost synth --seed 0 --mix everyday`, the shipped model's training mix; --real-mix).
 - penetration: max(0, -lowest foot joint y) (m); fails above 0.03.
 - bone drift: for each of the 21 bones of the HumanML3D kinematic chain, (max - min) / mean
   length over the frames; the largest (a rigid skeleton gives 0; reported, no threshold).
@@ -78,7 +78,7 @@ Also: with --train-captions DIR (a dataset folder or its texts/; HumanML3D lines
 "caption#tokens#start#end" are cut at the first '#'), any wording equal to a training caption
 (lower-cased, punctuation stripped, whitespace collapsed) is an error; when --train-captions is
 not given but the script makes the real clips itself, their captions are checked (a weak check:
-64 clips of the full procedural mix, not the model's training set). Words of the wordings that
+64 clips of the same mix and seed as the model's training set, far fewer than it has). Words of the wordings that
 the checkpoint's tokenizer.json does not know (they become [UNK]) are listed as a warning.
 Joint indices are HumanML3D's (shared/reference/humanml3d/constants.json).
 """
@@ -98,39 +98,40 @@ import numpy as np
 # Three everyday wordings per action, kept short for a small word-level text encoder. They must
 # not be training captions (checked with --train-captions). Keys must match TESTS below.
 WORDINGS = {
-    "walk_forward": ["a person walks straight forward", "a woman is walking forward",
-                     "somebody goes forward"],
-    "walk_backward": ["someone walks back", "a man is walking backwards",
-                      "the woman walked backward"],
-    "turn_left": ["a person turns left on the spot", "a woman turns to her left",
-                  "the man is turning to the left"],
-    "turn_right": ["a person turns right on the spot", "a woman turns to her right",
-                   "the man is turning to the right"],
+    "walk_forward": ["a person walks straight forward", "a woman walks forward a few steps",
+                     "somebody is heading straight forward"],
+    "walk_backward": ["the woman walked backward", "a man takes a few steps backwards",
+                      "someone is moving backwards"],
+    "turn_left": ["a person turns left on the spot", "a woman turns towards her left",
+                  "the man is turning left on the spot"],
+    "turn_right": ["a person turns right on the spot", "a woman turns towards her right",
+                   "the man is turning right on the spot"],
     "turn_around": ["someone turns around on the spot", "a woman does a 180",
                     "the man is turning around"],
-    "walk_circle": ["a person walks in a big circle", "someone is walking around in a circle",
-                    "the woman walked in a circle"],
+    "walk_circle": ["a person walks around in a big circle", "someone is walking in a circle slowly",
+                    "the woman goes round in a circle"],
     "sit_down": ["a man sits down in a chair", "somebody is taking a seat",
-                 "the woman is sitting down"],
+                 "the woman sits down on the chair"],
     "stand_up": ["a man stands up from the chair", "somebody gets up from a seat",
-                 "the seated woman stands up"],
-    "crouch": ["a man crouches down low", "somebody gets down low", "the woman is crouching"],
-    "jump": ["a man jumps up high", "somebody hops", "the woman leaps into the air"],
-    "kick_left": ["a person kicks with the left leg", "somebody kicks with his left foot",
+                 "the woman stood up from the chair"],
+    "crouch": ["a man crouches down low", "somebody gets down into a low crouch",
+               "the woman crouched down low"],
+    "jump": ["a man jumps high into the air", "somebody hops", "the woman leaps into the air"],
+    "kick_left": ["a person kicks out with the left leg", "somebody kicks with his left foot",
                   "the woman did a kick with her left leg"],
-    "kick_right": ["a person kicks with the right leg", "somebody kicks with his right foot",
+    "kick_right": ["a person kicks out with the right leg", "somebody kicks with his right foot",
                    "the woman did a kick with her right leg"],
-    "raise_right_arm": ["a person raises the right arm", "somebody lifts his right arm up",
-                        "the woman is raising her right hand"],
-    "raise_left_arm": ["a person raises the left arm", "somebody lifts his left arm up",
-                       "the woman is raising her left hand"],
+    "raise_right_arm": ["a person raises the right arm up", "somebody lifts his right arm up",
+                        "the woman is lifting her right hand up"],
+    "raise_left_arm": ["a person raises the left arm up", "somebody lifts his left arm up",
+                       "the woman is lifting her left hand up"],
     "raise_both_arms": ["a person lifts both arms", "somebody raises both hands over the head",
                         "the woman is putting her arms up"],
-    "wave_right": ["a person waves with the right hand", "somebody is waving his right hand",
+    "wave_right": ["a person waves with the right hand", "somebody waves his right hand in the air",
                    "the woman waved hello with her right hand"],
-    "wave_left": ["a person waves with the left hand", "somebody is waving his left hand",
+    "wave_left": ["a person waves with the left hand", "somebody waves his left hand in the air",
                   "the woman waved hello with her left hand"],
-    "stand_still": ["a person stays in place", "somebody is standing still",
+    "stand_still": ["a person stays in place", "somebody stands still on the spot",
                     "the woman stands there without moving"],
 }
 # ==============================================================================================
@@ -369,9 +370,9 @@ def generate(args, prompts, out):
 
 
 def synth_real(args, folder):
-    """REAL_CLIPS clips of the procedural dataset (full mix, seed 0) into folder."""
+    """REAL_CLIPS clips of the procedural dataset (--real-mix, seed 0) into folder."""
     cmd = [args.bin, "synth", "--out", folder, "--clips", str(REAL_CLIPS), "--seed", "0",
-           "--threads", "1"]
+           "--threads", "1", "--mix", args.real_mix]
     print("running: " + " ".join(cmd), file=sys.stderr)
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
 
@@ -454,6 +455,8 @@ def parse_args():
     ap.add_argument("--out", default=None, help="keep the generated .npy files here")
     ap.add_argument("--guidance", default="2.5")
     ap.add_argument("--real", default=None, help="real joints (.npy (T,22,3) or a dataset dir)")
+    ap.add_argument("--real-mix", default="everyday",
+                    help="synth --mix of the real clips made when --real is not given")
     ap.add_argument("--train-captions", default=None, help="dataset (or texts/) dir to hold out")
     ap.add_argument("--actions", default=None, help="comma-separated subset of the actions")
     ap.add_argument("--json", default=None, help="write every per-sample number here")

@@ -1,12 +1,13 @@
-//! `semboost synth --out DIR --clips N --seed S`: the procedural text–motion dataset in the
-//! HumanML3D layout (issue #4).
+//! `semboost synth --out DIR --clips N --seed S [--mix full|demo|everyday]`: the procedural
+//! text–motion dataset in the HumanML3D layout (issue #4), in the mix of the shipped models'
+//! training sets when asked (issue #22).
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use semboost_enhance::synth::{write_dataset, SynthConfig};
+use semboost_enhance::synth::{write_dataset_mix, Mix, SynthConfig};
 
 #[derive(Args, Debug)]
 pub struct SynthArgs {
@@ -25,9 +26,37 @@ pub struct SynthArgs {
     /// Print the statistics summary as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Program distribution: full (HumanML3D-like, up to 199 frames), demo or everyday (the
+    /// shipped models' mixes, every clip within --window frames).
+    #[arg(long, value_enum, default_value_t = MixArg::Full)]
+    pub mix: MixArg,
+    /// Longest clip of the demo and everyday mixes (frames; the model's window).
+    #[arg(long, default_value_t = 120)]
+    pub window: usize,
+}
+
+/// `--mix` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MixArg {
+    Full,
+    Demo,
+    Everyday,
+}
+
+impl MixArg {
+    fn mix(self, window: usize) -> Mix {
+        match self {
+            MixArg::Full => Mix::Full,
+            MixArg::Demo => Mix::Demo { max_frames: window },
+            MixArg::Everyday => Mix::Everyday { max_frames: window },
+        }
+    }
 }
 
 pub fn run(args: SynthArgs) -> anyhow::Result<()> {
+    let mix = args.mix.mix(args.window);
+    mix.check()
+        .map_err(|e| anyhow::anyhow!("--window {}: {e}", args.window))?;
     let config = SynthConfig {
         clips: args.clips,
         seed: args.seed,
@@ -45,9 +74,10 @@ pub fn run(args: SynthArgs) -> anyhow::Result<()> {
             .expect("static progress template"),
     );
     let start = Instant::now();
-    let stats = write_dataset(
+    let stats = write_dataset_mix(
         &args.out,
         &config,
+        mix,
         &|done| bar.set_position(done as u64),
         &cancel,
     );

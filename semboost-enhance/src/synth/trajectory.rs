@@ -156,7 +156,11 @@ fn smooth_keeping_turns(program: &Program, yaw_rate: &[f32]) -> Vec<f32> {
         if !matches!(seg.action.kind(), ActionKind::Turn | ActionKind::Circle) {
             continue;
         }
-        let want: f32 = yaw_rate[seg.start..seg.end()].iter().sum();
+        let want: f32 = match seg.action {
+            // A circle is one whole turn, whatever its speed envelope integrates to.
+            Action::Circle { side, .. } => side.sign() * std::f32::consts::TAU,
+            _ => yaw_rate[seg.start..seg.end()].iter().sum(),
+        };
         let got: f32 = out[seg.start..seg.end()].iter().sum();
         if got.abs() > 1e-6 {
             for v in &mut out[seg.start..seg.end()] {
@@ -171,4 +175,29 @@ fn smooth_keeping_turns(program: &Program, yaw_rate: &[f32]) -> Vec<f32> {
 pub fn smoothstep(x: f32) -> f32 {
     let x = x.clamp(0.0, 1.0);
     x * x * (3.0 - 2.0 * x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::action::{Action, Side};
+
+    #[test]
+    fn a_circle_walk_turns_exactly_once_and_travels() {
+        for side in [Side::Left, Side::Right] {
+            let circle = Action::Circle {
+                side,
+                speed_mps: 1.0,
+            };
+            let program = Program::back_to_back(vec![circle], vec![90]);
+            let traj = plan_trajectory(&program, Vec2::ZERO, 0.3);
+            let turned = traj.heading[89] - traj.heading[0];
+            assert!(
+                (turned - side.sign() * std::f32::consts::TAU).abs() < 0.05,
+                "{side:?}: {turned}"
+            );
+            let path: f32 = traj.xz.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+            assert!(path > 2.5, "{path}");
+        }
+    }
 }
