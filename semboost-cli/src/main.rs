@@ -14,12 +14,13 @@ use clap::{Parser, Subcommand};
 #[derive(Parser, Debug)]
 #[command(name = "semboost", version = shipped_model::VERSION, about)]
 struct Cli {
-    /// Tensor backend: cpu (burn's flex, the default), ndarray or wgpu (if compiled in).
+    /// Tensor backend: cpu (burn's flex, the default), ndarray, wgpu or cuda[:N] (the GPU
+    /// backends if compiled in: --features wgpu / cuda).
     #[arg(
         long,
         global = true,
         default_value = "cpu",
-        value_name = "cpu|ndarray|wgpu"
+        value_name = "cpu|ndarray|wgpu|cuda[:N]"
     )]
     device: semboost_model::DeviceKind,
     #[command(subcommand)]

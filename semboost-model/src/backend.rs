@@ -2,7 +2,7 @@
 //!
 //! burn 0.22 has no backend type parameter; the backend is a runtime [`Device`]. Which devices
 //! exist depends on the cargo features the crate was built with (`flex`, the default; `ndarray`;
-//! `wgpu`). [`Device::default()`] picks the *first enabled* backend in burn's own order (wgpu
+//! `wgpu`; `cuda`, issue #21). [`Device::default()`] picks the *first enabled* backend in burn's own order (wgpu
 //! before flex), so with `--features wgpu` it silently moves everything to the GPU; ask for a
 //! device by [`DeviceKind`] instead.
 //!
@@ -31,19 +31,33 @@ pub enum DeviceKind {
     Ndarray,
     /// burn's `wgpu` backend on the best adapter wgpu finds (a GPU, or lavapipe on CPU).
     Wgpu,
+    /// burn's CUDA backend on the GPU with this index (`cuda` = `cuda:0`).
+    Cuda(usize),
 }
 
 impl DeviceKind {
-    /// Every kind, in the order the CLI lists them.
-    pub const ALL: [DeviceKind; 3] = [DeviceKind::Cpu, DeviceKind::Ndarray, DeviceKind::Wgpu];
+    /// Every kind (CUDA's first GPU), in the order the CLI lists them.
+    pub const ALL: [DeviceKind; 4] = [
+        DeviceKind::Cpu,
+        DeviceKind::Ndarray,
+        DeviceKind::Wgpu,
+        DeviceKind::Cuda(0),
+    ];
 
-    /// The name used on the command line and in `SEMBOOST_TEST_DEVICE`.
+    /// The backend's name on the command line and in `SEMBOOST_TEST_DEVICE` (without a CUDA
+    /// device index; [`fmt::Display`] adds it).
     pub fn name(self) -> &'static str {
         match self {
             DeviceKind::Cpu => "cpu",
             DeviceKind::Ndarray => "ndarray",
             DeviceKind::Wgpu => "wgpu",
+            DeviceKind::Cuda(_) => "cuda",
         }
+    }
+
+    /// Whether this is a GPU backend (results reorder float sums: see [`test_tolerance`]).
+    pub fn is_gpu(self) -> bool {
+        matches!(self, DeviceKind::Wgpu | DeviceKind::Cuda(_))
     }
 
     /// The cargo feature that compiles this backend in.
@@ -52,6 +66,7 @@ impl DeviceKind {
             DeviceKind::Cpu => "flex",
             DeviceKind::Ndarray => "ndarray",
             DeviceKind::Wgpu => "wgpu",
+            DeviceKind::Cuda(_) => "cuda",
         }
     }
 
@@ -61,36 +76,59 @@ impl DeviceKind {
             DeviceKind::Cpu => cfg!(feature = "flex"),
             DeviceKind::Ndarray => cfg!(feature = "ndarray"),
             DeviceKind::Wgpu => cfg!(feature = "wgpu"),
+            DeviceKind::Cuda(_) => cfg!(feature = "cuda"),
         }
     }
 }
 
 impl fmt::Display for DeviceKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        match self {
+            DeviceKind::Cuda(index) if *index > 0 => write!(f, "cuda:{index}"),
+            _ => f.write_str(self.name()),
+        }
     }
 }
 
 impl FromStr for DeviceKind {
     type Err = BackendError;
 
-    /// `cpu` (alias `flex`), `ndarray` or `wgpu`, case-insensitive.
+    /// `cpu` (alias `flex`), `ndarray`, `wgpu`, `cuda` or `cuda:N`, case-insensitive.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.trim().to_ascii_lowercase().as_str() {
+        let name = s.trim().to_ascii_lowercase();
+        match name.as_str() {
             "cpu" | "flex" => Ok(DeviceKind::Cpu),
             "ndarray" => Ok(DeviceKind::Ndarray),
             "wgpu" => Ok(DeviceKind::Wgpu),
-            _ => Err(BackendError::Unknown(s.to_string())),
+            "cuda" => Ok(DeviceKind::Cuda(0)),
+            _ => match name.strip_prefix("cuda:").map(str::parse::<usize>) {
+                Some(Ok(index)) if index <= MAX_CUDA_INDEX => Ok(DeviceKind::Cuda(index)),
+                _ => Err(BackendError::Unknown(s.to_string())),
+            },
         }
     }
 }
+
+/// Largest CUDA device index `cuda:N` accepts (a bound for the parser, not a GPU count).
+pub const MAX_CUDA_INDEX: usize = 255;
 
 /// Why a device could not be made.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum BackendError {
     /// The name is not one of the known devices.
-    #[error("unknown device `{0}` (expected cpu, flex, ndarray or wgpu)")]
+    #[error(
+        "unknown device `{0}` (expected cpu, flex, ndarray, wgpu, cuda or cuda:N with N ≤ 255)"
+    )]
     Unknown(String),
+
+    /// The CUDA backend is compiled in but this machine cannot run it.
+    #[error("device `{kind}` is not available: {reason}")]
+    Unavailable {
+        /// The device asked for.
+        kind: DeviceKind,
+        /// What is missing (driver library, NVRTC, the GPU index).
+        reason: String,
+    },
 
     /// The backend exists but this binary was compiled without it.
     #[error(
@@ -117,11 +155,52 @@ pub fn device(kind: DeviceKind) -> Result<Device, BackendError> {
         DeviceKind::Ndarray => Ok(Device::ndarray()),
         #[cfg(feature = "wgpu")]
         DeviceKind::Wgpu => Ok(Device::wgpu(burn::tensor::DeviceKind::DefaultDevice)),
+        #[cfg(feature = "cuda")]
+        DeviceKind::Cuda(index) => {
+            cuda::check_available(index)
+                .map_err(|reason| BackendError::Unavailable { kind, reason })?;
+            Ok(Device::cuda(index))
+        }
         #[allow(unreachable_patterns)] // reachable exactly for the backends not compiled in
         _ => Err(BackendError::NotCompiled {
             kind,
             feature: kind.feature(),
         }),
+    }
+}
+
+/// Run-time checks of the CUDA backend: burn's CUDA runtime loads the driver (`libcuda`) and
+/// NVRTC (`libnvrtc`, which compiles its kernels) when the first tensor is made and panics when
+/// either is missing, so both — and the GPU index — are checked first and reported as an error.
+#[cfg(feature = "cuda")]
+mod cuda {
+    /// `Ok` when GPU `index` can be used, else what is missing.
+    pub fn check_available(index: usize) -> Result<(), String> {
+        // SAFETY: `is_culib_present` only tries to dlopen the library (cudarc's loader).
+        if !unsafe { cudarc::driver::sys::is_culib_present() } {
+            return Err(
+                "the NVIDIA driver library (libcuda.so) was not found: this machine has \
+                 no NVIDIA driver; use --device cpu or wgpu"
+                    .into(),
+            );
+        }
+        if !unsafe { cudarc::nvrtc::sys::is_culib_present() } {
+            return Err(
+                "NVRTC (libnvrtc.so, from the CUDA toolkit) was not found: burn's CUDA \
+                 backend compiles its kernels with it at run time"
+                    .into(),
+            );
+        }
+        cudarc::driver::result::init()
+            .map_err(|e| format!("the CUDA driver failed to start: {e}"))?;
+        let count = cudarc::driver::result::device::get_count()
+            .map_err(|e| format!("could not count the GPUs: {e}"))?;
+        if index >= count as usize {
+            return Err(format!(
+                "GPU index {index} asked for, but the driver sees {count} GPU(s) (0..{count})"
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -154,22 +233,25 @@ pub fn test_device() -> Device {
 }
 
 /// A test's tolerance on the test device: `cpu` itself on CPU backends, at least
-/// [`WGPU_TOLERANCE`] on wgpu.
+/// [`WGPU_TOLERANCE`] on the GPU backends.
 pub fn test_tolerance(cpu: f32) -> f32 {
-    match test_device_kind() {
-        DeviceKind::Wgpu => cpu.max(WGPU_TOLERANCE),
-        DeviceKind::Cpu | DeviceKind::Ndarray => cpu,
+    if test_device_kind().is_gpu() {
+        cpu.max(WGPU_TOLERANCE)
+    } else {
+        cpu
     }
 }
 
-/// `true` (after printing `skipped on wgpu: <test>: <reason>` to stderr) when the test device is
-/// wgpu and the test cannot run there; call as `if skip_on_wgpu(..) { return; }`.
+/// `true` (after printing `skipped on <device>: <test>: <reason>` to stderr) when the test device
+/// is a GPU backend (wgpu, cuda) and the test cannot run there; call as
+/// `if skip_on_wgpu(..) { return; }`.
 ///
 /// For tests only: the skip must be visible in the test log, never a silent pass.
 pub fn skip_on_wgpu(test: &str, reason: &str) -> bool {
-    let skip = test_device_kind() == DeviceKind::Wgpu;
+    let kind = test_device_kind();
+    let skip = kind.is_gpu();
     if skip {
-        eprintln!("skipped on wgpu: {test}: {reason}");
+        eprintln!("skipped on {kind}: {test}: {reason}");
     }
     skip
 }
@@ -190,11 +272,22 @@ mod tests {
 
     #[test]
     fn unknown_name_is_a_typed_error() {
-        let err = "cuda".parse::<DeviceKind>().unwrap_err();
-        assert_eq!(err, BackendError::Unknown("cuda".into()));
-        assert!(err
-            .to_string()
-            .contains("expected cpu, flex, ndarray or wgpu"));
+        for name in ["tpu", "cuda:", "cuda:x", "cuda:-1", "cuda:256", "cuda0"] {
+            let err = name.parse::<DeviceKind>().unwrap_err();
+            assert_eq!(err, BackendError::Unknown(name.into()));
+            assert!(err
+                .to_string()
+                .contains("expected cpu, flex, ndarray, wgpu, cuda or cuda:N"));
+        }
+    }
+
+    #[test]
+    fn cuda_names_carry_the_gpu_index() {
+        assert_eq!("cuda".parse::<DeviceKind>(), Ok(DeviceKind::Cuda(0)));
+        assert_eq!("CUDA:3".parse::<DeviceKind>(), Ok(DeviceKind::Cuda(3)));
+        assert_eq!(DeviceKind::Cuda(3).to_string(), "cuda:3");
+        assert_eq!(DeviceKind::Cuda(0).to_string(), "cuda");
+        assert!(DeviceKind::Cuda(1).is_gpu() && !DeviceKind::Cpu.is_gpu());
     }
 
     #[test]
@@ -202,6 +295,10 @@ mod tests {
         for kind in DeviceKind::ALL {
             match device(kind) {
                 Ok(_) => assert!(kind.is_compiled()),
+                Err(BackendError::Unavailable { .. }) if kind.is_compiled() => {
+                    // Compiled in, no GPU here (CUDA on a machine without a driver).
+                    assert_eq!(kind, DeviceKind::Cuda(0));
+                }
                 Err(err) => {
                     assert!(!kind.is_compiled());
                     let feature = kind.feature();
@@ -225,7 +322,7 @@ mod tests {
         match kind {
             DeviceKind::Cpu => assert!(is_flex, "{name}"),
             DeviceKind::Ndarray => assert!(is_ndarray, "{name}"),
-            DeviceKind::Wgpu => assert!(!is_flex && !is_ndarray, "{name}"),
+            DeviceKind::Wgpu | DeviceKind::Cuda(_) => assert!(!is_flex && !is_ndarray, "{name}"),
         }
         let t = burn::tensor::Tensor::<1>::from_floats([1.0, 2.0, 3.0], &device);
         assert_eq!(t.sum().into_scalar::<f32>(), 6.0);

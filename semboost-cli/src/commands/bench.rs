@@ -108,7 +108,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let device = crate::backend::device()?;
     let backend = match crate::backend::kind() {
         DeviceKind::Cpu => "flex".to_string(),
-        other => other.name().to_string(),
+        other => other.to_string(),
     };
     let load_average = load_average();
     let mut results = Vec::new();
