@@ -4,11 +4,12 @@
 Usage:
     python3 models/check_motion.py [--checkpoint DIR] [--bin PATH] [--samples 3] [--out DIR]
         [--guidance 2.5] [--real DIR] [--train-captions DIR] [--actions a,b] [--json FILE]
-        [--strict]
+        [--strict] [--raw]
 
 Every wording of WORDINGS (below; three per action) is generated in ONE `semboost generate` call
 (seed 0, 50 DDIM steps, the given guidance, the model's full window, --samples samples each) and
-every sample is measured on its joints (HumanML3D 22-joint skeleton, 20 fps, y up, floor y = 0,
+every sample is measured on its joints as `semboost generate` writes them — after its foot-contact
+cleanup (semboost_enhance::cleanup), or as the model made them with --raw — (HumanML3D 22-joint skeleton, 20 fps, y up, floor y = 0,
 metres). A wording passes when at least two thirds of its samples (2 of 3) pass its action's test.
 Markdown goes to stdout (progress to stderr); exit status 0 unless an error, or 1 with --strict
 when a wording or a physical check fails. A wording equal to a training caption is an error
@@ -357,6 +358,8 @@ def generate(args, prompts, out):
            "--seed", "0", "--guidance", args.guidance, "--out", os.path.join(out, "m.npy")]
     if args.checkpoint:
         cmd += ["--checkpoint", args.checkpoint]
+    if args.raw:
+        cmd += ["--raw-joints"]
     print("running: " + " ".join(cmd), file=sys.stderr)
     log = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
     written = re.findall(r'^wrote (\S+) \(\d+ frames, "(.*)"\)$', log, flags=re.M)
@@ -461,6 +464,8 @@ def parse_args():
     ap.add_argument("--actions", default=None, help="comma-separated subset of the actions")
     ap.add_argument("--json", default=None, help="write every per-sample number here")
     ap.add_argument("--strict", action="store_true", help="exit 1 when anything fails")
+    ap.add_argument("--raw", action="store_true",
+                    help="judge the model's raw joints (generate --raw-joints: no foot-contact cleanup)")
     return ap.parse_args()
 
 

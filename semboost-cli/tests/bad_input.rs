@@ -180,6 +180,40 @@ fn bad_cases() -> Vec<Case> {
     vec![
         // --- crashes ---------------------------------------------------------------------
         Case {
+            // This test binary is built without `cuda` (CI cannot link burn's CUDA backend); a
+            // cuda build without a driver is refused by semboost_model::backend's checks.
+            name: "--device cuda in a build without the cuda feature",
+            args: args(&[
+                "--device",
+                "cuda:1",
+                "generate",
+                "--text",
+                "a person walks",
+                "--out",
+                "keep.npy",
+            ]),
+            make: nothing,
+            code: 1,
+            message: "--device cuda:1",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "--device with a bad CUDA index",
+            args: args(&[
+                "--device",
+                "cuda:x",
+                "generate",
+                "--text",
+                "a person walks",
+                "--out",
+                "m.npy",
+            ]),
+            make: nothing,
+            code: 2,
+            message: "cuda or cuda:N",
+            untouched: &[],
+        },
+        Case {
             name: "bvh nested far deeper than MAX_BVH_DEPTH",
             args: args(&["bvh", "import", "deep.bvh", "--out", "keep.npy"]),
             make: |d| std::fs::write(d.join("deep.bvh"), deep_bvh(30_000)).unwrap(),
