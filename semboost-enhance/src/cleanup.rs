@@ -11,7 +11,12 @@
 //!    like HumanML3D's foot-contact rule (height and velocity thresholds); the whole body is then
 //!    shifted horizontally by the opposite of the planted feet's mean slide, so a planted foot
 //!    stays where it was put and the body's travel comes from pushing off it.
-//! 4. **Floor**: a frame whose lowest foot joint is below y = 0 is lifted onto the floor.
+//! 4. **Foot lock**: a foot (ankle and toe) near its lowest height is held where it touched down
+//!    — the standard foot-locking step of animation clean-up — and the leg is re-solved by
+//!    two-bone IK (the knee stays in its own bend plane). When the hip moves beyond the leg's
+//!    reach the foot is put down again under it; when the run ends the foot blends back to the
+//!    model's path over [`LOCK_BLEND_FRAMES`] frames.
+//! 5. **Floor**: a frame whose lowest foot joint is below y = 0 is lifted onto the floor.
 //!
 //! `semboost generate` applies it to every joint output (not to `--features`); `--raw-joints`
 //! turns it off. models/TRAINING.md reports the shipped model's numbers both ways.
@@ -23,6 +28,12 @@ use crate::smoothing::gaussian_filter1d_nearest;
 
 /// Foot joints: left ankle, left toe, right ankle, right toe (HumanML3D indices).
 pub const FOOT_JOINTS: [usize; 4] = [7, 10, 8, 11];
+/// Leg chains `[hip, knee, ankle, toe]`, left then right.
+const LEGS: [[usize; 4]; 2] = [[1, 4, 7, 10], [2, 5, 8, 11]];
+/// Frames over which a released foot blends from where it was held back to the model's path.
+pub const LOCK_BLEND_FRAMES: usize = 3;
+/// Share of the leg's length beyond which a held foot is put down again under the hip.
+const REACH_SHARE: f32 = 0.995;
 
 /// Settings of [`clean_up`].
 #[derive(Clone, Debug, PartialEq)]
@@ -35,6 +46,8 @@ pub struct CleanupConfig {
     pub contact_height_m: f32,
     /// …and moves less than this (m) from one frame to the next.
     pub contact_step_m: f32,
+    /// Hold feet in place while they touch the floor (IK foot lock).
+    pub lock_feet: bool,
     /// Lift frames whose feet are below the floor.
     pub fix_floor: bool,
 }
@@ -46,6 +59,7 @@ impl Default for CleanupConfig {
             fix_bones: true,
             contact_height_m: 0.05,
             contact_step_m: 0.045,
+            lock_feet: true,
             fix_floor: true,
         }
     }
@@ -81,6 +95,11 @@ pub fn clean_up(joints: &mut [[Vec3; JOINTS]], config: &CleanupConfig) -> Cleanu
         final_shift_m: pin_planted_feet(joints, &contacts),
         max_lift_m: 0.0,
     };
+    if config.lock_feet {
+        for leg in LEGS {
+            lock_foot(joints, leg, config.contact_height_m);
+        }
+    }
     if config.fix_floor {
         report.max_lift_m = lift_onto_floor(joints);
     }
@@ -156,6 +175,81 @@ fn pin_planted_feet(joints: &mut [[Vec3; JOINTS]], contacts: &[[bool; 4]]) -> f3
         }
     }
     shift.length()
+}
+
+/// Holds the foot of `leg` (`[hip, knee, ankle, toe]`) where it touched down while it stays near
+/// its lowest height, re-solving the knee by two-bone IK.
+fn lock_foot(joints: &mut [[Vec3; JOINTS]], leg: [usize; 4], height: f32) {
+    let [hip, knee, ankle, toe] = leg;
+    let floors = [lowest_height(joints, ankle), lowest_height(joints, toe)];
+    let low: Vec<bool> = joints
+        .iter()
+        .map(|f| f[ankle].y - floors[0] < height && f[toe].y - floors[1] < height)
+        .collect();
+    let (thigh, shin) = (target_bone_length(knee), target_bone_length(ankle));
+    let reach = (thigh + shin) * REACH_SHARE;
+    // Where the foot is held: the (ankle, toe) of the frame it touched down.
+    let mut held: Vec<Option<(Vec3, Vec3)>> = vec![None; joints.len()];
+    let mut current: Option<(Vec3, Vec3)> = None;
+    for (t, frame) in joints.iter().enumerate() {
+        if !low[t] {
+            current = None;
+            continue;
+        }
+        if current.is_none_or(|(a, _)| (a - frame[hip]).length() > reach) {
+            current = Some((frame[ankle], frame[toe]));
+        }
+        held[t] = current;
+    }
+    let targets = blend_out(joints, &held, ankle, toe);
+    for (frame, target) in joints.iter_mut().zip(targets) {
+        let Some((a, o)) = target else { continue };
+        let (new_knee, new_ankle) = two_bone_ik(frame[hip], frame[knee], a, thigh, shin);
+        frame[knee] = new_knee;
+        frame[ankle] = new_ankle;
+        frame[toe] = new_ankle + (o - a).normalize_or_zero() * target_bone_length(toe);
+    }
+}
+
+/// `held`, plus the [`LOCK_BLEND_FRAMES`] after each held run blending to the model's foot.
+fn blend_out(
+    joints: &[[Vec3; JOINTS]],
+    held: &[Option<(Vec3, Vec3)>],
+    ankle: usize,
+    toe: usize,
+) -> Vec<Option<(Vec3, Vec3)>> {
+    let mut out = held.to_vec();
+    for t in 1..held.len() {
+        let (Some((a0, o0)), None) = (held[t - 1], held[t]) else {
+            continue;
+        };
+        for b in 0..LOCK_BLEND_FRAMES {
+            let s = t + b;
+            if s >= held.len() || held[s].is_some() {
+                break;
+            }
+            let w = (b + 1) as f32 / (LOCK_BLEND_FRAMES + 1) as f32;
+            out[s] = Some((a0.lerp(joints[s][ankle], w), o0.lerp(joints[s][toe], w)));
+        }
+    }
+    out
+}
+
+/// Knee and ankle of a two-bone leg from `hip` reaching for `target`, the knee kept in the plane
+/// of its current position (`knee`); the ankle stops short of a target out of reach.
+fn two_bone_ik(hip: Vec3, knee: Vec3, target: Vec3, thigh: f32, shin: f32) -> (Vec3, Vec3) {
+    let d = target - hip;
+    let along = d.try_normalize().unwrap_or(Vec3::NEG_Y);
+    let dist = d
+        .length()
+        .clamp((thigh - shin).abs() + 1e-4, (thigh + shin) * 0.999);
+    let a = (thigh * thigh - shin * shin + dist * dist) / (2.0 * dist);
+    let h = (thigh * thigh - a * a).max(0.0).sqrt();
+    let k = knee - hip;
+    let bend = (k - along * k.dot(along))
+        .try_normalize()
+        .unwrap_or_else(|| along.any_orthonormal_vector());
+    (hip + along * a + bend * h, hip + along * dist)
 }
 
 /// Lifts each frame whose lowest foot joint is below y = 0 onto the floor; returns the largest
@@ -234,6 +328,50 @@ mod tests {
         assert!((joints[29][0].x - before.x).abs() < 1e-5);
         let forearm = (joints[5][21] - joints[5][PARENTS[21] as usize]).length();
         assert!((forearm - target_bone_length(21)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_skating_foot_is_held_where_it_landed_with_bones_intact() {
+        use crate::synth::action::{Action, Program};
+        let program = Program::back_to_back(vec![Action::Idle], vec![40]);
+        let mut rng = crate::synth::clip_rng(3, 0);
+        let mut joints = crate::synth::generate_program(program, &mut rng).joints;
+        let start = joints[0];
+        // The left foot glides 5 mm a frame while the body stands: skating.
+        for (t, frame) in joints.iter_mut().enumerate() {
+            for j in [7, 10] {
+                frame[j].x = start[j].x + 0.005 * t as f32;
+            }
+        }
+        lock_foot(&mut joints, LEGS[0], 0.05);
+        for frame in &joints {
+            for j in [7, 10] {
+                let slide = horizontal(frame[j] - start[j]).length();
+                assert!(slide < 2e-3, "joint {j} slid {slide} m");
+            }
+            for j in [4, 7, 10] {
+                let len = (frame[j] - frame[PARENTS[j] as usize]).length();
+                assert!(
+                    (len - target_bone_length(j)).abs() < 1e-4,
+                    "bone {j}: {len}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn two_bone_ik_reaches_a_reachable_target_with_exact_bones() {
+        let hip = Vec3::new(0.0, 0.9, 0.0);
+        let knee = Vec3::new(0.0, 0.5, 0.1);
+        let target = Vec3::new(0.1, 0.2, 0.05);
+        let (k, a) = two_bone_ik(hip, knee, target, 0.4, 0.42);
+        assert!((a - target).length() < 1e-5);
+        assert!(((k - hip).length() - 0.4).abs() < 1e-5);
+        assert!(((a - k).length() - 0.42).abs() < 1e-5);
+        assert!(k.z > 0.0, "the knee stays on its side: {k}");
+        // Out of reach: the ankle stops on the line to the target.
+        let (_, a) = two_bone_ik(hip, knee, Vec3::new(0.0, -1.0, 0.0), 0.4, 0.42);
+        assert!((a.y - (0.9 - 0.82 * 0.999)).abs() < 1e-4, "{a}");
     }
 
     #[test]
