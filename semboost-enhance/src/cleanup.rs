@@ -13,9 +13,9 @@
 //!    stays where it was put and the body's travel comes from pushing off it.
 //! 4. **Foot lock**: a foot (ankle and toe) near its lowest height is held where it touched down
 //!    — the standard foot-locking step of animation clean-up — and the leg is re-solved by
-//!    two-bone IK (the knee stays in its own bend plane). When the hip moves beyond the leg's
-//!    reach the foot is put down again under it; when the run ends the foot blends back to the
-//!    model's path over [`LOCK_BLEND_FRAMES`] frames.
+//!    two-bone IK (the knee stays in its own bend plane). When the run ends, or the hip moves
+//!    beyond the leg's reach, the foot is released and steps back to the model's path over
+//!    [`LOCK_BLEND_FRAMES`] frames, lifted on the way (a foot that moves is in the air).
 //! 5. **Floor**: a frame whose lowest foot joint is below y = 0 is lifted onto the floor.
 //!
 //! `semboost generate` applies it to every joint output (not to `--features`); `--raw-joints`
@@ -31,9 +31,12 @@ pub const FOOT_JOINTS: [usize; 4] = [7, 10, 8, 11];
 /// Leg chains `[hip, knee, ankle, toe]`, left then right.
 const LEGS: [[usize; 4]; 2] = [[1, 4, 7, 10], [2, 5, 8, 11]];
 /// Frames over which a released foot blends from where it was held back to the model's path.
-pub const LOCK_BLEND_FRAMES: usize = 3;
-/// Share of the leg's length beyond which a held foot is put down again under the hip.
+pub const LOCK_BLEND_FRAMES: usize = 4;
+/// Share of the leg's length beyond which a held foot is released for a step.
 const REACH_SHARE: f32 = 0.995;
+/// Apex (m) of the lift a released foot makes on its way back to the model's path (a walk's swing
+/// clears the floor by about this much).
+const STEP_LIFT_M: f32 = 0.06;
 
 /// Settings of [`clean_up`].
 #[derive(Clone, Debug, PartialEq)]
@@ -191,13 +194,25 @@ fn lock_foot(joints: &mut [[Vec3; JOINTS]], leg: [usize; 4], height: f32) {
     // Where the foot is held: the (ankle, toe) of the frame it touched down.
     let mut held: Vec<Option<(Vec3, Vec3)>> = vec![None; joints.len()];
     let mut current: Option<(Vec3, Vec3)> = None;
+    let mut stepping = 0;
     for (t, frame) in joints.iter().enumerate() {
+        if stepping > 0 {
+            // Out of reach: the foot is released for a step (lifted in `blend_out`).
+            stepping -= 1;
+            continue;
+        }
         if !low[t] {
             current = None;
             continue;
         }
-        if current.is_none_or(|(a, _)| (a - frame[hip]).length() > reach) {
-            current = Some((frame[ankle], frame[toe]));
+        match current {
+            Some((a, _)) if (a - frame[hip]).length() > reach => {
+                current = None;
+                stepping = LOCK_BLEND_FRAMES;
+                continue;
+            }
+            None => current = Some((frame[ankle], frame[toe])),
+            Some(_) => {}
         }
         held[t] = current;
     }
@@ -229,7 +244,12 @@ fn blend_out(
                 break;
             }
             let w = (b + 1) as f32 / (LOCK_BLEND_FRAMES + 1) as f32;
-            out[s] = Some((a0.lerp(joints[s][ankle], w), o0.lerp(joints[s][toe], w)));
+            // A foot that moves to a new place leaves the floor on the way: a step, not a slide.
+            let lift = Vec3::Y * STEP_LIFT_M * (std::f32::consts::PI * w).sin();
+            out[s] = Some((
+                a0.lerp(joints[s][ankle], w) + lift,
+                o0.lerp(joints[s][toe], w) + lift,
+            ));
         }
     }
     out
