@@ -796,7 +796,8 @@ struct WarnCase {
 
 #[test]
 fn lossy_steps_and_ignored_options_are_warned_about() {
-    let long_caption = "a person walks forward slowly and then ".repeat(8);
+    // 7 words a repeat: 98 words, beyond the shipped encoder's 64 tokens.
+    let long_caption = "a person walks forward slowly and then ".repeat(14);
     let cases = vec![
         WarnCase {
             name: "caption truncated to the encoder's tokens",
