@@ -150,13 +150,23 @@ fn random_actions(rng: &mut impl Rng) -> Vec<Action> {
         8..=15 => 2,
         _ => 3,
     };
+    actions_without_repeats(count, &DEMO_WEIGHTS, demo_action, rng)
+}
+
+/// `count` actions of kinds drawn with `weights`, no kind twice in a row, each made by `make`.
+pub(super) fn actions_without_repeats<R: Rng>(
+    count: usize,
+    weights: &[(ActionKind, u32)],
+    make: fn(ActionKind, &mut R) -> Action,
+    rng: &mut R,
+) -> Vec<Action> {
     let mut actions: Vec<Action> = Vec::with_capacity(count);
     while actions.len() < count {
-        let kind = weighted_kind(rng, &DEMO_WEIGHTS);
+        let kind = weighted_kind(rng, weights);
         if actions.last().is_some_and(|a| a.kind() == kind) {
             continue;
         }
-        actions.push(demo_action(kind, rng));
+        actions.push(make(kind, rng));
     }
     actions
 }

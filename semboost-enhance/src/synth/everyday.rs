@@ -13,7 +13,7 @@
 use rand::Rng;
 
 use super::action::{min_frames, weighted_kind, Action, ActionKind, Program};
-use super::demo::{demo_action, fit_lengths};
+use super::demo::{actions_without_repeats, demo_action, fit_lengths};
 
 /// Action weights of the everyday mix: the yardstick's actions (models/check_motion.py) first.
 const EVERYDAY_WEIGHTS: [(ActionKind, u32); 17] = [
@@ -87,15 +87,7 @@ fn story(rng: &mut impl Rng) -> Vec<Action> {
 /// 2–3 actions from the everyday weights, no kind twice in a row.
 fn sequence(rng: &mut impl Rng) -> Vec<Action> {
     let count = if rng.random_bool(0.75) { 2 } else { 3 };
-    let mut actions: Vec<Action> = Vec::with_capacity(count);
-    while actions.len() < count {
-        let kind = weighted_kind(rng, &EVERYDAY_WEIGHTS);
-        if actions.last().is_some_and(|a| a.kind() == kind) {
-            continue;
-        }
-        actions.push(everyday_action(kind, rng));
-    }
-    actions
+    actions_without_repeats(count, &EVERYDAY_WEIGHTS, everyday_action, rng)
 }
 
 /// An action of `kind` with the demo mix's tweaks, clear jumps, and one-hand raises as often as
