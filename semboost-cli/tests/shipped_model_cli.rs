@@ -43,10 +43,20 @@ fn version_names_the_built_in_model() {
     let out = Command::new(BIN).arg("--version").output().unwrap();
     assert!(out.status.success());
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        stdout.contains("model: demo (camd, D 64, 263 features, step 6000"),
-        "{stdout}"
-    );
+    let (latent_dim, step) = embedded_model_size_and_step();
+    let expected = format!("model: demo (camd, D {latent_dim}, 263 features, step {step}");
+    assert!(stdout.contains(&expected), "{stdout}\nexpected: {expected}");
+}
+
+/// `[model] latent_dim` and `meta.json`'s step of the files the binary embeds (models/demo).
+fn embedded_model_size_and_step() -> (i64, u64) {
+    let read = |file: &str| std::fs::read_to_string(Path::new(DEMO).join(file)).unwrap();
+    let config: toml::Table = read("config.toml").parse().unwrap();
+    let meta: serde_json::Value = serde_json::from_str(&read("meta.json")).unwrap();
+    (
+        config["model"]["latent_dim"].as_integer().unwrap(),
+        meta["step"].as_u64().unwrap(),
+    )
 }
 
 #[test]

@@ -335,3 +335,71 @@ fn nan_loss_stops_with_the_step_and_keeps_the_last_good_checkpoint() {
     .unwrap();
     assert!(meta["loss"].as_f64().unwrap().is_finite());
 }
+
+#[test]
+fn init_from_fine_tunes_a_checkpoints_weights_in_a_new_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let train = |out: &Path, config: &str, extra: &[&str]| {
+        let mut args = vec!["train", "--config", config, "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        args.push("--quiet");
+        semboost(&args)
+    };
+    let base = tmp.path().join("base");
+    ok(&train(&base, SMOKE, &[]));
+    let best = base.join("best");
+    let tuned = tmp.path().join("tuned");
+    ok(&train(
+        &tuned,
+        SMOKE,
+        &["--init-from", best.to_str().unwrap()],
+    ));
+    // Same seed, so the same batches: started from trained weights, the new run's first steps
+    // already lose less than the base run's first steps did.
+    let (base_log, tuned_log) = (losses(&base), losses(&tuned));
+    assert_eq!(
+        tuned_log.first().map(|l| l.0),
+        Some(1),
+        "a new run counts from step 1"
+    );
+    let early = |log: &[(u64, f32)]| mean(&log[..10]);
+    assert!(
+        early(&tuned_log) < LEARNED_RATIO * early(&base_log),
+        "fine-tuned start {} vs fresh start {}",
+        early(&tuned_log),
+        early(&base_log)
+    );
+    // The captions keep their token ids: the tokenizer is the checkpoint's, not a new one.
+    assert_eq!(
+        std::fs::read(best.join("tokenizer.json")).unwrap(),
+        std::fs::read(tuned.join("best/tokenizer.json")).unwrap()
+    );
+
+    // Another architecture is refused before any step; --init-from and --resume exclude each other.
+    let wider = tmp.path().join("wider.toml");
+    let text = std::fs::read_to_string(SMOKE).unwrap();
+    std::fs::write(&wider, text.replace("latent_dim = 32", "latent_dim = 48")).unwrap();
+    let refused = tmp.path().join("refused");
+    let out = train(
+        &refused,
+        wider.to_str().unwrap(),
+        &["--init-from", best.to_str().unwrap()],
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--init-from") && err.contains("[model]"),
+        "{err}"
+    );
+    assert!(
+        !refused.join("checkpoints").exists(),
+        "a refused run trained"
+    );
+    let out = train(
+        &refused,
+        SMOKE,
+        &["--init-from", best.to_str().unwrap(), "--resume"],
+    );
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--resume"));
+}

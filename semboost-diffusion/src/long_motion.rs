@@ -31,6 +31,12 @@
 //! batch); it changes what the model sees around the seam, not which frames are kept, and
 //! makes the second take cost a fraction of the first.
 //!
+//! **Deviation 3**: the second take keeps the first take's root (its [`ROOT_CHANNELS`], weight 1
+//! on every frame) and re-generates the pose only. The first take's handshake already
+//! cross-fades two guided roots smoothly; left free, the unconditional second take of the
+//! everyday model (which has seen many seated and crouched clips) sank the pelvis 0.4 m into a
+//! crouch inside the handshake of "turns left" → "walks backward", a 17 cm drop in one frame.
+//!
 //! Segments shorter than the reference's `min_arb_len = 2h + 2b + 10` are an error here (the
 //! reference silently lengthens them).
 
@@ -71,6 +77,10 @@ const BLEND_PEAK: f32 = 0.85;
 /// did not have. Re-generating the handshake with the blends (0) makes the weights fall
 /// continuously from the kept motion into the transition.
 const HANDSHAKE_WEIGHT: f32 = 0.0;
+
+/// The root's features (rotation velocity, xz velocity, height): the first four of both the 263
+/// and the 269 layout. The second take keeps them from the first (deviation 3).
+const ROOT_CHANNELS: Range<usize> = 0..semboost_enhance::features::layout_263::ROOT_Y.end;
 
 /// DoubleTake's two parameters (frames at 20 fps).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -431,7 +441,9 @@ fn second_take<M: Denoiser + ?Sized>(
         known[base..base + crop.len() * dim]
             .copy_from_slice(&long[crop.start * dim..crop.end * dim]);
         for (t, w) in seam_weights(plan, k).into_iter().enumerate() {
-            weights[base + t * dim..base + (t + 1) * dim].fill(w);
+            let frame = &mut weights[base + t * dim..base + (t + 1) * dim];
+            frame.fill(w);
+            frame[ROOT_CHANNELS].fill(1.0);
         }
     }
     let shape = [seams, window, dim];

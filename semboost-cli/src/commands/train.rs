@@ -1,4 +1,4 @@
-//! `semboost train --config FILE.toml [--resume]`: trains a denoiser + learned text encoder on a
+//! `semboost train --config FILE.toml [--resume | --init-from CHECKPOINT]`: trains a denoiser + learned text encoder on a
 //! HumanML3D-layout dataset (or the embedded procedural one), with a progress bar, a JSONL log
 //! of loss and learning rate, and periodic atomic checkpoints (keeping the last K and the best).
 //! A NaN loss stops the run with the step number; the last good checkpoint stays.
@@ -17,8 +17,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use semboost_diffusion::checkpoint::retention::{self, BEST_DIR};
 use semboost_diffusion::checkpoint::{
     load_frozen_encoder, read_meta, resolve_weights, save_checkpoint, CheckpointMeta,
-    ExperimentConfig, FrozenConditioner, LearnedConditioner, TextConditioner, TextDenoiser,
-    TOKENIZER_FILE,
+    ExperimentConfig, FrozenConditioner, LearnedConditioner, LoadedModel, TextConditioner,
+    TextDenoiser, TOKENIZER_FILE,
 };
 use semboost_diffusion::data::{DataConfig, MotionData, MotionSource, SynthSource};
 use semboost_diffusion::{DiffusionError, StepStats, Trainer};
@@ -36,6 +36,11 @@ pub struct TrainArgs {
     /// Continue from the newest checkpoint of the run directory (same config).
     #[arg(long)]
     pub resume: bool,
+    /// Start a new run from this checkpoint's weights (its EMA when it kept one) and tokenizer,
+    /// with a fresh optimiser, schedule and EMA: fine-tuning on new data. Its `[model]` and
+    /// `[text]` tables must equal the config's.
+    #[arg(long, value_name = "CHECKPOINT_DIR", conflicts_with = "resume")]
+    pub init_from: Option<PathBuf>,
     /// Run directory, overriding `[run] out_dir`.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -82,7 +87,10 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
             run_dir.display(),
             dir.display()
         ),
-        (None, false) => fresh(&config, &data, schedule, device)?,
+        (None, false) => match &args.init_from {
+            Some(dir) => warm_start(dir, &config, &data, schedule, device)?,
+            None => fresh(&config, &data, schedule, device)?,
+        },
     };
     let conditioner = match (&frozen, &tokenizer) {
         (Some(encoder), _) => TextConditioner::Frozen(FrozenConditioner {
@@ -193,6 +201,34 @@ fn fresh(
     let model = TextDenoiser::init(config, vocab, &device)?;
     let trainer = Trainer::new(
         model,
+        schedule,
+        config.train.clone(),
+        data.samples.len(),
+        device,
+    )?;
+    Ok((trainer, tokenizer, 0.0))
+}
+
+/// A new run whose weights and tokenizer come from the checkpoint `dir`.
+fn warm_start(
+    dir: &Path,
+    config: &ExperimentConfig,
+    data: &MotionData,
+    schedule: semboost_diffusion::NoiseSchedule,
+    device: Device,
+) -> anyhow::Result<(Trainer<Model>, Option<CaptionTokenizer>, f64)> {
+    let loaded = LoadedModel::load(dir, &device)
+        .with_context(|| format!("--init-from {}", dir.display()))?;
+    if loaded.config.model != config.model || loaded.config.text != config.text {
+        bail!(
+            "--init-from {}: the checkpoint's [model] or [text] table differs from the config's; fine-tuning keeps the architecture",
+            dir.display()
+        );
+    }
+    let tokenizer = (!config.text.kind.is_frozen()).then_some(loaded.tokenizer);
+    device.seed(config.train.seed);
+    let trainer = Trainer::new(
+        loaded.model,
         schedule,
         config.train.clone(),
         data.samples.len(),

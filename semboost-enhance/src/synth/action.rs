@@ -365,7 +365,33 @@ impl Segment {
 pub struct Program {
     pub segments: Vec<Segment>,
     pub frames: usize,
+    /// How repeated movements are timed (not part of the written program: the captions and
+    /// segments say what happens, the tempo only when).
+    #[serde(skip)]
+    pub tempo: Tempo,
 }
+
+/// How a clip times its repeated movements.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Tempo {
+    /// Jumps spread over their segment, a walk's cadence set by its speed, the lead foot by the
+    /// clip's length (the full and demo mixes).
+    #[default]
+    Free,
+    /// One rhythm for every clip (the everyday mix): a jump every [`JUMP_BEAT_S`] from its
+    /// segment's start, walks at [`LOCKED_WALK_CADENCE`] starting on the left foot. Clips of one
+    /// action then agree frame by frame, so a small model learns the rhythm itself instead of
+    /// averaging many phases into a shuffle and a hover (issue #22: its jumps did not leave the
+    /// floor and its walking feet slid).
+    Locked,
+}
+
+/// Slowest and fastest forward walk (m/s).
+pub const WALK_SPEED_MPS: (f32, f32) = (0.7, 1.45);
+/// Seconds from one jump's crouch to the next under [`Tempo::Locked`].
+pub const JUMP_BEAT_S: f32 = 1.3;
+/// Steps per second of every forward walk and circle under [`Tempo::Locked`].
+pub const LOCKED_WALK_CADENCE: f32 = 1.9;
 
 impl Program {
     /// `actions` played one after another, action i lasting `frames[i]` frames.
@@ -387,6 +413,26 @@ impl Program {
         Program {
             segments,
             frames: start,
+            tempo: Tempo::Free,
+        }
+    }
+
+    /// The same program timed by `tempo`.
+    pub fn with_tempo(self, tempo: Tempo) -> Self {
+        Program { tempo, ..self }
+    }
+
+    /// Steps per second of `action` in this program's tempo (0 for non-stepping actions).
+    pub fn cadence(&self, action: &Action) -> f32 {
+        match (self.tempo, action) {
+            (
+                Tempo::Locked,
+                Action::Travel {
+                    gait: Gait::Walk, ..
+                }
+                | Action::Circle { .. },
+            ) => LOCKED_WALK_CADENCE,
+            _ => action.cadence(),
         }
     }
 
@@ -464,7 +510,7 @@ pub fn action_of_kind(kind: ActionKind, rng: &mut impl Rng) -> Action {
         }
     };
     match kind {
-        ActionKind::Walk => travel(Gait::Walk, 0.7, 1.45, rng),
+        ActionKind::Walk => travel(Gait::Walk, WALK_SPEED_MPS.0, WALK_SPEED_MPS.1, rng),
         ActionKind::Jog => travel(Gait::Jog, 1.8, 2.6, rng),
         ActionKind::Run => travel(Gait::Run, 2.8, 3.8, rng),
         ActionKind::Sidestep => Action::Sidestep {

@@ -9,7 +9,7 @@
 
 use rand::Rng;
 
-use super::action::{Action, Gait, Hands, Program, RaiseStyle, Side};
+use super::action::{Action, Gait, Hands, Program, RaiseStyle, Side, Tempo};
 use super::gait::jump_phases;
 use super::smooth_f32;
 use super::trajectory::smoothstep;
@@ -170,7 +170,7 @@ pub fn body_curves(program: &Program, stand_height: f32, rng: &mut impl Rng) -> 
     };
     let squat_arms_forward = rng.random_bool(0.5);
     for seg in &program.segments {
-        apply_action(&mut curves, seg, squat_arms_forward);
+        apply_action(&mut curves, seg, program.tempo, squat_arms_forward);
     }
     curves
 }
@@ -223,7 +223,12 @@ fn bump(t: usize, from: usize, to: usize) -> f32 {
     (std::f32::consts::PI * s).sin().powi(2)
 }
 
-fn apply_action(c: &mut BodyCurves, seg: &super::action::Segment, squat_arms_forward: bool) {
+fn apply_action(
+    c: &mut BodyCurves,
+    seg: &super::action::Segment,
+    tempo: Tempo,
+    squat_arms_forward: bool,
+) {
     let d = f32::to_radians;
     for u in 0..seg.frames {
         let t = seg.start + u;
@@ -292,7 +297,7 @@ fn apply_action(c: &mut BodyCurves, seg: &super::action::Segment, squat_arms_for
     }
     if let Action::Jump { reps, height_m, .. } = &seg.action {
         for rep in 0..*reps {
-            let p = jump_phases(seg.start, seg.frames, *reps, rep, *height_m);
+            let p = jump_phases(seg, *reps, rep, *height_m, tempo);
             for t in p.crouch..p.recovered.min(c.lean.len()) {
                 let crouch = bump(t, p.crouch, p.takeoff + 1) * 0.17;
                 let absorb = bump(t, p.landing.saturating_sub(1), p.recovered) * 0.13;

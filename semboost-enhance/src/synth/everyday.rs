@@ -12,7 +12,9 @@
 
 use rand::Rng;
 
-use super::action::{min_frames, weighted_kind, Action, ActionKind, Program};
+use super::action::{
+    min_frames, weighted_kind, Action, ActionKind, Gait, Program, Tempo, WALK_SPEED_MPS,
+};
 use super::demo::{actions_without_repeats, demo_action, fit_lengths};
 
 /// Action weights of the everyday mix: the yardstick's actions (models/check_motion.py) first.
@@ -23,9 +25,9 @@ const EVERYDAY_WEIGHTS: [(ActionKind, u32); 17] = [
     (ActionKind::Sidestep, 2),
     (ActionKind::WalkBackwards, 8),
     (ActionKind::Turn, 15),
-    (ActionKind::Jump, 8),
+    (ActionKind::Jump, 11),
     (ActionKind::Squat, 3),
-    (ActionKind::Wave, 9),
+    (ActionKind::Wave, 12),
     (ActionKind::RaiseArms, 9),
     (ActionKind::Kick, 9),
     (ActionKind::Idle, 8),
@@ -44,6 +46,11 @@ const STORY_SHARE: f64 = 0.12;
 const SIT_THEN_STAND_SHARE: f64 = 0.08;
 /// Lowest jump apex (m): both feet must clearly leave the floor.
 const MIN_JUMP_HEIGHT_M: f32 = 0.22;
+/// Fastest walk or circle (m/s): faster, a locked cadence's stance leaves the trailing foot out of
+/// reach and the planner adds catch-up steps, which would break the shared rhythm again.
+const MAX_WALK_MPS: f32 = 1.15;
+/// Every wave swings at this rate, so waves agree in phase (with [`Tempo::Locked`]'s reasons).
+const WAVE_HZ: f32 = 2.0;
 
 /// Draws an everyday-mix program lasting `MIN_FRAMES..=max_frames` frames.
 pub fn sample_everyday_program(rng: &mut impl Rng, max_frames: usize) -> Program {
@@ -70,7 +77,7 @@ pub fn sample_everyday_program(rng: &mut impl Rng, max_frames: usize) -> Program
         make_continuous(&mut actions);
     }
     let frames = fit_lengths(&actions, max_frames, rng);
-    Program::back_to_back(actions, frames)
+    Program::back_to_back(actions, frames).with_tempo(Tempo::Locked)
 }
 
 /// The demo mix's walk-first stories (the README's command among them).
@@ -90,12 +97,26 @@ fn sequence(rng: &mut impl Rng) -> Vec<Action> {
     actions_without_repeats(count, &EVERYDAY_WEIGHTS, everyday_action, rng)
 }
 
-/// An action of `kind` with the demo mix's tweaks, clear jumps, and one-hand raises as often as
-/// both-hand ones.
+/// An action of `kind` with the demo mix's tweaks (one-hand waves as often as two-hand ones),
+/// clear jumps, and waves at one rate.
 fn everyday_action(kind: ActionKind, rng: &mut impl Rng) -> Action {
     let mut action = demo_action(kind, rng);
-    if let Action::Jump { height_m, .. } = &mut action {
-        *height_m = height_m.max(rng.random_range(MIN_JUMP_HEIGHT_M..0.32));
+    match &mut action {
+        Action::Jump { height_m, .. } => {
+            *height_m = height_m.max(rng.random_range(MIN_JUMP_HEIGHT_M..0.32));
+        }
+        Action::Wave { hz, .. } => *hz = WAVE_HZ,
+        Action::Travel {
+            gait: Gait::Walk,
+            speed_mps,
+            ..
+        } => {
+            let (slowest, fastest) = WALK_SPEED_MPS;
+            let share = (*speed_mps - slowest) / (fastest - slowest);
+            *speed_mps = slowest + share * (MAX_WALK_MPS - slowest);
+        }
+        Action::Circle { speed_mps, .. } => *speed_mps = speed_mps.min(MAX_WALK_MPS),
+        _ => {}
     }
     action
 }
@@ -162,6 +183,69 @@ mod tests {
                         stand_up: false, ..
                     } => assert!(next.is_none()),
                     _ => {}
+                }
+            }
+        }
+    }
+
+    /// Frames at which the feet lift off in a walk of `speed_mps` lasting `frames`, as (frame,
+    /// foot), first `n`.
+    fn walk_lift_offs(
+        frames: usize,
+        speed_mps: f32,
+        tempo: Tempo,
+        n: usize,
+    ) -> Vec<(usize, usize)> {
+        use crate::synth::action::{Gait, Pace};
+        use crate::synth::{gait::plan_steps, trajectory::plan_trajectory};
+        let walk = Action::Travel {
+            gait: Gait::Walk,
+            pace: Pace::Normal,
+            speed_mps,
+            curve_deg: 0.0,
+        };
+        let program = Program::back_to_back(vec![walk], vec![frames]).with_tempo(tempo);
+        let traj = plan_trajectory(&program, glam::Vec2::ZERO, 0.0);
+        let plan = plan_steps(&program, &traj, 0.11);
+        let mut lift_offs: Vec<(usize, usize)> = (0..2)
+            .flat_map(|foot| plan.steps[foot].iter().map(move |s| (s.start, foot)))
+            .collect();
+        lift_offs.sort();
+        lift_offs.truncate(n);
+        lift_offs
+    }
+
+    #[test]
+    fn locked_tempo_times_jumps_and_walks_alike_in_every_clip() {
+        use crate::synth::gait::jump_phases;
+        let takeoff = |frames: usize, tempo: Tempo| {
+            let jump = Action::Jump {
+                reps: 1,
+                forward_m: 0.0,
+                height_m: 0.25,
+            };
+            let program = Program::back_to_back(vec![jump], vec![frames]);
+            jump_phases(&program.segments[0], 1, 0, 0.25, tempo).takeoff
+        };
+        assert_eq!(takeoff(72, Tempo::Locked), takeoff(120, Tempo::Locked));
+        assert_ne!(takeoff(72, Tempo::Free), takeoff(120, Tempo::Free));
+        // Slow and brisk walks of different lengths lift the same feet at the same frames.
+        let slow = walk_lift_offs(81, 0.75, Tempo::Locked, 6);
+        assert_eq!(slow.len(), 6, "{slow:?}");
+        assert_eq!(slow[0].1, 0, "the left foot leads: {slow:?}");
+        assert_eq!(slow, walk_lift_offs(120, MAX_WALK_MPS, Tempo::Locked, 6));
+        assert_ne!(
+            walk_lift_offs(81, 0.75, Tempo::Free, 6),
+            walk_lift_offs(120, 1.4, Tempo::Free, 6)
+        );
+        // And the everyday mix uses that tempo, with one wave rate.
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..200 {
+            let p = sample_everyday_program(&mut rng, 120);
+            assert_eq!(p.tempo, Tempo::Locked);
+            for seg in &p.segments {
+                if let Action::Wave { hz, .. } = seg.action {
+                    assert_eq!(hz, WAVE_HZ);
                 }
             }
         }

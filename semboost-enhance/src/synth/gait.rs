@@ -8,7 +8,7 @@
 
 use glam::{Quat, Vec2, Vec3};
 
-use super::action::{Action, Program, Side};
+use super::action::{Action, Program, Segment, Side, Tempo, JUMP_BEAT_S};
 use super::trajectory::Trajectory;
 use crate::skeleton::FPS;
 
@@ -128,6 +128,7 @@ fn plan_stepping(
     // The foot on the side the body moves or turns towards leads.
     let mut foot = match &program.segments[first].action {
         Action::Sidestep { side, .. } | Action::Turn { side, .. } => side_foot(*side),
+        _ if program.tempo == Tempo::Locked => 0,
         _ => (traj.heading.len() + from) % 2,
     };
     let mut phase = 0.6f32;
@@ -199,13 +200,14 @@ fn gait_timing(program: &Program, traj: &Trajectory, t: usize) -> (f32, f32) {
     let next = (t + 1).min(traj.xz.len() - 1);
     let speed = (traj.xz[next] - traj.xz[t]).length() * FPS;
     let needed = speed / MAX_STEP_LENGTH;
-    if needed > action.cadence() {
+    let cadence = program.cadence(action);
+    if needed > cadence {
         (
             needed,
             SPEED_LED_SWING_FRACTION.max(action.swing_fraction()),
         )
     } else {
-        (action.cadence().max(0.5), action.swing_fraction())
+        (cadence.max(0.5), action.swing_fraction())
     }
 }
 
@@ -256,7 +258,7 @@ fn plan_special(program: &Program, traj: &Trajectory, plan: &mut FootPlan, i: us
     match &seg.action {
         Action::Jump { reps, height_m, .. } => {
             for rep in 0..*reps {
-                let phases = jump_phases(seg.start, seg.frames, *reps, rep, *height_m);
+                let phases = jump_phases(seg, *reps, rep, *height_m, program.tempo);
                 for foot in 0..2 {
                     let from = last_plant(plan, foot);
                     if phases.takeoff <= last_end(plan, foot, 0) {
@@ -312,11 +314,18 @@ pub struct JumpPhases {
     pub recovered: usize,
 }
 
-/// Crouch → take-off → flight (ballistic, `height` apex) → landing → recovery of rep `rep`.
-pub fn jump_phases(start: usize, frames: usize, reps: u32, rep: u32, height: f32) -> JumpPhases {
+/// Crouch → take-off → flight (ballistic, `height` apex) → landing → recovery of rep `rep` of
+/// the jump segment `seg`: the reps share the segment ([`Tempo::Free`]) or follow each other
+/// every [`JUMP_BEAT_S`] at most ([`Tempo::Locked`]; a short segment still fits them all).
+pub fn jump_phases(seg: &Segment, reps: u32, rep: u32, height: f32, tempo: Tempo) -> JumpPhases {
     const GRAVITY: f32 = 9.81;
+    let (start, frames) = (seg.start, seg.frames);
     let lead = (0.3 * FPS) as usize;
-    let rep_frames = (frames.saturating_sub(lead) / reps as usize).max(10);
+    let spread = (frames.saturating_sub(lead) / reps as usize).max(10);
+    let rep_frames = match tempo {
+        Tempo::Free => spread,
+        Tempo::Locked => spread.min((JUMP_BEAT_S * FPS) as usize),
+    };
     let s = start + lead + rep as usize * rep_frames;
     let flight = ((2.0 * (2.0 * height / GRAVITY).sqrt()) * FPS)
         .round()
