@@ -85,6 +85,42 @@ fn config(dir: &Path, data: &Path, max_steps: u64, checkpoint_every: u64, lr: &s
     path
 }
 
+/// Today's smoke losses (testdata/train/smoke_losses.json, its README row says how they were made).
+const GOLDEN_LOSSES: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../testdata/train/smoke_losses.json"
+);
+/// Step 1 is the initial weights' forward pass: only kernel rounding may differ.
+const FIRST_STEP_RTOL: f32 = 1e-4;
+/// Later steps compound rounding through AdamW (bit-identical on the machine that made the file,
+/// release or test build); a changed data order, dropout draw or gradient moves the per-batch
+/// losses by 10–50 %.
+const LATER_STEPS_RTOL: f32 = 1e-2;
+
+/// The same seed gives today's loss curve: what a faster training step must keep (issue #21).
+fn assert_matches_golden_losses(log: &[(u64, f32)]) {
+    let golden: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(GOLDEN_LOSSES).unwrap()).unwrap();
+    let golden: Vec<f32> = golden["loss"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap() as f32)
+        .collect();
+    assert_eq!(golden.len(), log.len());
+    for (&(step, loss), want) in log.iter().zip(golden) {
+        let rtol = if step == 1 {
+            FIRST_STEP_RTOL
+        } else {
+            LATER_STEPS_RTOL
+        };
+        assert!(
+            (loss - want).abs() <= rtol * want.abs(),
+            "step {step}: loss {loss} vs today's {want} (rtol {rtol})"
+        );
+    }
+}
+
 /// Last quarter's mean loss over the first quarter's, at most, for the smoke run to count as
 /// learning.
 const LEARNED_RATIO: f32 = 0.8;
@@ -120,6 +156,7 @@ fn smoke_config_loss_decreases() {
         last < LEARNED_RATIO * first,
         "loss did not fall enough: first quarter {first}, last quarter {last}"
     );
+    assert_matches_golden_losses(&log);
     // best/ is the checkpoint with the lowest mean loss over its 20 steps.
     let means: Vec<(u64, f32)> = log
         .chunks(20)

@@ -76,7 +76,13 @@ pub fn sample_everyday_program(rng: &mut impl Rng, max_frames: usize) -> Program
         actions.pop();
         make_continuous(&mut actions);
     }
-    let frames = fit_lengths(&actions, max_frames, rng);
+    let mut frames = fit_lengths(&actions, max_frames, rng);
+    if let [Action::Jump { .. }] = actions[..] {
+        // Locked jumps keep their beat however long the segment, so a jump clip may fill the
+        // window (standing after the last jump), as a 6 s "jumps" prompt asks for: stretched
+        // to fit, its reps would stop short at 2 × their natural 1.6–3.6 s.
+        frames[0] = rng.random_range(frames[0]..=max_frames.max(frames[0]));
+    }
     Program::back_to_back(actions, frames).with_tempo(Tempo::Locked)
 }
 
@@ -238,10 +244,15 @@ mod tests {
             walk_lift_offs(81, 0.75, Tempo::Free, 6),
             walk_lift_offs(120, 1.4, Tempo::Free, 6)
         );
-        // And the everyday mix uses that tempo, with one wave rate.
+        // And the everyday mix uses that tempo, with one wave rate, and single jumps as long
+        // as the window.
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        for _ in 0..200 {
+        let mut longest_single_jump = 0;
+        for _ in 0..2000 {
             let p = sample_everyday_program(&mut rng, 120);
+            if p.kinds() == [ActionKind::Jump] {
+                longest_single_jump = longest_single_jump.max(p.frames);
+            }
             assert_eq!(p.tempo, Tempo::Locked);
             for seg in &p.segments {
                 if let Action::Wave { hz, .. } = seg.action {
@@ -249,6 +260,7 @@ mod tests {
                 }
             }
         }
+        assert!(longest_single_jump >= 115, "{longest_single_jump}");
     }
 
     #[test]
