@@ -31,6 +31,28 @@ pub fn masked_l2(a: Tensor<3>, b: Tensor<3>, frame_mask: Tensor<2, Bool>) -> Ten
     total / entries.clamp_min(1.0)
 }
 
+/// Per-sample masked L2 of the frame-to-frame differences, over the frame pairs whose both frames
+/// are valid: MDM's velocity loss (`lambda_vel`, there on joint positions) on the features. The
+/// plain x0 objective weights an error by its size only; a briefly trained model then learns a
+/// clip's slow part first (where the pelvis is, whether an arm is up) and leaves out its fast
+/// part (a jump's flight, a wave's swing, the feet's steps). This term weights fast changes up.
+///
+/// # Shapes
+/// - `a`, `b`: `(B, N, F)` with N ≥ 2; `frame_mask`: `(B, N)`
+/// - output: `(B)`
+pub fn velocity_l2(a: Tensor<3>, b: Tensor<3>, frame_mask: Tensor<2, Bool>) -> Tensor<1> {
+    let [batch, frames, features] = a.dims();
+    let step = |x: Tensor<3>| {
+        x.clone().slice([0..batch, 1..frames, 0..features])
+            - x.slice([0..batch, 0..frames - 1, 0..features])
+    };
+    let pairs = frame_mask
+        .clone()
+        .slice([0..batch, 1..frames])
+        .bool_and(frame_mask.slice([0..batch, 0..frames - 1]));
+    masked_l2(step(a), step(b), pairs)
+}
+
 /// One mini-batch of the training data, already normalised.
 #[derive(Clone, Debug)]
 pub struct DiffusionBatch {
@@ -68,13 +90,15 @@ pub struct LossOutput {
 
 /// x0-objective loss (MDM `training_losses` with `predict_xstart`): draw t ~ U{0..T−1} and ε,
 /// noise x0 to x_t, drop each sample's condition with probability `cond_drop_prob`, predict x0
-/// and take the masked L2 to the clean motion. All randomness comes from `rng`.
+/// and take the masked L2 to the clean motion, plus `lambda_vel` × [`velocity_l2`]. All
+/// randomness comes from `rng`.
 pub fn diffusion_loss<M: Denoiser + ?Sized>(
     model: &M,
     schedule: &NoiseSchedule,
     batch: &DiffusionBatch,
     text: &TextCondition,
     cond_drop_prob: f64,
+    lambda_vel: f32,
     rng: &mut SeededRng,
 ) -> Result<LossOutput> {
     batch.validate()?;
@@ -97,7 +121,15 @@ pub fn diffusion_loss<M: Denoiser + ?Sized>(
     let drop = rng.bernoulli(b, cond_drop_prob, &device);
     let x_t = q_sample(schedule, batch.motion.clone(), &timesteps, noise);
     let predicted = model.denoise(x_t, t_tensor, text, drop, Some(batch.frame_mask.clone()));
-    let per_sample = masked_l2(predicted, batch.motion.clone(), batch.frame_mask.clone());
+    let mut per_sample = masked_l2(
+        predicted.clone(),
+        batch.motion.clone(),
+        batch.frame_mask.clone(),
+    );
+    if lambda_vel > 0.0 && n >= 2 {
+        let velocity = velocity_l2(predicted, batch.motion.clone(), batch.frame_mask.clone());
+        per_sample = per_sample + velocity.mul_scalar(lambda_vel);
+    }
     Ok(LossOutput {
         loss: per_sample.clone().mean(),
         per_sample,
@@ -139,6 +171,27 @@ mod tests {
         for (g, w) in got.iter().zip(want) {
             assert!((g - w).abs() < F32_TOLERANCE, "{got:?} vs {want:?}");
         }
+    }
+
+    #[test]
+    fn velocity_l2_compares_frame_to_frame_steps_of_valid_pairs() {
+        let device = semboost_model::test_device();
+        // B=1, N=4, F=1: a = 0,1,3,100 and b = 0,0,0,0 with frame 3 padding. Steps of a: 1, 2
+        // (the 97 to the padded frame is left out); of b: 0, 0.
+        let a = Tensor::<3>::from_data(
+            TensorData::new(vec![0.0f32, 1.0, 3.0, 100.0], [1, 4, 1]),
+            &device,
+        );
+        let b = Tensor::<3>::zeros([1, 4, 1], &device);
+        let mask = Tensor::<2, Bool>::from_data(
+            TensorData::new(vec![true, true, true, false], [1, 4]),
+            &device,
+        );
+        let got = velocity_l2(a.clone(), b, mask.clone()).into_scalar::<f32>();
+        assert!((got - (1.0 + 4.0) / 2.0).abs() < F32_TOLERANCE, "{got}");
+        // A constant offset has no velocity error.
+        let shifted = a.clone().add_scalar(5.0);
+        assert_eq!(velocity_l2(a, shifted, mask).into_scalar::<f32>(), 0.0);
     }
 
     #[test]

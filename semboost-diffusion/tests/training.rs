@@ -109,6 +109,7 @@ fn config(max_steps: u64, ema: bool) -> TrainConfig {
         batch_size: 4,
         max_steps,
         seed: 17,
+        lambda_vel: 0.0,
     }
 }
 
@@ -148,6 +149,22 @@ fn loss_decreases() {
     let (first, last) = (mean(&losses[..20]), mean(&losses[losses.len() - 20..]));
     assert!(last < 0.5 * first, "loss {first} → {last}");
     assert_eq!(t.steps_done(), 150);
+}
+
+#[test]
+fn the_velocity_term_adds_to_the_same_first_loss() {
+    let start = toy_model();
+    let plain = run(&mut trainer_from(start.clone(), 1, false))[0];
+    let device = semboost_model::test_device().autodiff();
+    let schedule = NoiseSchedule::new(BetaSchedule::Cosine, 100).unwrap();
+    let with_velocity = TrainConfig {
+        lambda_vel: 1.0,
+        ..config(1, false)
+    };
+    let mut t = Trainer::new(start, schedule, with_velocity, CLIPS, device).unwrap();
+    // Same weights, batch and draws: the x0 term is the same, the velocity term comes on top.
+    let weighted = run(&mut t)[0];
+    assert!(weighted > plain * 1.01, "{weighted} vs {plain}");
 }
 
 #[test]
@@ -204,6 +221,11 @@ fn bad_configs_and_checkpoints_are_rejected() {
         ..config(3, false)
     };
     semboost_enhance::assert_err!(bad_lr.validate(), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("lr must be > 0, got -1"));
+    let bad_velocity = TrainConfig {
+        lambda_vel: -0.5,
+        ..config(3, false)
+    };
+    semboost_enhance::assert_err!(bad_velocity.validate(), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("lambda_vel must be a finite weight ≥ 0, got -0.5"));
 
     let device = semboost_model::test_device().autodiff();
     let model = ToyDenoiserConfig::new(FEATURES).init(&device);

@@ -109,6 +109,14 @@ pub struct TrainConfig {
     /// Seed of the data order and of every random draw in training.
     #[serde(default)]
     pub seed: u64,
+    /// Weight of the velocity term (MDM's `lambda_vel`), here on the normalised features'
+    /// frame-to-frame differences ([`crate::loss::velocity_l2`]); 0 = the plain x0 objective.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub lambda_vel: f32,
+}
+
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
 }
 
 fn default_cond_drop() -> f64 {
@@ -136,6 +144,12 @@ impl TrainConfig {
         }
         if self.batch_size == 0 {
             return Err(DiffusionError::config("batch_size must be ≥ 1"));
+        }
+        if !(self.lambda_vel.is_finite() && self.lambda_vel >= 0.0) {
+            return Err(DiffusionError::config(format!(
+                "lambda_vel must be a finite weight ≥ 0, got {}",
+                self.lambda_vel
+            )));
         }
         Ok(())
     }

@@ -57,7 +57,15 @@ where
     C: ConditionSource<M> + ?Sized,
 {
     let text = condition.condition(model);
-    let out = diffusion_loss(model, schedule, batch, &text, config.cond_drop_prob, rng)?;
+    let out = diffusion_loss(
+        model,
+        schedule,
+        batch,
+        &text,
+        config.cond_drop_prob,
+        config.lambda_vel,
+        rng,
+    )?;
     let loss_value = out.loss.clone().into_scalar::<f32>();
     if !loss_value.is_finite() {
         return Err(DiffusionError::NonFiniteLoss {
