@@ -1,4 +1,4 @@
-//! The demo model the binary carries (issue #17): `models/demo` (2.4 MB) is embedded with
+//! The demo model the binary carries (issue #17): `models/demo` (8.8 MB) is embedded with
 //! `include_bytes!`, so `cargo install --path semboost-cli` gives a binary that generates
 //! wherever it is installed, with no path into the source tree.
 //!

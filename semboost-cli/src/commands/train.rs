@@ -226,6 +226,7 @@ fn warm_start(
         );
     }
     let tokenizer = (!config.text.kind.is_frozen()).then_some(loaded.tokenizer);
+    // Dropout draws from the backend's RNG, as the fresh run's initialisation does.
     device.seed(config.train.seed);
     let trainer = Trainer::new(
         loaded.model,
