@@ -90,6 +90,7 @@ fn long_motion_writes_every_format_and_a_report() {
     assert_eq!(report["segments"][1]["start"], 100);
     assert_eq!(report["segments"][1]["end"], 200);
     assert_eq!(report["seams"][1][0], 180);
+    assert_eq!(report["second_take_kept"].as_array().map(Vec::len), Some(2));
     let names: Vec<_> = std::fs::read_dir(tmp.path())
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())

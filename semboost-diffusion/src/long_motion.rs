@@ -37,6 +37,15 @@
 //! everyday model (which has seen many seated and crouched clips) sank the pelvis 0.4 m into a
 //! crouch inside the handshake of "turns left" → "walks backward", a 17 cm drop in one frame.
 //!
+//! **Deviation 4**: a seam keeps its second take only when that does not make it rougher than
+//! the first take ([`SeamGuard`]): no joint's root-relative position may move between two frames
+//! of the refined span (and the frames joining it) by more than [`SEAM_GUARD_RATIO`] × the
+//! larger of the first take's own worst step there and its 99th-percentile step over the whole
+//! motion. The first take's handshake is a cross-fade of two guided samples, smooth by
+//! construction; the unconditional second take is the weakest branch of a small model (trained
+//! on 10 % dropped captions) and, on a fine-tuned everyday model, swung a wrist 0.36 m in one
+//! frame inside a handshake. [`LongMotion::second_take_kept`] says which seams kept it.
+//!
 //! Segments shorter than the reference's `min_arb_len = 2h + 2b + 10` are an error here (the
 //! reference silently lengthens them).
 
@@ -77,6 +86,14 @@ const BLEND_PEAK: f32 = 0.85;
 /// did not have. Re-generating the handshake with the blends (0) makes the weights fall
 /// continuously from the kept motion into the transition.
 const HANDSHAKE_WEIGHT: f32 = 0.0;
+
+/// How much rougher than the first take a seam's second take may be (deviation 4): the ratio
+/// of the seam tests (`tests/long_motion.rs`: 1.5 × the 99th percentile inside the segments).
+pub const SEAM_GUARD_RATIO: f32 = 1.5;
+
+/// The root-relative joint positions (`ric_data`), the same channels in the 263 and 269
+/// layouts: what the seam guard measures.
+const POSE_CHANNELS: Range<usize> = semboost_enhance::features::layout_263::RIC;
 
 /// The root's features (rotation velocity, xz velocity, height): the first four of both the 263
 /// and the 269 layout. The second take keeps them from the first (deviation 3).
@@ -251,6 +268,17 @@ pub struct LongMotion {
     pub seams: Vec<Range<usize>>,
     /// The parameters used.
     pub double_take: DoubleTake,
+    /// Per seam: whether its second take was kept (deviation 4); empty without a second take.
+    pub second_take_kept: Vec<bool>,
+}
+
+/// [`double_take_sample`]'s result.
+#[derive(Clone, Debug)]
+pub struct DoubleTakeRows {
+    /// The whole motion's normalised features, row-major.
+    pub rows: Vec<f32>,
+    /// Per seam: whether its second take was kept; empty without a second take.
+    pub second_take_kept: Vec<bool>,
 }
 
 impl LoadedModel {
@@ -274,8 +302,8 @@ impl LoadedModel {
         let schedule = self.config.diffusion.build()?;
         let sampler = Sampler::new(&schedule, sampler.clone())?;
         let condition = self.encode_texts(&texts)?;
-        let rows = double_take_sample(&self.model, &sampler, &condition, &plan, progress)?;
-        let motion = self.to_motion(&texts.join(" | "), rows)?;
+        let sampled = double_take_sample(&self.model, &sampler, &condition, &plan, progress)?;
+        let motion = self.to_motion(&texts.join(" | "), sampled.rows)?;
         let segments = plan
             .segments()
             .into_iter()
@@ -291,12 +319,13 @@ impl LoadedModel {
             segments,
             seams: plan.seams(),
             double_take,
+            second_take_kept: sampled.second_take_kept,
         })
     }
 }
 
 /// DoubleTake on any denoiser: `text` holds one caption per segment of `plan`; returns the
-/// normalised features of the whole motion, row-major.
+/// normalised features of the whole motion and which seams kept their second take.
 ///
 /// # Shapes
 /// - `text`: batch n = `plan.lengths.len()`; output `plan.total_frames() · F` values
@@ -306,7 +335,7 @@ pub fn double_take_sample<M: Denoiser + ?Sized>(
     text: &TextCondition,
     plan: &LongPlan,
     progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
-) -> Result<Vec<f32>> {
+) -> Result<DoubleTakeRows> {
     let n = plan.lengths.len();
     if text.sentence.dims()[0] != n || plan.window > model.max_frames() {
         return Err(DiffusionError::shape(
@@ -322,7 +351,10 @@ pub fn double_take_sample<M: Denoiser + ?Sized>(
     })?;
     let long = unfold(&read_back(first)?, plan, model.feature_dim());
     if takes == 1 {
-        return Ok(long);
+        return Ok(DoubleTakeRows {
+            rows: long,
+            second_take_kept: Vec::new(),
+        });
     }
     second_take(model, sampler, text, plan, long, &mut rng, &mut |p| {
         progress(overall(p, 1, takes))
@@ -427,7 +459,7 @@ fn second_take<M: Denoiser + ?Sized>(
     mut long: Vec<f32>,
     rng: &mut SeededRng,
     progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
-) -> Result<Vec<f32>> {
+) -> Result<DoubleTakeRows> {
     let (seams, dim) = (plan.seams().len(), model.feature_dim());
     let crops: Vec<Range<usize>> = (0..seams).map(|k| plan.second_take_crop(k)).collect();
     let lengths: Vec<usize> = crops.iter().map(|c| c.len()).collect();
@@ -469,13 +501,83 @@ fn second_take<M: Denoiser + ?Sized>(
         progress,
     )?)?;
     let b = plan.double_take.blend;
+    let guard = SeamGuard::new(&long, dim);
+    let mut second_take_kept = Vec::with_capacity(seams);
     for (k, (seam, crop)) in plan.seams().iter().zip(&crops).enumerate() {
         let refined = seam.start - b..seam.end + b;
         let local = (refined.start - crop.start) * dim + k * window * dim;
-        long[refined.start * dim..refined.end * dim]
-            .copy_from_slice(&out[local..local + refined.len() * dim]);
+        let take = &out[local..local + refined.len() * dim];
+        let keep = guard.accepts(&long, take, refined.clone());
+        if keep {
+            long[refined.start * dim..refined.end * dim].copy_from_slice(take);
+        }
+        second_take_kept.push(keep);
     }
-    Ok(long)
+    Ok(DoubleTakeRows {
+        rows: long,
+        second_take_kept,
+    })
+}
+
+/// Deviation 4: whether a seam's second take is no rougher than the first take.
+struct SeamGuard {
+    dim: usize,
+    /// The first take's 99th-percentile pose step over the whole motion.
+    typical: f32,
+}
+
+impl SeamGuard {
+    fn new(first: &[f32], dim: usize) -> Self {
+        let frames = if dim < POSE_CHANNELS.end {
+            0
+        } else {
+            first.len() / dim
+        };
+        let mut steps: Vec<f32> = (1..frames)
+            .flat_map(|t| pose_steps(first, dim, t))
+            .collect();
+        let typical = if steps.is_empty() {
+            0.0
+        } else {
+            let i = ((steps.len() - 1) as f32 * 0.99).round() as usize;
+            *steps.select_nth_unstable_by(i, f32::total_cmp).1
+        };
+        Self { dim, typical }
+    }
+
+    /// Whether `take` (the rows of `span`) may replace those rows of `first`: its worst pose
+    /// step over the span and the frames joining it stays within [`SEAM_GUARD_RATIO`] × the
+    /// larger of `typical` and the first take's worst step there. Features without the pose
+    /// channels always pass.
+    fn accepts(&self, first: &[f32], take: &[f32], span: Range<usize>) -> bool {
+        let dim = self.dim;
+        if dim < POSE_CHANNELS.end {
+            return true;
+        }
+        let frames = first.len() / dim;
+        let joins = span.start.saturating_sub(1)..(span.end + 1).min(frames);
+        let mut candidate = first[joins.start * dim..joins.end * dim].to_vec();
+        let offset = (span.start - joins.start) * dim;
+        candidate[offset..offset + take.len()].copy_from_slice(take);
+        let local = &first[joins.start * dim..joins.end * dim];
+        let worst = |rows: &[f32]| {
+            (1..rows.len() / dim)
+                .flat_map(|t| pose_steps(rows, dim, t))
+                .fold(0.0f32, f32::max)
+        };
+        worst(&candidate) <= SEAM_GUARD_RATIO * self.typical.max(worst(local))
+    }
+}
+
+/// How far each joint's root-relative position (normalised) moves from frame t − 1 to t.
+fn pose_steps(rows: &[f32], dim: usize, t: usize) -> impl Iterator<Item = f32> + '_ {
+    let (before, now) = (&rows[(t - 1) * dim..t * dim], &rows[t * dim..(t + 1) * dim]);
+    POSE_CHANNELS.step_by(3).map(move |c| {
+        (c..c + 3)
+            .map(|i| (now[i] - before[i]).powi(2))
+            .sum::<f32>()
+            .sqrt()
+    })
 }
 
 #[cfg(test)]
@@ -557,6 +659,42 @@ mod tests {
         };
         let rows: Vec<f32> = (0..8).map(|v| v as f32).collect();
         assert_eq!(unfold(&rows, &p, 1), vec![0.0, 1.0, 2.0, 5.0, 6.0, 7.0]);
+    }
+
+    /// `frames` rows of 263 features whose pose channels all follow `pose(t)`.
+    fn rows_with_pose(frames: usize, pose: impl Fn(usize) -> f32) -> Vec<f32> {
+        (0..frames)
+            .flat_map(|t| {
+                let mut row = vec![0.0f32; 263];
+                row[POSE_CHANNELS].fill(pose(t));
+                row
+            })
+            .collect()
+    }
+
+    #[test]
+    fn seam_guard_keeps_a_smooth_second_take_and_refuses_a_jump() {
+        let dim = 263;
+        // The first take: every joint drifts 0.01 (normalised) per frame.
+        let first = rows_with_pose(40, |t| 0.01 * t as f32);
+        let guard = SeamGuard::new(&first, dim);
+        let span = 10..30;
+        let take = |pose: &dyn Fn(usize) -> f32| -> Vec<f32> {
+            rows_with_pose(40, pose)[span.start * dim..span.end * dim].to_vec()
+        };
+        // A second take that bends away and back (steps ≤ 1.32×) and joins the kept frames.
+        let bend = |t: usize| 0.02 * (std::f32::consts::PI * (t as f32 - 10.0) / 20.0).sin();
+        let smooth = take(&|t| 0.01 * t as f32 + bend(t));
+        assert!(guard.accepts(&first, &smooth, span.clone()));
+        // One frame whose joints move 0.5 in a step (a wrist swung across in 1/20 s).
+        let jump = take(&|t| 0.01 * t as f32 + if t == 20 { 0.5 } else { 0.0 });
+        assert!(!guard.accepts(&first, &jump, span.clone()));
+        // The junction counts too: a take that starts away from the kept frame 9.
+        let offset = take(&|t| 0.01 * t as f32 + 0.2);
+        assert!(!guard.accepts(&first, &offset, span.clone()));
+        // Without the pose channels there is nothing to measure: the take is kept.
+        let narrow = SeamGuard::new(&vec![0.0; 40 * 8], 8);
+        assert!(narrow.accepts(&vec![0.0; 40 * 8], &vec![9.0; 20 * 8], span));
     }
 
     #[test]

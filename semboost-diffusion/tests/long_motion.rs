@@ -71,6 +71,7 @@ fn one_continuous_motion_laid_out_as_the_reference() {
     let spans: Vec<(usize, usize)> = long.segments.iter().map(|s| (s.start, s.end)).collect();
     assert_eq!(spans, vec![(0, 120), (100, 200), (180, 300)]);
     assert_eq!(long.seams, vec![100..120, 180..200]);
+    assert_eq!(long.second_take_kept.len(), 2, "one verdict per seam");
     assert!(long.motion.features.data.iter().all(|v| v.is_finite()));
 }
 
@@ -130,7 +131,10 @@ fn seams_are_smooth() {
         .flat_map(|s| s.start - SEAM_RADIUS..s.end + SEAM_RADIUS)
         .map(|t| max_joint_step(j, t))
         .fold(0.0, f32::max);
-    eprintln!("seam max joint speed {worst:.4} m/frame, p99 inside {p99:.4}");
+    eprintln!(
+        "seam max joint speed {worst:.4} m/frame, p99 inside {p99:.4}; second take kept {:?}",
+        long.second_take_kept
+    );
 }
 
 #[test]

@@ -275,6 +275,7 @@ fn report_json(
         "guidance": args.sampling.guidance,
         "segments": long.segments,
         "seams": long.seams.iter().map(|r| [r.start, r.end]).collect::<Vec<_>>(),
+        "second_take_kept": long.second_take_kept,
         "outputs": args.out.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
     });
     Ok(serde_json::to_string_pretty(&value)?)
