@@ -5,6 +5,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
+#[path = "common/scratch.rs"]
+mod scratch;
+
 use semboost_eval::report::EvalReport;
 
 const BIN: &str = env!("CARGO_BIN_EXE_semboost");
@@ -40,8 +43,8 @@ fn s(p: &Path) -> &str {
 }
 
 /// A tiny enhanced dataset and an evaluator trained on it for a few steps, shared by the tests.
+/// It lives in the scratch folder (`common/scratch.rs`): a `TempDir` here would never be dropped.
 struct Fixture {
-    _dir: tempfile::TempDir,
     data: PathBuf,
     evaluator: PathBuf,
 }
@@ -49,10 +52,10 @@ struct Fixture {
 fn fixture() -> &'static Fixture {
     static FIXTURE: OnceLock<Fixture> = OnceLock::new();
     FIXTURE.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let synth = dir.path().join("synth");
-        let data = dir.path().join("enhanced");
-        let evaluator = dir.path().join("evaluator");
+        let dir = scratch::fresh_scratch_dir("eval_cli");
+        let synth = dir.join("synth");
+        let data = dir.join("enhanced");
+        let evaluator = dir.join("evaluator");
         ok(semboost(&[
             "synth",
             "--out",
@@ -89,11 +92,7 @@ fn fixture() -> &'static Fixture {
             "--quiet",
         ]));
         assert!(String::from_utf8_lossy(&out.stdout).contains("not GloVe"));
-        Fixture {
-            _dir: dir,
-            data,
-            evaluator,
-        }
+        Fixture { data, evaluator }
     })
 }
 

@@ -7,6 +7,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
+#[path = "common/scratch.rs"]
+mod scratch;
+
 use semboost_eval::report::EvalReport;
 
 const BIN: &str = env!("CARGO_BIN_EXE_semboost");
@@ -47,25 +50,23 @@ fn t2m() -> PathBuf {
     Path::new(OFFICIAL).join("checkpoints/t2m")
 }
 
-/// The synthesized dataset, shared by the tests.
+/// The synthesized dataset, shared by the tests (in the scratch folder: see `common/scratch.rs`).
 fn dataset() -> &'static Path {
-    static DATA: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    &DATA
-        .get_or_init(|| {
-            let dir = tempfile::tempdir().unwrap();
-            let data = dir.path().join("synth");
-            ok(semboost(&[
-                "synth",
-                "--out",
-                s(&data),
-                "--clips",
-                CLIPS,
-                "--seed",
-                "1",
-            ]));
-            (dir, data)
-        })
-        .1
+    static DATA: OnceLock<PathBuf> = OnceLock::new();
+    DATA.get_or_init(|| {
+        let dir = scratch::fresh_scratch_dir("official_eval_cli");
+        let data = dir.join("synth");
+        ok(semboost(&[
+            "synth",
+            "--out",
+            s(&data),
+            "--clips",
+            CLIPS,
+            "--seed",
+            "1",
+        ]));
+        data
+    })
 }
 
 fn eval(evaluator: &Path, extra: &[&str], stem: &Path) -> Output {

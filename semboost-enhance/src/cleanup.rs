@@ -1,9 +1,12 @@
 //! Foot-contact cleanup of generated joints (issue #22): what an animator does before using a
 //! diffusion model's output, in four steps on the recovered `(T, 22, 3)` joints.
 //!
-//! 1. **Temporal smoothing** (Gaussian, σ = 2 frames = 0.1 s): a diffusion sample carries
-//!    frame-to-frame jitter of a few centimetres that reads as trembling feet and hands; 0.1 s
-//!    keeps a jump's flight (≥ 0.3 s) and a wave's swing (≈ 0.25 s a half-cycle) intact.
+//! 1. **Temporal smoothing** (Gaussian, σ = 1 frame = 0.05 s): a diffusion sample carries
+//!    frame-to-frame jitter of a few centimetres that reads as trembling feet and hands. A
+//!    Gaussian of σ frames keeps exp(−2π²σ²(f/20 Hz)²) of a motion at f Hz: with σ = 1 that is
+//!    82 % of a 2 Hz wave's swing and of a step's rhythm, under 2 % of the 10 Hz alternation of
+//!    frame jitter. (σ = 2, the first choice, kept 45 % of a wave: the shipped model's
+//!    5–12 swings per wave became 0–3, under the yardstick's three.)
 //! 2. **Bone lengths**: each bone is set back to the skeleton's length along its own direction
 //!    (root outward), since `recover_from_ric` positions do not enforce them.
 //! 3. **Planted feet**: a foot joint near its lowest height (within 5 cm of its 5th percentile,
@@ -58,7 +61,7 @@ pub struct CleanupConfig {
 impl Default for CleanupConfig {
     fn default() -> Self {
         Self {
-            smooth_sigma_frames: 2.0,
+            smooth_sigma_frames: 1.0,
             fix_bones: true,
             contact_height_m: 0.05,
             contact_step_m: 0.045,
@@ -392,6 +395,36 @@ mod tests {
         // Out of reach: the ankle stops on the line to the target.
         let (_, a) = two_bone_ik(hip, knee, Vec3::new(0.0, -1.0, 0.0), 0.4, 0.42);
         assert!((a.y - (0.9 - 0.82 * 0.999)).abs() < 1e-4, "{a}");
+    }
+
+    #[test]
+    fn smoothing_keeps_a_waves_swing_and_removes_frame_jitter() {
+        // The right wrist swings ±0.1 m sideways at 2 Hz (a wave) and, separately, alternates
+        // ±2 cm from frame to frame (jitter), on a still body.
+        let base = sliding_stand(120, 0.0);
+        let amplitude = |joints: &[[Vec3; JOINTS]]| {
+            let xs: Vec<f32> = joints[20..100].iter().map(|f| f[21].x - base[0][21].x).collect();
+            let max = xs.iter().copied().fold(f32::MIN, f32::max);
+            let min = xs.iter().copied().fold(f32::MAX, f32::min);
+            (max - min) / 2.0
+        };
+        let with = |offset: &dyn Fn(usize) -> f32, sigma: f32| {
+            let mut joints = base.clone();
+            for (t, frame) in joints.iter_mut().enumerate() {
+                frame[21].x += offset(t);
+            }
+            if sigma > 0.0 {
+                smooth(&mut joints, sigma);
+            }
+            amplitude(&joints)
+        };
+        let sigma = CleanupConfig::default().smooth_sigma_frames;
+        let wave = |t: usize| 0.1 * (std::f32::consts::TAU * 2.0 * t as f32 / 20.0).sin();
+        let kept = with(&wave, sigma) / with(&wave, 0.0);
+        assert!(kept > 0.8, "2 Hz swing kept {kept} (exp(-2π²σ²/100) = 0.82 for σ = 1)");
+        let jitter = |t: usize| if t % 2 == 0 { 0.02 } else { -0.02 };
+        let left = with(&jitter, sigma) / with(&jitter, 0.0);
+        assert!(left < 0.02, "jitter kept {left}");
     }
 
     #[test]
