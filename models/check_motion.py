@@ -64,6 +64,10 @@ Physical checks on every sample (PHYSICAL table):
   ~0.9 m/s): a cap would drop exactly the fastest-sliding frames. A sample passes when its
   skating <= 1.2 x the mean over real clips (--real; when not given, REAL_CLIPS = 64 clips made
   with `semboost synth --seed 0 --mix everyday`, the shipped model's training mix; --real-mix).
+  Walking skates more than standing (a foot near the floor at lift-off and touch-down moves), so
+  the TRAVEL table also holds each travelling action against real clips of the same action:
+  single-action clips (no caption has a sequencing word, SEQUENCE_WORDS) whose first caption
+  matches the action's TRAVEL_CAPTION pattern. It is reported, not part of --strict.
 - penetration: max(0, -lowest foot joint y) (m); fails above 0.03.
 - bone drift: for each of the 21 bones of the HumanML3D kinematic chain, (max - min) / mean
   length over the frames; the largest (a rigid skeleton gives 0; reported, no threshold).
@@ -179,6 +183,12 @@ SWING_M = 0.08
 SWING_SMOOTH = 5  # frames
 MIN_SWINGS = 3
 REAL_CLIPS = 64
+TRAVEL_CAPTION = {
+    "walk_forward": r"\b(walk|walks|walked|walking|strides?|strolls?)\b(?!.*\bback)(?!.*\bcircle)",
+    "walk_backward": r"\b(walk|walks|walked|walking|steps?|moves?|moved)\b.*\bback",
+    "walk_circle": r"\bcircle\b",
+}
+SEQUENCE_WORDS = r"\b(then|after|afterwards|before|while|and|finally|next)\b"
 DEGREE_KEYS = {"yaw"}
 COUNT_KEYS = {"lwave", "rwave"}
 
@@ -381,11 +391,56 @@ def synth_real(args, folder):
 
 
 def load_real(folder):
+    return [np.load(f) for f in real_files(folder)]
+
+
+def real_files(folder):
     joints = os.path.join(folder, "new_joints")
     files = sorted(glob.glob(os.path.join(joints if os.path.isdir(joints) else folder, "*.npy")))
     if not files:
         die(f"no .npy joints under {folder}")
-    return [np.load(f) for f in files]
+    return files
+
+
+def real_travel_skating(folder):
+    """Mean skating of real single-action clips per travelling action (TRAVEL_CAPTION), from a
+    dataset dir with texts/; {} without captions."""
+    texts = os.path.join(folder, "texts")
+    if not os.path.isdir(texts):
+        return {}
+    found = {a: [] for a in TRAVEL_CAPTION}
+    for f in real_files(folder):
+        path = os.path.join(texts, os.path.basename(f)[:-4] + ".txt")
+        if not os.path.isfile(path):
+            continue
+        with open(path, encoding="utf-8") as fh:
+            captions = [line.split("#")[0].lower() for line in fh if line.strip()]
+        if not captions or any(re.search(SEQUENCE_WORDS, c) for c in captions):
+            continue
+        for action, pattern in TRAVEL_CAPTION.items():
+            if re.search(pattern, captions[0]):
+                found[action].append(skating(np.load(f)))
+    return {a: {"clips": len(v), "skating_mean": float(np.nanmean(v))}
+            for a, v in found.items() if v}
+
+
+def travel_table(results, travel):
+    """Each travelling action's skating against real clips of the same action."""
+    if not travel:
+        return []
+    lines = ["Travelling actions against real single-action clips of the same action "
+             "(reported, not --strict):", "",
+             "| action | real clips | real skating | limit (1.2 x) | generated skating | "
+             "samples ≤ limit |", "|---|---|---|---|---|---|"]
+    for action, real in travel.items():
+        sk = np.array([p["skating"] for r in results if r["action"] == action
+                       for p in r["physical"]])
+        if not len(sk):
+            continue
+        limit = SKATE_FACTOR * real["skating_mean"]
+        lines.append(f"| {action} | {real['clips']} | {real['skating_mean']:.3f} | {limit:.3f} | "
+                     f"{np.nanmean(sk):.3f} | {int(np.sum(~(sk > limit)))}/{len(sk)} |")
+    return lines + [""]
 
 
 # ---------------------------------------------------------------- report
@@ -535,6 +590,7 @@ def report(results, need, real, args, unk, held_out_note):
            f"full window)", ""]
     out += action_table(results) + ["", physical_header(real, limit), ""]
     out += physical_table(results, limit) + [""]
+    out += travel_table(results, real.get("travel", {}))
     out += unknown_lines(unk) + [held_out_note, ""]
     return out + totals(results, need, args.samples), limit
 
@@ -563,6 +619,7 @@ def main():
             held_out_note = (f"training captions: none of {n} equal a wording "
                              f"({args.train_captions})")
         real = summarise_real(load_real(real_dir))
+        real["travel"] = real_travel_skating(real_dir)
         out = args.out or os.path.join(tmp, "gen")
         os.makedirs(out, exist_ok=True)
         motions = generate(args, prompts, out)
