@@ -403,7 +403,10 @@ mod tests {
         // ±2 cm from frame to frame (jitter), on a still body.
         let base = sliding_stand(120, 0.0);
         let amplitude = |joints: &[[Vec3; JOINTS]]| {
-            let xs: Vec<f32> = joints[20..100].iter().map(|f| f[21].x - base[0][21].x).collect();
+            let xs: Vec<f32> = joints[20..100]
+                .iter()
+                .map(|f| f[21].x - base[0][21].x)
+                .collect();
             let max = xs.iter().copied().fold(f32::MIN, f32::max);
             let min = xs.iter().copied().fold(f32::MAX, f32::min);
             (max - min) / 2.0
@@ -421,7 +424,10 @@ mod tests {
         let sigma = CleanupConfig::default().smooth_sigma_frames;
         let wave = |t: usize| 0.1 * (std::f32::consts::TAU * 2.0 * t as f32 / 20.0).sin();
         let kept = with(&wave, sigma) / with(&wave, 0.0);
-        assert!(kept > 0.8, "2 Hz swing kept {kept} (exp(-2π²σ²/100) = 0.82 for σ = 1)");
+        assert!(
+            kept > 0.8,
+            "2 Hz swing kept {kept} (exp(-2π²σ²/100) = 0.82 for σ = 1)"
+        );
         let jitter = |t: usize| if t % 2 == 0 { 0.02 } else { -0.02 };
         let left = with(&jitter, sigma) / with(&jitter, 0.0);
         assert!(left < 0.02, "jitter kept {left}");
