@@ -38,7 +38,7 @@
 //! crouch inside the handshake of "turns left" → "walks backward", a 17 cm drop in one frame.
 //!
 //! **Deviation 4**: a seam keeps its second take only when that does not make it rougher than
-//! the first take ([`SeamGuard`]): no joint's root-relative position may move between two frames
+//! the first take (`SeamGuard`): no joint's root-relative position may move between two frames
 //! of the refined span (and the frames joining it) by more than [`SEAM_GUARD_RATIO`] × the
 //! larger of the first take's own worst step there and its 99th-percentile step over the whole
 //! motion. The first take's handshake is a cross-fade of two guided samples, smooth by
