@@ -19,14 +19,13 @@ use super::demo::{actions_without_repeats, demo_action, fit_lengths};
 
 /// Action weights of the everyday mix: the yardstick's actions (models/check_motion.py) first.
 /// Jump, wave, circle and turn are weighted up (fine-tune stage 6, models/TRAINING.md): they are
-/// the actions the shipped model learned last, or not at all; backward walks and circles again
-/// in stage 7, whose feet slid twice as fast as the real clips'.
+/// the actions the shipped model learned last, or not at all.
 const EVERYDAY_WEIGHTS: [(ActionKind, u32); 17] = [
     (ActionKind::Walk, 12),
     (ActionKind::Jog, 2),
     (ActionKind::Run, 3),
     (ActionKind::Sidestep, 2),
-    (ActionKind::WalkBackwards, 14),
+    (ActionKind::WalkBackwards, 8),
     (ActionKind::Turn, 18),
     (ActionKind::Jump, 26),
     (ActionKind::Squat, 3),
@@ -38,7 +37,7 @@ const EVERYDAY_WEIGHTS: [(ActionKind, u32); 17] = [
     (ActionKind::Sit, 8),
     (ActionKind::StandUp, 5),
     (ActionKind::Crouch, 7),
-    (ActionKind::Circle, 20),
+    (ActionKind::Circle, 14),
 ];
 
 /// Share of clips that are one action.
