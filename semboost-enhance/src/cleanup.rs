@@ -1,11 +1,11 @@
 //! Foot-contact cleanup of generated joints (issue #22): what an animator does before using a
-//! diffusion model's output, in four steps on the recovered `(T, 22, 3)` joints.
+//! diffusion model's output, in five steps on the recovered `(T, 22, 3)` joints.
 //!
 //! 1. **Temporal smoothing** (Gaussian, σ = 1 frame = 0.05 s): a diffusion sample carries
 //!    frame-to-frame jitter of a few centimetres that reads as trembling feet and hands. A
 //!    Gaussian of σ frames keeps exp(−2π²σ²(f/20 Hz)²) of a motion at f Hz: with σ = 1 that is
 //!    82 % of a 2 Hz wave's swing and of a step's rhythm, under 2 % of the 10 Hz alternation of
-//!    frame jitter. (σ = 2, the first choice, kept 45 % of a wave: the shipped model's
+//!    frame jitter. (σ = 2, the first choice, kept 45 % of a wave: a fine-tuned model's
 //!    5–12 swings per wave became 0–3, under the yardstick's three.)
 //! 2. **Bone lengths**: each bone is set back to the skeleton's length along its own direction
 //!    (root outward), since `recover_from_ric` positions do not enforce them.
