@@ -391,7 +391,8 @@ def synth_real(args, folder):
 
 
 def load_real(folder):
-    return [np.load(f) for f in real_files(folder)]
+    """(path, joints) of every real clip under folder."""
+    return [(f, np.load(f)) for f in real_files(folder)]
 
 
 def real_files(folder):
@@ -402,14 +403,14 @@ def real_files(folder):
     return files
 
 
-def real_travel_skating(folder):
-    """Mean skating of real single-action clips per travelling action (TRAVEL_CAPTION), from a
-    dataset dir with texts/; {} without captions."""
+def real_travel_skating(folder, clips):
+    """Mean skating of real single-action clips per travelling action (TRAVEL_CAPTION): clips are
+    load_real(folder)'s, captions from the dataset's texts/; {} without captions."""
     texts = os.path.join(folder, "texts")
     if not os.path.isdir(texts):
         return {}
     found = {a: [] for a in TRAVEL_CAPTION}
-    for f in real_files(folder):
+    for f, joints in clips:
         path = os.path.join(texts, os.path.basename(f)[:-4] + ".txt")
         if not os.path.isfile(path):
             continue
@@ -419,7 +420,7 @@ def real_travel_skating(folder):
             continue
         for action, pattern in TRAVEL_CAPTION.items():
             if re.search(pattern, captions[0]):
-                found[action].append(skating(np.load(f)))
+                found[action].append(skating(joints))
     return {a: {"clips": len(v), "skating_mean": float(np.nanmean(v))}
             for a, v in found.items() if v}
 
@@ -618,8 +619,9 @@ def main():
             n = check_held_out(prompts, args.train_captions)
             held_out_note = (f"training captions: none of {n} equal a wording "
                              f"({args.train_captions})")
-        real = summarise_real(load_real(real_dir))
-        real["travel"] = real_travel_skating(real_dir)
+        clips = load_real(real_dir)
+        real = summarise_real([joints for _, joints in clips])
+        real["travel"] = real_travel_skating(real_dir, clips)
         out = args.out or os.path.join(tmp, "gen")
         os.makedirs(out, exist_ok=True)
         motions = generate(args, prompts, out)

@@ -522,26 +522,23 @@ fn second_take<M: Denoiser + ?Sized>(
 /// Deviation 4: whether a seam's second take is no rougher than the first take.
 struct SeamGuard {
     dim: usize,
-    /// The first take's 99th-percentile pose step over the whole motion.
-    typical: f32,
+    /// The first take's 99th-percentile pose step over the whole motion; `None` for features
+    /// without the pose channels, where there is nothing to measure.
+    typical: Option<f32>,
 }
 
 impl SeamGuard {
     fn new(first: &[f32], dim: usize) -> Self {
-        let frames = if dim < POSE_CHANNELS.end {
-            0
-        } else {
-            first.len() / dim
-        };
-        let mut steps: Vec<f32> = (1..frames)
-            .flat_map(|t| pose_steps(first, dim, t))
-            .collect();
-        let typical = if steps.is_empty() {
-            0.0
-        } else {
+        let typical = (dim >= POSE_CHANNELS.end).then(|| {
+            let mut steps: Vec<f32> = (1..first.len() / dim)
+                .flat_map(|t| pose_steps(first, dim, t))
+                .collect();
+            if steps.is_empty() {
+                return 0.0;
+            }
             let i = ((steps.len() - 1) as f32 * 0.99).round() as usize;
             *steps.select_nth_unstable_by(i, f32::total_cmp).1
-        };
+        });
         Self { dim, typical }
     }
 
@@ -550,22 +547,20 @@ impl SeamGuard {
     /// larger of `typical` and the first take's worst step there. Features without the pose
     /// channels always pass.
     fn accepts(&self, first: &[f32], take: &[f32], span: Range<usize>) -> bool {
-        let dim = self.dim;
-        if dim < POSE_CHANNELS.end {
+        let (dim, Some(typical)) = (self.dim, self.typical) else {
             return true;
-        }
-        let frames = first.len() / dim;
-        let joins = span.start.saturating_sub(1)..(span.end + 1).min(frames);
-        let mut candidate = first[joins.start * dim..joins.end * dim].to_vec();
+        };
+        let joins = span.start.saturating_sub(1)..(span.end + 1).min(first.len() / dim);
+        let local = &first[joins.start * dim..joins.end * dim];
+        let mut candidate = local.to_vec();
         let offset = (span.start - joins.start) * dim;
         candidate[offset..offset + take.len()].copy_from_slice(take);
-        let local = &first[joins.start * dim..joins.end * dim];
         let worst = |rows: &[f32]| {
             (1..rows.len() / dim)
                 .flat_map(|t| pose_steps(rows, dim, t))
                 .fold(0.0f32, f32::max)
         };
-        worst(&candidate) <= SEAM_GUARD_RATIO * self.typical.max(worst(local))
+        worst(&candidate) <= SEAM_GUARD_RATIO * typical.max(worst(local))
     }
 }
 
