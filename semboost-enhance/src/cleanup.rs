@@ -1,5 +1,5 @@
 //! Foot-contact cleanup of generated joints (issue #22): what an animator does before using a
-//! diffusion model's output, in five steps on the recovered `(T, 22, 3)` joints.
+//! diffusion model's output, in six steps on the recovered `(T, 22, 3)` joints.
 //!
 //! 1. **Temporal smoothing** (Gaussian, σ = 1 frame = 0.05 s): a diffusion sample carries
 //!    frame-to-frame jitter of a few centimetres that reads as trembling feet and hands. A
@@ -14,12 +14,20 @@
 //!    like HumanML3D's foot-contact rule (height and velocity thresholds); the whole body is then
 //!    shifted horizontally by the opposite of the planted feet's mean slide, so a planted foot
 //!    stays where it was put and the body's travel comes from pushing off it.
-//! 4. **Foot lock**: a foot (ankle and toe) near its lowest height is held where it touched down
+//! 4. **Floor level**: the whole motion is moved up or down by one offset so that its floor (the
+//!    toes' 5th-percentile height) is y = 0.
+//! 5. **Foot lock**: a foot (ankle and toe) near its lowest height is held where it touched down
 //!    — the standard foot-locking step of animation clean-up — and the leg is re-solved by
-//!    two-bone IK (the knee stays in its own bend plane). When the run ends, or the hip moves
-//!    beyond the leg's reach, the foot is released and steps back to the model's path over
-//!    [`LOCK_BLEND_FRAMES`] frames, lifted on the way (a foot that moves is in the air).
-//! 5. **Floor**: a frame whose lowest foot joint is below y = 0 is lifted onto the floor.
+//!    two-bone IK (the knee stays in its own bend plane). The hold ends when the foot rises, or
+//!    when the hip moves beyond the leg's reach (the foot is then free for
+//!    [`LOCK_BLEND_FRAMES`] frames: a step). Between two holds the foot swings from one to the
+//!    next, leaving and landing at rest and lifted on the way, with the model's own swing shape
+//!    laid over the straight line (a foot that moves is in the air; see `swing`); after the
+//!    last hold it blends back to the model's path over [`LOCK_BLEND_FRAMES`] frames. Without
+//!    the swing, a backward walk's feet came down still sliding ~2 m/s within 5 cm of the floor
+//!    and skated 2.5× the real clips' speed (session 12, models/TRAINING.md).
+//! 6. **Floor contact**: a frame whose lowest foot joint is still below y = 0 is lifted onto the
+//!    floor.
 //!
 //! `semboost generate` applies it to every joint output (not to `--features`); `--raw-joints`
 //! turns it off. models/TRAINING.md reports the shipped model's numbers both ways.
@@ -37,9 +45,11 @@ const LEGS: [[usize; 4]; 2] = [[1, 4, 7, 10], [2, 5, 8, 11]];
 pub const LOCK_BLEND_FRAMES: usize = 4;
 /// Share of the leg's length beyond which a held foot is released for a step.
 const REACH_SHARE: f32 = 0.995;
-/// Apex (m) of the lift a released foot makes on its way back to the model's path (a walk's swing
-/// clears the floor by about this much).
+/// Apex (m) of the lift a foot makes on its way from one hold to the next, or back to the model's
+/// path (a walk's swing clears the floor by about this much)…
 const STEP_LIFT_M: f32 = 0.06;
+/// …and at most this share of the step's horizontal length (a 4 cm shuffle lifts 2 cm).
+const STEP_LIFT_PER_STEP: f32 = 0.5;
 
 /// Settings of [`clean_up`].
 #[derive(Clone, Debug, PartialEq)]
@@ -78,7 +88,9 @@ pub struct CleanupReport {
     pub contact_frames: usize,
     /// Total horizontal shift applied to the last frame (m).
     pub final_shift_m: f32,
-    /// Largest lift onto the floor (m).
+    /// Height (m) by which the whole motion was raised (negative: lowered) onto the floor.
+    pub floor_offset_m: f32,
+    /// Largest lift of one frame onto the floor after that (m).
     pub max_lift_m: f32,
 }
 
@@ -99,8 +111,11 @@ pub fn clean_up(joints: &mut [[Vec3; JOINTS]], config: &CleanupConfig) -> Cleanu
     let mut report = CleanupReport {
         contact_frames: contacts.iter().filter(|c| c.iter().any(|&x| x)).count(),
         final_shift_m: pin_planted_feet(joints, &contacts),
-        max_lift_m: 0.0,
+        ..CleanupReport::default()
     };
+    if config.fix_floor {
+        report.floor_offset_m = settle_on_floor(joints);
+    }
     if config.lock_feet {
         for leg in LEGS {
             lock_foot(joints, leg, config.contact_height_m);
@@ -183,43 +198,22 @@ fn pin_planted_feet(joints: &mut [[Vec3; JOINTS]], contacts: &[[bool; 4]]) -> f3
     shift.length()
 }
 
+/// A run of frames `start..=end` over which a foot's ankle and toe are held at one place.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Hold {
+    start: usize,
+    end: usize,
+    ankle: Vec3,
+    toe: Vec3,
+}
+
 /// Holds the foot of `leg` (`[hip, knee, ankle, toe]`) where it touched down while it stays near
-/// its lowest height, re-solving the knee by two-bone IK.
+/// its lowest height, moves it between holds by [`swing`], and re-solves the knee by two-bone IK.
 fn lock_foot(joints: &mut [[Vec3; JOINTS]], leg: [usize; 4], height: f32) {
     let [hip, knee, ankle, toe] = leg;
-    let floors = [lowest_height(joints, ankle), lowest_height(joints, toe)];
-    let low: Vec<bool> = joints
-        .iter()
-        .map(|f| f[ankle].y - floors[0] < height && f[toe].y - floors[1] < height)
-        .collect();
+    let holds = foot_holds(joints, leg, height);
+    let targets = foot_targets(joints, &holds, ankle, toe);
     let (thigh, shin) = (target_bone_length(knee), target_bone_length(ankle));
-    let reach = (thigh + shin) * REACH_SHARE;
-    // Where the foot is held: the (ankle, toe) of the frame it touched down.
-    let mut held: Vec<Option<(Vec3, Vec3)>> = vec![None; joints.len()];
-    let mut current: Option<(Vec3, Vec3)> = None;
-    let mut stepping = 0;
-    for (t, frame) in joints.iter().enumerate() {
-        if stepping > 0 {
-            // Out of reach: the foot is released for a step (lifted in `blend_out`).
-            stepping -= 1;
-            continue;
-        }
-        if !low[t] {
-            current = None;
-            continue;
-        }
-        match current {
-            Some((a, _)) if (a - frame[hip]).length() > reach => {
-                current = None;
-                stepping = LOCK_BLEND_FRAMES;
-                continue;
-            }
-            None => current = Some((frame[ankle], frame[toe])),
-            Some(_) => {}
-        }
-        held[t] = current;
-    }
-    let targets = blend_out(joints, &held, ankle, toe);
     for (frame, target) in joints.iter_mut().zip(targets) {
         let Some((a, o)) = target else { continue };
         let (new_knee, new_ankle) = two_bone_ik(frame[hip], frame[knee], a, thigh, shin);
@@ -229,33 +223,110 @@ fn lock_foot(joints: &mut [[Vec3; JOINTS]], leg: [usize; 4], height: f32) {
     }
 }
 
-/// `held`, plus the [`LOCK_BLEND_FRAMES`] after each held run blending to the model's foot.
-fn blend_out(
+/// Where the foot of `leg` is held: from the frame its ankle and toe both come within `height`
+/// of their lowest heights, at that frame's place, until either rises or the hip moves beyond
+/// the leg's reach (then the foot is free for [`LOCK_BLEND_FRAMES`] frames: a step).
+fn foot_holds(joints: &[[Vec3; JOINTS]], leg: [usize; 4], height: f32) -> Vec<Hold> {
+    let [hip, knee, ankle, toe] = leg;
+    let floors = [lowest_height(joints, ankle), lowest_height(joints, toe)];
+    let low = |f: &[Vec3; JOINTS]| f[ankle].y - floors[0] < height && f[toe].y - floors[1] < height;
+    let reach = (target_bone_length(knee) + target_bone_length(ankle)) * REACH_SHARE;
+    let mut holds = Vec::new();
+    let mut current: Option<Hold> = None;
+    let mut stepping = 0;
+    for (t, frame) in joints.iter().enumerate() {
+        if stepping > 0 {
+            stepping -= 1;
+            continue;
+        }
+        let out_of_reach = current.is_some_and(|h| (h.ankle - frame[hip]).length() > reach);
+        if !low(frame) || out_of_reach {
+            holds.extend(current.take());
+            if out_of_reach {
+                stepping = LOCK_BLEND_FRAMES;
+            }
+            continue;
+        }
+        let hold = current.get_or_insert(Hold {
+            start: t,
+            end: t,
+            ankle: frame[ankle],
+            toe: frame[toe],
+        });
+        hold.end = t;
+    }
+    holds.extend(current);
+    holds
+}
+
+/// The (ankle, toe) target of every frame: the hold's place while held, a [`swing`] between two
+/// holds, and a [`LOCK_BLEND_FRAMES`]-frame blend back to the model's foot after the last one.
+fn foot_targets(
     joints: &[[Vec3; JOINTS]],
-    held: &[Option<(Vec3, Vec3)>],
+    holds: &[Hold],
     ankle: usize,
     toe: usize,
 ) -> Vec<Option<(Vec3, Vec3)>> {
-    let mut out = held.to_vec();
-    for t in 1..held.len() {
-        let (Some((a0, o0)), None) = (held[t - 1], held[t]) else {
-            continue;
-        };
-        for b in 0..LOCK_BLEND_FRAMES {
-            let s = t + b;
-            if s >= held.len() || held[s].is_some() {
-                break;
-            }
+    let mut out = vec![None; joints.len()];
+    for hold in holds {
+        for target in &mut out[hold.start..=hold.end] {
+            *target = Some((hold.ankle, hold.toe));
+        }
+    }
+    for pair in holds.windows(2) {
+        for t in pair[0].end + 1..pair[1].start {
+            out[t] = Some(swing(joints, t, &pair[0], &pair[1], ankle, toe));
+        }
+    }
+    if let Some(last) = holds.last() {
+        for (b, t) in (last.end + 1..joints.len())
+            .take(LOCK_BLEND_FRAMES)
+            .enumerate()
+        {
             let w = (b + 1) as f32 / (LOCK_BLEND_FRAMES + 1) as f32;
-            // A foot that moves to a new place leaves the floor on the way: a step, not a slide.
             let lift = Vec3::Y * STEP_LIFT_M * (std::f32::consts::PI * w).sin();
-            out[s] = Some((
-                a0.lerp(joints[s][ankle], w) + lift,
-                o0.lerp(joints[s][toe], w) + lift,
+            out[t] = Some((
+                last.ankle.lerp(joints[t][ankle], w) + lift,
+                last.toe.lerp(joints[t][toe], w) + lift,
             ));
         }
     }
     out
+}
+
+/// The foot at frame `t` on its way from hold `from` to hold `to`: it leaves and lands at rest.
+///
+/// The model's own foot often touches down still moving (a backward walk's heel slides ~2 m/s
+/// within 5 cm of the floor), so the foot's progress from one hold to the next follows a
+/// minimum-jerk profile (10s³ − 15s⁴ + 6s⁵: no speed at either end) along the straight line
+/// between them, plus the model's own departure from its straight line (a kick's reach, the
+/// swing's height), faded in and out by sin(πs). The foot clears that line by a lift of up to
+/// [`STEP_LIFT_M`] (half the step's length for short steps): a foot that moves is in the air.
+fn swing(
+    joints: &[[Vec3; JOINTS]],
+    t: usize,
+    from: &Hold,
+    to: &Hold,
+    ankle: usize,
+    toe: usize,
+) -> (Vec3, Vec3) {
+    let (t0, t1) = (from.end, to.start);
+    let s = (t - t0) as f32 / (t1 - t0) as f32;
+    let progress = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+    let bump = (std::f32::consts::PI * s).sin();
+    let step = horizontal(to.ankle - from.ankle).length();
+    let lift = STEP_LIFT_M.min(STEP_LIFT_PER_STEP * step) * bump;
+    let place = |j: usize, a0: Vec3, a1: Vec3| {
+        let line = a0.lerp(a1, progress);
+        let model_line = joints[t0][j].lerp(joints[t1][j], s);
+        let mut p = line + (joints[t][j] - model_line) * bump;
+        p.y = p.y.max(line.y + lift);
+        p
+    };
+    (
+        place(ankle, from.ankle, to.ankle),
+        place(toe, from.toe, to.toe),
+    )
 }
 
 /// Knee and ankle of a two-bone leg from `hip` reaching for `target`, the knee kept in the plane
@@ -273,6 +344,21 @@ fn two_bone_ik(hip: Vec3, knee: Vec3, target: Vec3, thigh: f32, shin: f32) -> (V
         .try_normalize()
         .unwrap_or_else(|| along.any_orthonormal_vector());
     (hip + along * a + bend * h, hip + along * dist)
+}
+
+/// Moves the whole motion up or down so that its floor (the lowest of the foot joints' resting
+/// heights, [`lowest_height`]: the toes) is y = 0; returns the offset. One offset for all frames:
+/// lifting frame by frame ([`lift_onto_floor`]) by different amounts would also move the planted
+/// feet up and down against each other.
+fn settle_on_floor(joints: &mut [[Vec3; JOINTS]]) -> f32 {
+    let floor = FOOT_JOINTS
+        .iter()
+        .map(|&j| lowest_height(joints, j))
+        .fold(f32::INFINITY, f32::min);
+    for p in joints.iter_mut().flat_map(|f| f.iter_mut()) {
+        p.y -= floor;
+    }
+    -floor
 }
 
 /// Lifts each frame whose lowest foot joint is below y = 0 onto the floor; returns the largest
@@ -326,12 +412,16 @@ mod tests {
         }
         assert_eq!(report.contact_frames, 39);
         assert!((report.final_shift_m - 0.39).abs() < 0.02, "{report:?}");
-        assert!((report.max_lift_m - 0.02).abs() < 1e-3, "{report:?}");
+        // Sunk 2 cm on every frame: one offset raises it all, no frame needs a lift of its own.
+        assert!((report.floor_offset_m - 0.02).abs() < 1e-3, "{report:?}");
+        assert_eq!(report.max_lift_m, 0.0, "{report:?}");
         let lowest = joints
             .iter()
             .flat_map(|f| FOOT_JOINTS.map(|j| f[j].y))
             .fold(f32::INFINITY, f32::min);
-        assert!(lowest.abs() < 1e-5, "{lowest}");
+        // On the floor, within the 0.1 % of the leg (0.8 mm) by which IK keeps a straight leg
+        // short of full stretch.
+        assert!((0.0..1e-3).contains(&lowest), "{lowest}");
     }
 
     #[test]
@@ -372,6 +462,84 @@ mod tests {
                 let slide = horizontal(frame[j] - start[j]).length();
                 assert!(slide < 2e-3, "joint {j} slid {slide} m");
             }
+            for j in [4, 7, 10] {
+                let len = (frame[j] - frame[PARENTS[j] as usize]).length();
+                assert!(
+                    (len - target_bone_length(j)).abs() < 1e-4,
+                    "bone {j}: {len}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_foot_swings_from_hold_to_hold_leaving_and_landing_at_rest() {
+        // The model's left foot slides along the floor at 0.1 m a frame (2 m/s) from frame 10
+        // to frame 20 and is held before and after: it would land still sliding.
+        let mut joints = sliding_stand(30, 0.0);
+        let start = joints[0];
+        for (t, frame) in joints.iter_mut().enumerate() {
+            for j in [7, 10] {
+                frame[j].x = start[j].x + 0.1 * (t.clamp(10, 20) - 10) as f32;
+            }
+        }
+        let hold = |start: usize, end: usize| Hold {
+            start,
+            end,
+            ankle: joints[start][7],
+            toe: joints[start][10],
+        };
+        let holds = [hold(0, 10), hold(20, 29)];
+        let ankle: Vec<Vec3> = foot_targets(&joints, &holds, 7, 10)
+            .into_iter()
+            .map(|target| target.expect("every frame has a target").0)
+            .collect();
+        let speed = |t: usize| horizontal(ankle[t + 1] - ankle[t]).length();
+        assert_eq!((ankle[10], ankle[20]), (holds[0].ankle, holds[1].ankle));
+        assert!(speed(10) < 0.01, "leaves at rest: {} m a frame", speed(10));
+        assert!(speed(19) < 0.01, "lands at rest: {} m a frame", speed(19));
+        assert!(speed(14) > 0.15, "fast mid-swing: {} m a frame", speed(14));
+        let clearance = ankle[15].y - start[7].y;
+        assert!(
+            (clearance - STEP_LIFT_M).abs() < 1e-5,
+            "lifted {clearance} m"
+        );
+    }
+
+    #[test]
+    fn a_foot_dragged_along_the_floor_steps_instead() {
+        // The whole standing body glides 2 cm a frame with its feet on the floor: the left foot
+        // is held until the hip leaves its reach, then steps to where the model's foot is.
+        use crate::synth::action::{Action, Program};
+        let program = Program::back_to_back(vec![Action::Idle], vec![80]);
+        let mut rng = crate::synth::clip_rng(3, 0);
+        let mut joints = crate::synth::generate_program(program, &mut rng).joints;
+        for (t, frame) in joints.iter_mut().enumerate() {
+            for p in frame.iter_mut() {
+                p.x += 0.02 * t as f32;
+            }
+        }
+        let skating = |joints: &[[Vec3; JOINTS]]| {
+            let floors = [7, 10].map(|j| lowest_height(joints, j));
+            let low = |f: &[Vec3; JOINTS], k: usize| f[[7, 10][k]].y - floors[k] < 0.05;
+            let (mut sum, mut n) = (0.0, 0);
+            for pair in joints.windows(2) {
+                for (k, j) in [7, 10].into_iter().enumerate() {
+                    if low(&pair[0], k) && low(&pair[1], k) {
+                        sum += horizontal(pair[1][j] - pair[0][j]).length();
+                        n += 1;
+                    }
+                }
+            }
+            sum / n as f32
+        };
+        let before = skating(&joints);
+        let holds = foot_holds(&joints, LEGS[0], 0.05);
+        assert!(holds.len() >= 2, "the foot steps: {holds:?}");
+        lock_foot(&mut joints, LEGS[0], 0.05);
+        let after = skating(&joints);
+        assert!(after < 0.2 * before, "skating {before} → {after} m a frame");
+        for frame in &joints {
             for j in [4, 7, 10] {
                 let len = (frame[j] - frame[PARENTS[j] as usize]).length();
                 assert!(
