@@ -317,6 +317,8 @@ fn extra_phrase(action: &Action, rng: &mut impl Rng) -> Option<String> {
                         "does a jump",
                         "jumps with both feet",
                         "leaps into the air",
+                        "hops in place",
+                        "hops up and down",
                     ],
                 )
             };
