@@ -129,29 +129,42 @@ class ResConvBlock(nn.Module):
         return u + h
 
 
-class Camd(nn.Module):
-    """SemanticBoost `camd` at paper size (fixture camd/config.json, scaled to D=512, 8 layers)."""
+class CamdSize:
+    """CAMD's sizes: the paper's by default; `DEMO` is the shipped model's (models/demo/config.toml)."""
 
-    def __init__(self, sdpa):
+    def __init__(self, d=D, layers=LAYERS, heads=HEADS, ff=FF, feats=CAMD_FEATS, conv_blocks=6,
+                 text_dim=TEXT_DIM):
+        self.d, self.layers, self.heads, self.ff = d, layers, heads, ff
+        self.feats, self.conv_blocks, self.text_dim = feats, conv_blocks, text_dim
+
+
+class Camd(nn.Module):
+    """SemanticBoost `camd` (fixture camd/config.json), at the paper's size (D=512, 8 layers) unless
+    `size` says otherwise."""
+
+    def __init__(self, sdpa, size=None):
         super().__init__()
-        self.pose_embedding = nn.Linear(CAMD_FEATS, D)
-        layers = [nn.Conv1d(CAMD_FEATS, D, 3, 2, 1, bias=False), nn.SiLU()]
-        for _ in range(6):
-            layers += [nn.Conv1d(D, D, 3, 2, 1, bias=False), nn.SiLU(), ResConvBlock(D)]
+        z = size or CamdSize()
+        d = z.d
+        self.d = d
+        self.pose_embedding = nn.Linear(z.feats, d)
+        layers = [nn.Conv1d(z.feats, d, 3, 2, 1, bias=False), nn.SiLU()]
+        for _ in range(z.conv_blocks):
+            layers += [nn.Conv1d(d, d, 3, 2, 1, bias=False), nn.SiLU(), ResConvBlock(d)]
         self.code_full = nn.Sequential(*layers)
-        self.fusion = RefinedLayer(2 * D, HEADS, FF, False, sdpa)
-        self.compress = nn.Linear(2 * D, D)
-        self.time_in, self.time_out = nn.Linear(D, D), nn.Linear(D, D)
-        self.embed_text = nn.Linear(TEXT_DIM, D)
-        self.layers = nn.ModuleList(RefinedLayer(D, HEADS, FF, True, sdpa) for _ in range(LAYERS))
-        self.pose_final = nn.Linear(D, CAMD_FEATS)
-        self.register_buffer("pe", sinusoid(5000, D))
+        self.fusion = RefinedLayer(2 * d, z.heads, z.ff, False, sdpa)
+        self.compress = nn.Linear(2 * d, d)
+        self.time_in, self.time_out = nn.Linear(d, d), nn.Linear(d, d)
+        self.embed_text = nn.Linear(z.text_dim, d)
+        self.layers = nn.ModuleList(RefinedLayer(d, z.heads, z.ff, True, sdpa) for _ in range(z.layers))
+        self.pose_final = nn.Linear(d, z.feats)
+        self.register_buffer("pe", sinusoid(5000, d))
 
     def forward(self, x, t, sentence, words, uncond):
         b, n, _ = x.shape
         frames = self.pose_embedding(x)
         g = self.code_full(x.transpose(1, 2)).amax(2)
-        h = torch.cat([frames, g[:, None].expand(b, n, D)], 2)
+        h = torch.cat([frames, g[:, None].expand(b, n, self.d)], 2)
         frames = self.compress(self.fusion(h))
         e_t = self.time_out(F.silu(self.time_in(self.pe[t])))
         c = self.embed_text(torch.cat([sentence[:, None], words], 1))
@@ -162,6 +175,41 @@ class Camd(nn.Module):
         for layer in self.layers:
             z = layer(z, mem)
         return self.pose_final(z[:, 1:])
+
+
+class LearnedText(nn.Module):
+    """semboost's learned caption encoder (semboost_model::text::learned): token + learned
+    position embeddings, pre-norm layers (LayerNorm, self-attention masked at padding, GELU
+    feed-forward), a final LayerNorm; the sentence is the mean of the valid words."""
+
+    def __init__(self, vocab, d, heads, layers, ff, tokens):
+        super().__init__()
+        self.token_embedding = nn.Embedding(vocab, d)
+        self.position_embedding = nn.Embedding(tokens, d)
+        self.layers = nn.ModuleList(TextLayer(d, heads, ff) for _ in range(layers))
+        self.final_norm = nn.LayerNorm(d)
+
+    def forward(self, ids, mask):
+        positions = torch.arange(ids.shape[1])[None].expand_as(ids)
+        x = self.token_embedding(ids) + self.position_embedding(positions)
+        for layer in self.layers:
+            x = layer(x, mask)
+        words = self.final_norm(x)
+        weights = mask.float()[:, :, None]
+        return (words * weights).sum(1) / weights.sum(1).clamp(min=1.0), words
+
+
+class TextLayer(nn.Module):
+    def __init__(self, d, heads, ff):
+        super().__init__()
+        self.attention_norm, self.feed_forward_norm = nn.LayerNorm(d), nn.LayerNorm(d)
+        self.attention = nn.MultiheadAttention(d, heads, batch_first=True)
+        self.feed_forward_in, self.feed_forward_out = nn.Linear(d, ff), nn.Linear(ff, d)
+
+    def forward(self, x, mask):
+        a = self.attention_norm(x)
+        x = x + self.attention(a, a, a, key_padding_mask=~mask, need_weights=False)[0]
+        return x + self.feed_forward_out(F.gelu(self.feed_forward_in(self.feed_forward_norm(x))))
 
 
 class Mdm(nn.Module):
@@ -306,33 +354,32 @@ def gemm_results(reps):
     return out
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--threads", type=int, default=torch.get_num_threads())
-    ap.add_argument("--reps", type=int, default=5)
-    ap.add_argument("--sdpa", action="store_true", help="use F.scaled_dot_product_attention")
-    args = ap.parse_args()
-    torch.set_num_threads(args.threads)
-    torch.manual_seed(0)
-
+def inference_results(args, wants):
     camd, mdm = Camd(args.sdpa).eval(), Mdm().eval()
     results = []
     with torch.inference_mode():
         for name, pair in [("camd_forward", "guidance"), ("camd_forward_unrelated", "unrelated")]:
-            cx = inputs(CAMD_FEATS, pair)
-            results.append(result(name, median_ms(lambda: camd(*cx), args.reps), camd_flops()))
-        mx = inputs(MDM_FEATS)
-        results.append(result("mdm_forward", median_ms(lambda: mdm(*mx), args.reps), mdm_flops()))
-        sampler = CfgSampler(camd, 50)
-        x = torch.randn(1, FRAMES, CAMD_FEATS)
-        results.append(
-            result("sampler_step_cfg", median_ms(lambda: sampler.step(x, 25), args.reps), camd_flops())
-        )
+            if wants(name):
+                cx = inputs(CAMD_FEATS, pair)
+                ms = median_ms(lambda: camd(*cx), args.reps)
+                results.append(result(name, ms, camd_flops()))
+        if wants("mdm_forward"):
+            mx = inputs(MDM_FEATS)
+            results.append(result("mdm_forward", median_ms(lambda: mdm(*mx), args.reps), mdm_flops()))
+        if wants("sampler_step_cfg"):
+            sampler = CfgSampler(camd, 50)
+            x = torch.randn(1, FRAMES, CAMD_FEATS)
+            ms = median_ms(lambda: sampler.step(x, 25), args.reps)
+            results.append(result("sampler_step_cfg", ms, camd_flops()))
         for steps in (20, 50):
-            s = CfgSampler(camd, steps)
-            ms = median_ms(s.generate, max(1, args.reps // 2 if steps == 20 else 1), warmup=0)
-            results.append(result(f"generate_{steps}", ms, steps * camd_flops()))
+            if wants(f"generate_{steps}"):
+                s = CfgSampler(camd, steps)
+                ms = median_ms(s.generate, max(1, args.reps // 2 if steps == 20 else 1), warmup=0)
+                results.append(result(f"generate_{steps}", ms, steps * camd_flops()))
+    return results
 
+
+def train_step_result(args):
     train = Camd(args.sdpa).train()
     for m in train.modules():
         if isinstance(m, nn.Dropout):
@@ -349,8 +396,68 @@ def main():
         opt.step()
 
     # Backward ≈ 2 × forward FLOPs, the usual 3× rule.
-    results.append(result("train_step", median_ms(train_step, args.reps), 3 * camd_flops()))
-    results.extend(gemm_results(args.reps))
+    return result("train_step", median_ms(train_step, args.reps), 3 * camd_flops())
+
+
+# The shipped model's configuration (models/demo/config.toml) and `semboost bench`'s
+# train_step_demo batch: 16 clips of 120 frames, 64 caption tokens, vocabulary of 296 words.
+DEMO = CamdSize(d=128, layers=4, heads=4, ff=256, feats=MDM_FEATS, conv_blocks=3, text_dim=128)
+DEMO_BATCH, DEMO_FRAMES, DEMO_TOKENS, DEMO_VOCAB = 16, 120, 64, 296
+DEMO_CAPTION_TOKENS = 12
+LAMBDA_VEL = 1.0
+
+
+def train_step_demo_result(args):
+    """As `semboost bench`'s train_step_demo: the demo's denoiser and learned text encoder trained
+    together, x0 loss + lambda_vel x velocity loss, condition dropout 0.1, gradient clipping at 1,
+    AdamW."""
+    denoiser = Camd(args.sdpa, DEMO).train()
+    text = LearnedText(DEMO_VOCAB, 128, 4, 2, 256, DEMO_TOKENS).train()
+    params = list(denoiser.parameters()) + list(text.parameters())
+    opt = torch.optim.AdamW(params, lr=1e-4, weight_decay=0.0)
+    ids = torch.randint(2, DEMO_VOCAB, (DEMO_BATCH, DEMO_TOKENS))
+    mask = torch.arange(DEMO_TOKENS)[None].expand(DEMO_BATCH, -1) < DEMO_CAPTION_TOKENS
+    x0 = torch.randn(DEMO_BATCH, DEMO_FRAMES, MDM_FEATS)
+
+    def train_step():
+        t = torch.randint(0, 1000, (DEMO_BATCH,))
+        x_t = x0 * 0.5 + torch.randn_like(x0) * 0.8
+        uncond = (torch.rand(DEMO_BATCH) < 0.1).long()
+        opt.zero_grad(set_to_none=True)
+        sentence, words = text(ids, mask)
+        pred = denoiser(x_t, t, sentence, words, uncond)
+        loss = F.mse_loss(pred, x0) + LAMBDA_VEL * F.mse_loss(pred.diff(dim=1), x0.diff(dim=1))
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(params, 1.0)
+        opt.step()
+
+    return result("train_step_demo", median_ms(train_step, args.reps))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--threads", type=int, default=torch.get_num_threads())
+    ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--sdpa", action="store_true", help="use F.scaled_dot_product_attention")
+    ap.add_argument("--only", default="",
+                    help="only the timings whose names start with one of these comma-separated "
+                         "prefixes (as `semboost bench --only`)")
+    args = ap.parse_args()
+    prefixes = [p for p in args.only.split(",") if p]
+
+    def wants(name):
+        return not prefixes or any(name.startswith(p) for p in prefixes)
+
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+
+    results = inference_results(args, wants)
+    if wants("train_step"):
+        results.append(train_step_result(args))
+    if wants("train_step_demo"):
+        results.append(train_step_demo_result(args))
+    if wants("gemm"):
+        results.extend(gemm_results(args.reps))
     print(json.dumps({"backend": "torch-cpu", "threads": args.threads,
                       "torch": torch.__version__, "results": results}, indent=1))
 

@@ -32,7 +32,10 @@ pub use error::{DiffusionError, Result};
 pub use guidance::GuidedDenoiser;
 pub use inpaint::{Inpainting, KeepMask};
 pub use long_motion::{DoubleTake, LongMotion, LongPlan};
-pub use loss::{diffusion_loss, masked_l2, velocity_l2, DiffusionBatch};
+pub use loss::{
+    diffusion_loss, masked_l2, noise_batch, per_sample_loss, velocity_l2, DiffusionBatch,
+    NoisedBatch,
+};
 pub use noise::{RngState, SeededRng};
 pub use respace::{Respacing, SpacedSchedule};
 pub use sampler::{SampleProgress, Sampler, SamplerConfig, SamplerKind};

@@ -1,7 +1,9 @@
 //! The training objective: x0 prediction with MDM's masked L2 (`masked_l2` in MDM's
 //! `gaussian_diffusion.py`, SemanticBoost §3.2), with classifier-free condition dropout.
 
-use burn::tensor::{Bool, Tensor};
+use std::ops::Range;
+
+use burn::tensor::{Bool, Int, Tensor};
 use semboost_model::{Denoiser, TextCondition};
 
 use crate::error::{DiffusionError, Result};
@@ -88,19 +90,52 @@ pub struct LossOutput {
     pub timesteps: Vec<usize>,
 }
 
-/// x0-objective loss (MDM `training_losses` with `predict_xstart`): draw t ~ U{0..T−1} and ε,
-/// noise x0 to x_t, drop each sample's condition with probability `cond_drop_prob`, predict x0
-/// and take the masked L2 to the clean motion, plus `lambda_vel` × [`velocity_l2`]. All
-/// randomness comes from `rng`.
-pub fn diffusion_loss<M: Denoiser + ?Sized>(
-    model: &M,
+/// What one training step draws before the forward: the diffusion step of each sample, x_t and
+/// the condition-dropout mask (all from the step's RNG, in this order).
+#[derive(Clone, Debug)]
+pub struct NoisedBatch {
+    /// The sampled diffusion step of each sample.
+    pub timesteps: Vec<usize>,
+    /// `(B)` the same steps as a tensor.
+    pub timestep_tensor: Tensor<1, Int>,
+    /// `(B, N, F)` the clean motions noised to their step.
+    pub x_t: Tensor<3>,
+    /// `(B)` samples whose condition is dropped.
+    pub drop_condition: Tensor<1, Bool>,
+}
+
+impl NoisedBatch {
+    /// Samples `rows` of every part.
+    pub fn rows(&self, rows: Range<usize>) -> Self {
+        let (start, len) = (rows.start, rows.len());
+        Self {
+            timesteps: self.timesteps[rows].to_vec(),
+            timestep_tensor: self.timestep_tensor.clone().narrow(0, start, len),
+            x_t: self.x_t.clone().narrow(0, start, len),
+            drop_condition: self.drop_condition.clone().narrow(0, start, len),
+        }
+    }
+}
+
+impl DiffusionBatch {
+    /// Samples `rows` of the batch.
+    pub fn rows(&self, rows: Range<usize>) -> Self {
+        let (start, len) = (rows.start, rows.len());
+        Self {
+            motion: self.motion.clone().narrow(0, start, len),
+            frame_mask: self.frame_mask.clone().narrow(0, start, len),
+        }
+    }
+}
+
+/// Draws t ~ U{0..T−1} and ε, noises x0 to x_t, and drops each sample's condition with
+/// probability `cond_drop_prob` (MDM `training_losses`' draws, in its order).
+pub fn noise_batch(
     schedule: &NoiseSchedule,
     batch: &DiffusionBatch,
-    text: &TextCondition,
     cond_drop_prob: f64,
-    lambda_vel: f32,
     rng: &mut SeededRng,
-) -> Result<LossOutput> {
+) -> Result<NoisedBatch> {
     batch.validate()?;
     if !(0.0..=1.0).contains(&cond_drop_prob) {
         return Err(DiffusionError::config(format!(
@@ -108,6 +143,33 @@ pub fn diffusion_loss<M: Denoiser + ?Sized>(
         )));
     }
     let [b, n, f] = batch.motion.dims();
+    let device = batch.motion.device();
+    let (timesteps, timestep_tensor) = rng.uniform_int(b, schedule.len(), &device);
+    let noise = rng.normal([b, n, f], &device);
+    let drop_condition = rng.bernoulli(b, cond_drop_prob, &device);
+    let x_t = q_sample(schedule, batch.motion.clone(), &timesteps, noise);
+    Ok(NoisedBatch {
+        timesteps,
+        timestep_tensor,
+        x_t,
+        drop_condition,
+    })
+}
+
+/// Per-sample x0 loss of a noised batch: the model's prediction against the clean motion,
+/// masked L2 plus `lambda_vel` × [`velocity_l2`].
+///
+/// # Shapes
+/// - `batch.motion`, `noised.x_t`: `(B, N, F)`; `text`: batch B
+/// - output: `(B)`
+pub fn per_sample_loss<M: Denoiser + ?Sized>(
+    model: &M,
+    batch: &DiffusionBatch,
+    noised: &NoisedBatch,
+    text: &TextCondition,
+    lambda_vel: f32,
+) -> Result<Tensor<1>> {
+    let [b, n, _] = batch.motion.dims();
     if text.sentence.dims()[0] != b {
         return Err(DiffusionError::shape(
             "text.sentence",
@@ -115,12 +177,13 @@ pub fn diffusion_loss<M: Denoiser + ?Sized>(
             &text.sentence.dims(),
         ));
     }
-    let device = batch.motion.device();
-    let (timesteps, t_tensor) = rng.uniform_int(b, schedule.len(), &device);
-    let noise = rng.normal([b, n, f], &device);
-    let drop = rng.bernoulli(b, cond_drop_prob, &device);
-    let x_t = q_sample(schedule, batch.motion.clone(), &timesteps, noise);
-    let predicted = model.denoise(x_t, t_tensor, text, drop, Some(batch.frame_mask.clone()));
+    let predicted = model.denoise(
+        noised.x_t.clone(),
+        noised.timestep_tensor.clone(),
+        text,
+        noised.drop_condition.clone(),
+        Some(batch.frame_mask.clone()),
+    );
     let mut per_sample = masked_l2(
         predicted.clone(),
         batch.motion.clone(),
@@ -130,10 +193,26 @@ pub fn diffusion_loss<M: Denoiser + ?Sized>(
         let velocity = velocity_l2(predicted, batch.motion.clone(), batch.frame_mask.clone());
         per_sample = per_sample + velocity.mul_scalar(lambda_vel);
     }
+    Ok(per_sample)
+}
+
+/// x0-objective loss (MDM `training_losses` with `predict_xstart`): [`noise_batch`], then
+/// [`per_sample_loss`] averaged over the batch. All randomness comes from `rng`.
+pub fn diffusion_loss<M: Denoiser + ?Sized>(
+    model: &M,
+    schedule: &NoiseSchedule,
+    batch: &DiffusionBatch,
+    text: &TextCondition,
+    cond_drop_prob: f64,
+    lambda_vel: f32,
+    rng: &mut SeededRng,
+) -> Result<LossOutput> {
+    let noised = noise_batch(schedule, batch, cond_drop_prob, rng)?;
+    let per_sample = per_sample_loss(model, batch, &noised, text, lambda_vel)?;
     Ok(LossOutput {
         loss: per_sample.clone().mean(),
         per_sample,
-        timesteps,
+        timesteps: noised.timesteps,
     })
 }
 

@@ -46,11 +46,7 @@ impl DenoiseInputs {
         Self {
             x_t: self.x_t.clone().narrow(0, start, len),
             timesteps: self.timesteps.clone().narrow(0, start, len),
-            text: TextCondition {
-                sentence: self.text.sentence.clone().narrow(0, start, len),
-                words: self.text.words.clone().narrow(0, start, len),
-                word_mask: self.text.word_mask.clone().narrow(0, start, len),
-            },
+            text: self.text.rows(start..end),
             drop_condition: self.drop_condition.clone().narrow(0, start, len),
             frame_mask: self.frame_mask.clone().map(|m| m.narrow(0, start, len)),
         }
@@ -60,18 +56,23 @@ impl DenoiseInputs {
 /// Whether tensors on `device` run on a CPU backend without autodiff (the case worth
 /// splitting).
 pub fn is_cpu_inference(device: &Device) -> bool {
-    if device.is_autodiff() {
-        return false;
-    }
+    !device.is_autodiff() && is_cpu(device)
+}
+
+/// Whether tensors on `device` run on a CPU backend, with or without autodiff (the batch-parallel
+/// training step splits only there: GPU backends parallelise inside each kernel).
+pub fn is_cpu(device: &Device) -> bool {
+    let device = device.clone().without_autodiff();
     #[cfg(feature = "flex")]
-    if *device == Device::flex() {
+    if device == Device::flex() {
         return true;
     }
     #[cfg(feature = "ndarray")]
     #[allow(deprecated)] // still a supported comparison backend (DESIGN.md §burn)
-    if *device == Device::ndarray() {
+    if device == Device::ndarray() {
         return true;
     }
+    let _ = device;
     false
 }
 

@@ -53,6 +53,16 @@ impl TextCondition {
         self.sentence.dims()[0]
     }
 
+    /// Samples `rows` of the condition.
+    pub fn rows(&self, rows: std::ops::Range<usize>) -> TextCondition {
+        let (start, len) = (rows.start, rows.len());
+        TextCondition {
+            sentence: self.sentence.clone().narrow(0, start, len),
+            words: self.words.clone().narrow(0, start, len),
+            word_mask: self.word_mask.clone().narrow(0, start, len),
+        }
+    }
+
     /// Stacks two conditions along the batch axis (`self` first).
     pub fn concat_batch(&self, other: &TextCondition) -> TextCondition {
         TextCondition {

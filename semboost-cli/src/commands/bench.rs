@@ -1,7 +1,8 @@
 //! `semboost bench`: the headline timings of issue #9 in under a minute — denoiser forwards at
 //! the paper's size, one guided sampler step, whole 20- and 50-step generations, the shipped
 //! model's 6 s generation (`shipped_generate_6s_50`, issue #22), a 3-caption DoubleTake long
-//! motion (`long_3x196_20`, issue #19), a training step
+//! motion (`long_3x196_20`, issue #19), a training step at the paper's size and one of the
+//! shipped model's configuration (`train_step_demo`, batch 16, issue #21)
 //! and the backend's matmul rate — as a table or as JSON
 //! (`{"backend", "threads", "results": [{"name", "ms", "gflops"}]}`, `ms` = median), on the
 //! global `--device`.
@@ -18,13 +19,15 @@ use std::ops::ControlFlow;
 use std::time::Instant;
 
 use anyhow::Context;
-use burn::optim::{AdamWConfig, GradientsParams};
 use burn::tensor::{Bool, Device, Distribution, Int, Tensor, TensorData};
 use clap::Args;
+use semboost_diffusion::checkpoint::{TextDenoiser, TokenCondition};
 use semboost_diffusion::long_motion::double_take_sample;
+use semboost_diffusion::train::train_step;
 use semboost_diffusion::{
-    BetaSchedule, DoubleTake, GuidedDenoiser, LongPlan, NoiseSchedule, Respacing, Sampler,
-    SamplerConfig, SamplerKind, SeededRng,
+    BetaSchedule, ConditionSource, DiffusionBatch, DoubleTake, GuidedDenoiser, LongPlan,
+    LrScheduleConfig, NoiseSchedule, OptimizerConfig, Respacing, Sampler, SamplerConfig,
+    SamplerKind, SeededRng, TrainConfig,
 };
 use semboost_model::params::{forward_flops, matmul_flops, train_step_flops};
 use semboost_model::{
@@ -52,6 +55,11 @@ const LONG_NAME: &str = "long_3x196_20";
 const SHIPPED_NAME: &str = "shipped_generate_6s_50";
 /// Length of the shipped-model timing (issue #22: a 6 s motion in at most 1 s on 2 cores).
 const SHIPPED_SECONDS: f64 = 6.0;
+
+/// Name of the shipped model's training-step timing (issue #21).
+const DEMO_TRAIN_NAME: &str = "train_step_demo";
+/// Clips per step of that timing.
+const DEMO_TRAIN_BATCH: usize = 16;
 
 /// Matmuls timed back to back per GEMM sample, so one read-back is amortised.
 const GEMM_CALLS: usize = 20;
@@ -155,6 +163,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         let ms = time_train_step(&camd, args.reps.min(3), &device)?;
         let train_flops = train_step_flops(&camd, BATCH, FRAMES, WORDS);
         results.push(BenchResult::new("train_step", ms, Some(train_flops)));
+    }
+    if args.wants(DEMO_TRAIN_NAME) {
+        let ms = time_train_step_demo(args.reps.min(3), &device)?;
+        results.push(BenchResult::new(DEMO_TRAIN_NAME, ms, None));
     }
     if args.wants("gemm") {
         results.extend(time_gemms(args.reps, &device));
@@ -428,28 +440,110 @@ fn time_long_motion(
     }
 }
 
-/// One AdamW step of CAMD on a batch of 2 clips: forward, MSE against a random x0, backward,
-/// update.
+/// One training step of CAMD at the paper's size on a batch of 2 clips with CLIP-sized text
+/// embeddings: `semboost_diffusion::train::train_step` (noise, forward, x0 loss, backward,
+/// AdamW; batch-parallel on CPU) as `semboost train` runs it.
 fn time_train_step(config: &DenoiserConfig, reps: usize, device: &Device) -> anyhow::Result<f64> {
     let device = device.clone().autodiff();
-    let mut model = Some(config.init(&device)?);
-    let mut optimizer = AdamWConfig::new().init();
-    let feats = model.as_ref().map_or(0, |m| m.feature_dim());
-    let normal = Distribution::Normal(0.0, 1.0);
-    let x: Tensor<3> = Tensor::random([BATCH, FRAMES, feats], normal, &device);
-    let target: Tensor<3> = Tensor::random([BATCH, FRAMES, feats], normal, &device);
-    let t = Tensor::<1, Int>::from_data(TensorData::new(vec![10i64, 700], [BATCH]), &device);
-    let drop = Tensor::<1, Bool>::from_data(TensorData::new(vec![false, true], [BATCH]), &device);
+    let model = config.init(&device)?;
+    let batch = random_batch(BATCH, FRAMES, model.feature_dim(), &device);
     let text = text_condition(BATCH, &device);
-    Ok(median_ms(reps, || {
+    let train = TrainConfig {
+        lr: LrScheduleConfig {
+            lr: 1e-4,
+            min_lr: 1e-4,
+            warmup_steps: 0,
+            cycle_steps: 1,
+        },
+        optimizer: OptimizerConfig::default(),
+        cond_drop_prob: 0.5,
+        ema: None,
+        batch_size: BATCH,
+        max_steps: 1,
+        seed: 0,
+        lambda_vel: 0.0,
+    };
+    median_train_ms(model, &train, &batch, &text, reps)
+}
+
+/// One training step of the shipped model's configuration (`models/demo/config.toml`: its
+/// `[model]`, learned `[text]` encoder and `[train]` objective) on a batch of
+/// [`DEMO_TRAIN_BATCH`] 6 s clips, from random weights (the step's time does not depend on them).
+fn time_train_step_demo(reps: usize, device: &Device) -> anyhow::Result<f64> {
+    let dir = crate::shipped_model::checkpoint_or_default(None)?;
+    let shipped = semboost_diffusion::checkpoint::LoadedModel::load(&dir, device)?;
+    let device = device.clone().autodiff();
+    let config = &shipped.config;
+    let model = TextDenoiser::init(config, shipped.tokenizer.vocab_size(), &device)?;
+    let captions = vec!["a person walks forward, then turns left and waves"; DEMO_TRAIN_BATCH];
+    let tokens = shipped
+        .tokenizer
+        .tokenize(&captions, config.text.max_tokens)?;
+    let frames = config.data.max_motion_length;
+    let batch = random_batch(DEMO_TRAIN_BATCH, frames, model.feature_dim(), &device);
+    let train = TrainConfig {
+        batch_size: DEMO_TRAIN_BATCH,
+        ..config.train.clone()
+    };
+    median_train_ms(model, &train, &batch, &TokenCondition(tokens), reps)
+}
+
+/// Clean motions x0 of standard-normal features, every frame valid.
+fn random_batch(clips: usize, frames: usize, features: usize, device: &Device) -> DiffusionBatch {
+    let normal = Distribution::Normal(0.0, 1.0);
+    DiffusionBatch {
+        motion: Tensor::random([clips, frames, features], normal, device),
+        frame_mask: Tensor::from_data(
+            TensorData::new(vec![true; clips * frames], [clips, frames]),
+            device,
+        ),
+    }
+}
+
+/// Median time of [`train_step`]s from `model`, each step starting from the last one's weights.
+fn median_train_ms<M, C>(
+    model: M,
+    config: &TrainConfig,
+    batch: &DiffusionBatch,
+    condition: &C,
+    reps: usize,
+) -> anyhow::Result<f64>
+where
+    M: burn::module::Module + Denoiser + Sync,
+    C: ConditionSource<M> + Sync,
+{
+    let schedule = NoiseSchedule::new(BetaSchedule::Cosine, SCHEDULE_STEPS)?;
+    let mut optimizer = config.optimizer.init();
+    let mut rng = SeededRng::new(0);
+    let mut model = Some(model);
+    let mut failure = None;
+    let mut step = 0;
+    let ms = median_ms(reps, || {
         let m = model.take().expect("model is put back after every step");
-        let pred = m.denoise(x.clone(), t.clone(), &text, drop.clone(), None);
-        let loss = (pred - target.clone()).powi_scalar(2).mean();
-        let grads = GradientsParams::from_grads(loss.backward(), &m);
-        model = Some(optimizer.step(1e-4, m, grads));
+        match train_step(
+            &m,
+            &mut optimizer,
+            &schedule,
+            config,
+            batch,
+            condition,
+            &mut rng,
+            step,
+        ) {
+            Ok((next, _)) => model = Some(next),
+            Err(e) => {
+                failure.get_or_insert(e);
+                model = Some(m);
+            }
+        }
+        step += 1;
         // Wait for the update on asynchronous backends.
-        let _ = device.sync();
-    }))
+        let _ = batch.motion.device().sync();
+    });
+    match failure {
+        Some(e) => Err(e).context("training step"),
+        None => Ok(ms),
+    }
 }
 
 /// Matmul rate at the model's shapes (`2·197` rows × 512 by 512, 768 and 1536 columns) and at

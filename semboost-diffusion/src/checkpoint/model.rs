@@ -3,6 +3,8 @@
 //! pretrained encoder (`[text] kind = "clip" | "minilm"`, [`super::text`]) the module holds the
 //! denoiser alone.
 
+use std::ops::Range;
+
 use burn::module::Module;
 use burn::tensor::{Bool, Device, Int, Tensor};
 use semboost_model::text::{CaptionTokenizer, LearnedTextConfig, LearnedTextModel, TokenBatch};
@@ -116,6 +118,17 @@ pub struct TokenCondition(pub TokenBatch);
 impl ConditionSource<TextDenoiser> for TokenCondition {
     fn condition(&self, model: &TextDenoiser) -> TextCondition {
         model.encode(&self.0)
+    }
+
+    fn condition_rows(&self, model: &TextDenoiser, rows: Range<usize>) -> TextCondition {
+        model.encode(&self.0.rows(rows))
+    }
+
+    fn splits(&self, model: &TextDenoiser) -> bool {
+        model
+            .text
+            .as_ref()
+            .is_none_or(|text| text.dropout.prob == 0.0)
     }
 }
 

@@ -162,7 +162,7 @@ fn check_stats(stats: &FeatureStats, dim: usize, dir: &Path) -> Result<()> {
 /// encoder that trains with the denoiser, embeddings for a frozen one).
 pub trait CaptionConditioner<M> {
     /// What the train step turns into a [`semboost_model::TextCondition`].
-    type Condition: ConditionSource<M>;
+    type Condition: ConditionSource<M> + Sync;
 
     /// The condition of `captions` (batch B), on `device`.
     fn condition(&self, captions: &[&str], device: &Device) -> Result<Self::Condition>;

@@ -6,6 +6,7 @@ pub mod clip;
 pub mod config;
 pub mod data_order;
 pub mod lr;
+pub mod parallel;
 pub mod step;
 pub mod trainer;
 

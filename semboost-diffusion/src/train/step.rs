@@ -1,15 +1,19 @@
-//! One optimiser step: loss, backward, global-norm clipping, AdamW.
+//! One optimiser step: loss, backward (batch-parallel on CPU, [`crate::train::parallel`]),
+//! global-norm clipping, AdamW.
+
+use std::ops::Range;
 
 use burn::module::Module;
-use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::optim::ModuleOptimizer;
 use semboost_model::{Denoiser, TextCondition};
 
 use crate::error::{DiffusionError, Result};
-use crate::loss::{diffusion_loss, DiffusionBatch};
+use crate::loss::DiffusionBatch;
 use crate::noise::SeededRng;
 use crate::schedule::NoiseSchedule;
 use crate::train::clip::{clip_grad_norm, global_grad_norm};
 use crate::train::config::TrainConfig;
+use crate::train::parallel::{loss_and_gradients, LossAndGradients};
 
 /// Produces the text condition of a batch from the model being trained. Precomputed embeddings
 /// (frozen CLIP) implement it by ignoring the model; a learned encoder that is part of `M`
@@ -17,11 +21,28 @@ use crate::train::config::TrainConfig;
 pub trait ConditionSource<M> {
     /// The condition for the batch, batch B.
     fn condition(&self, model: &M) -> TextCondition;
+
+    /// The condition of the batch's samples `rows` only (one chunk of the batch-parallel step,
+    /// [`crate::train::parallel`]); by default [`Self::condition`] cut to those rows.
+    fn condition_rows(&self, model: &M, rows: Range<usize>) -> TextCondition {
+        self.condition(model).rows(rows)
+    }
+
+    /// Whether chunks of the batch may be conditioned on separate threads with the same result:
+    /// not when encoding draws from the backend's RNG (text dropout), whose draws would then
+    /// interleave in whatever order the threads run.
+    fn splits(&self, _model: &M) -> bool {
+        true
+    }
 }
 
 impl<M> ConditionSource<M> for TextCondition {
     fn condition(&self, _model: &M) -> TextCondition {
         self.clone()
+    }
+
+    fn condition_rows(&self, _model: &M, rows: Range<usize>) -> TextCondition {
+        self.rows(rows)
     }
 }
 
@@ -53,27 +74,19 @@ pub fn train_step<M, C>(
     step: u64,
 ) -> Result<(M, StepStats)>
 where
-    M: Module + Denoiser,
-    C: ConditionSource<M> + ?Sized,
+    M: Module + Denoiser + Sync,
+    C: ConditionSource<M> + Sync + ?Sized,
 {
-    let text = condition.condition(model);
-    let out = diffusion_loss(
-        model,
-        schedule,
-        batch,
-        &text,
-        config.cond_drop_prob,
-        config.lambda_vel,
-        rng,
-    )?;
-    let loss_value = out.loss.clone().into_scalar::<f32>();
+    let LossAndGradients {
+        loss: loss_value,
+        mut grads,
+    } = loss_and_gradients(model, schedule, config, batch, condition, rng)?;
     if !loss_value.is_finite() {
         return Err(DiffusionError::NonFiniteLoss {
             step,
             loss: loss_value,
         });
     }
-    let mut grads = GradientsParams::from_grads(out.loss.backward(), model);
     let grad_norm = match config.optimizer.grad_clip_norm {
         Some(max_norm) => clip_grad_norm(model, &mut grads, max_norm),
         None => global_grad_norm(model, &grads),

@@ -39,7 +39,7 @@ pub const STATE_FORMAT: u32 = 1;
 /// `rng`, so that it is part of the checkpointed stream.
 pub trait BatchSource<M> {
     /// The text condition type of a batch (precomputed or encoded inside the step).
-    type Condition: ConditionSource<M>;
+    type Condition: ConditionSource<M> + Sync;
 
     /// Number of training clips.
     fn len(&self) -> usize;
@@ -76,7 +76,7 @@ pub struct TrainerState {
 }
 
 /// Model, optimiser, EMA and the run's position.
-pub struct Trainer<M: Module + Denoiser> {
+pub struct Trainer<M: Module + Denoiser + Sync> {
     model: M,
     optimizer: ModuleOptimizer,
     ema: Option<Ema<M>>,
@@ -89,7 +89,7 @@ pub struct Trainer<M: Module + Denoiser> {
     device: Device,
 }
 
-impl<M: Module + Denoiser> Trainer<M> {
+impl<M: Module + Denoiser + Sync> Trainer<M> {
     /// A fresh run of `model` (whose parameters live on the autodiff `device`) over `data_len`
     /// clips.
     pub fn new(

@@ -142,6 +142,17 @@ impl TokenBatch {
         batch
     }
 
+    /// Captions `rows` of the batch, without warnings (the whole batch's were reported).
+    pub fn rows(&self, rows: std::ops::Range<usize>) -> Self {
+        let ids = rows.start * self.len..rows.end * self.len;
+        Self {
+            ids: self.ids[ids.clone()].to_vec(),
+            mask: self.mask[ids].to_vec(),
+            len: self.len,
+            warnings: Vec::new(),
+        }
+    }
+
     /// Number of captions B.
     pub fn batch_size(&self) -> usize {
         self.ids.len().checked_div(self.len).unwrap_or(0)
