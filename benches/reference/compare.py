@@ -61,7 +61,8 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--binary", default=default_binary())
     ap.add_argument("--reps", type=int, default=5, help="timed repetitions, both sides")
-    ap.add_argument("--only", default=None, help="passed to `semboost bench --only`")
+    ap.add_argument("--only", default=None,
+                    help="passed to `semboost bench --only` and `denoisers_torch.py --only`")
     ap.add_argument("--json", default=None, help="also write every round's results here")
     args = ap.parse_args()
     if not os.path.exists(args.binary):
@@ -72,6 +73,8 @@ def main():
         ours_cmd += ["--only", args.only]
     torch_script = os.path.join(HERE, "denoisers_torch.py")
     torch_cmd = [sys.executable, torch_script, "--threads", str(args.threads)] + reps
+    if args.only:
+        torch_cmd += ["--only", args.only]
     ours, torch = [], []
     for i in range(args.rounds):
         print(f"round {i + 1}/{args.rounds}", file=sys.stderr)

@@ -68,21 +68,21 @@ where
         1
     };
     let chunks = chunk_ranges(clips, threads);
-    let work = |rows: &Range<usize>| {
-        let step = ChunkStep {
-            batch,
-            noised: &noised,
-            condition,
-            lambda_vel: config.lambda_vel,
-            clips,
-        };
-        if chunks.len() == 1 {
-            step.run(model, rows.clone())
-        } else {
-            step.run(&model.clone().map(&mut FreshLeaves), rows.clone())
-        }
+    let step = ChunkStep {
+        batch,
+        noised: &noised,
+        condition,
+        lambda_vel: config.lambda_vel,
+        clips,
     };
-    let parts: Vec<Result<(f32, GradientsParams)>> = chunks.par_iter().map(work).collect();
+    let parts: Vec<Result<(f32, GradientsParams)>> = if chunks.len() == 1 {
+        vec![step.run(model, 0..clips)]
+    } else {
+        chunks
+            .par_iter()
+            .map(|rows| step.run(&model.clone().map(&mut FreshLeaves), rows.clone()))
+            .collect()
+    };
     let mut loss = 0.0;
     let mut summed = GradientsAccumulator::<M>::new();
     for part in parts {
