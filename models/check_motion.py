@@ -3,7 +3,7 @@
 
 Usage:
     python3 models/check_motion.py [--checkpoint DIR] [--bin PATH] [--samples 3] [--out DIR]
-        [--guidance 2.5] [--real DIR] [--train-captions DIR] [--actions a,b] [--json FILE]
+        [--guidance 2.5] [--real DIR] [--train-captions DIR ...] [--actions a,b] [--json FILE]
         [--strict] [--raw]
 
 Every wording of WORDINGS (below; three per action) is generated in ONE `semboost generate` call
@@ -516,7 +516,8 @@ def parse_args():
     ap.add_argument("--real", default=None, help="real joints (.npy (T,22,3) or a dataset dir)")
     ap.add_argument("--real-mix", default="everyday",
                     help="synth --mix of the real clips made when --real is not given")
-    ap.add_argument("--train-captions", default=None, help="dataset (or texts/) dir to hold out")
+    ap.add_argument("--train-captions", action="append", default=None,
+                    help="dataset (or texts/) dir to hold out; repeat it for every stage's data")
     ap.add_argument("--actions", default=None, help="comma-separated subset of the actions")
     ap.add_argument("--json", default=None, help="write every per-sample number here")
     ap.add_argument("--strict", action="store_true", help="exit 1 when anything fails")
@@ -616,9 +617,9 @@ def main():
         else:
             real_dir = args.real
         if args.train_captions:
-            n = check_held_out(prompts, args.train_captions)
-            held_out_note = (f"training captions: none of {n} equal a wording "
-                             f"({args.train_captions})")
+            counts = [check_held_out(prompts, folder) for folder in args.train_captions]
+            held_out_note = "training captions: none equal a wording (" + ", ".join(
+                f"{n} of {folder}" for n, folder in zip(counts, args.train_captions)) + ")"
         clips = load_real(real_dir)
         real = summarise_real([joints for _, joints in clips])
         real["travel"] = real_travel_skating(real_dir, clips)

@@ -35,6 +35,12 @@ def fmt(v):
     return "—" if v is None else f"{v:.1f}"
 
 
+def median_gflops(rounds, name):
+    """The median GFLOP/s as text; "—" for a row without a FLOP count (train_step_demo)."""
+    rates = [r[name]["gflops"] for r in rounds if name in r and r[name]["gflops"] is not None]
+    return f"{statistics.median(rates):.0f}" if rates else "—"
+
+
 def table(ours, torch):
     names = [n for n in ours[0] if any(n in t for t in torch)]
     lines = [
@@ -45,12 +51,11 @@ def table(ours, torch):
     for name in names:
         o = [r[name]["ms"] for r in ours if name in r]
         t = [r[name]["ms"] for r in torch if name in r]
-        og = statistics.median(r[name]["gflops"] or 0 for r in ours if name in r)
-        tg = statistics.median(r[name]["gflops"] or 0 for r in torch if name in r)
+        og, tg = median_gflops(ours, name), median_gflops(torch, name)
         om, tm = statistics.median(o), statistics.median(t)
         lines.append(
-            f"| {name} | {' / '.join(fmt(v) for v in o)} | {fmt(om)} | {og:.0f} "
-            f"| {' / '.join(fmt(v) for v in t)} | {fmt(tm)} | {tg:.0f} | {om / tm:.2f} |"
+            f"| {name} | {' / '.join(fmt(v) for v in o)} | {fmt(om)} | {og} "
+            f"| {' / '.join(fmt(v) for v in t)} | {fmt(tm)} | {tg} | {om / tm:.2f} |"
         )
     return "\n".join(lines)
 

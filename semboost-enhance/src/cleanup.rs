@@ -48,8 +48,11 @@ const REACH_SHARE: f32 = 0.995;
 /// Apex (m) of the lift a foot makes on its way from one hold to the next, or back to the model's
 /// path (a walk's swing clears the floor by about this much)…
 const STEP_LIFT_M: f32 = 0.06;
-/// …and at most this share of the step's horizontal length (a 4 cm shuffle lifts 2 cm).
+/// …and at most this share of the step's horizontal length (a 4 cm shuffle lifts 2 cm)…
 const STEP_LIFT_PER_STEP: f32 = 0.5;
+/// …reached (smoothstep) this many frames after a foot leaves a hold and kept until as many before
+/// it lands.
+const STEP_LIFT_RAMP_FRAMES: usize = 2;
 
 /// Settings of [`clean_up`].
 #[derive(Clone, Debug, PartialEq)]
@@ -301,7 +304,10 @@ fn foot_targets(
 /// minimum-jerk profile (10s³ − 15s⁴ + 6s⁵: no speed at either end) along the straight line
 /// between them, plus the model's own departure from its straight line (a kick's reach, the
 /// swing's height), faded in and out by sin(πs). The foot clears that line by a lift of up to
-/// [`STEP_LIFT_M`] (half the step's length for short steps): a foot that moves is in the air.
+/// [`STEP_LIFT_M`] (half the step's length for short steps), reached [`STEP_LIFT_RAMP_FRAMES`]
+/// after leaving and kept until as long before landing: a foot that moves is in the air. (A lift
+/// of sin(πs) instead left the first and last quarters of a long swing, where a circling
+/// model drags a foot along the floor for a second, within 5 cm of it.)
 fn swing(
     joints: &[[Vec3; JOINTS]],
     t: usize,
@@ -315,7 +321,8 @@ fn swing(
     let progress = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
     let bump = (std::f32::consts::PI * s).sin();
     let step = horizontal(to.ankle - from.ankle).length();
-    let lift = STEP_LIFT_M.min(STEP_LIFT_PER_STEP * step) * bump;
+    let ramp = ((t - t0).min(t1 - t) as f32 / STEP_LIFT_RAMP_FRAMES as f32).min(1.0);
+    let lift = STEP_LIFT_M.min(STEP_LIFT_PER_STEP * step) * ramp * ramp * (3.0 - 2.0 * ramp);
     let place = |j: usize, a0: Vec3, a1: Vec3| {
         let line = a0.lerp(a1, progress);
         let model_line = joints[t0][j].lerp(joints[t1][j], s);
@@ -499,11 +506,14 @@ mod tests {
         assert!(speed(10) < 0.01, "leaves at rest: {} m a frame", speed(10));
         assert!(speed(19) < 0.01, "lands at rest: {} m a frame", speed(19));
         assert!(speed(14) > 0.15, "fast mid-swing: {} m a frame", speed(14));
-        let clearance = ankle[15].y - start[7].y;
-        assert!(
-            (clearance - STEP_LIFT_M).abs() < 1e-5,
-            "lifted {clearance} m"
-        );
+        // In the air from 2 frames after leaving to 2 frames before landing.
+        for (t, a) in ankle.iter().enumerate().take(19).skip(12) {
+            let clearance = a.y - start[7].y;
+            assert!(
+                (clearance - STEP_LIFT_M).abs() < 1e-5,
+                "frame {t}: lifted {clearance} m"
+            );
+        }
     }
 
     #[test]
