@@ -4,6 +4,8 @@
 //! rebuilds the encoder from there, and missing weights are a clear error. Uses a tiny random
 //! CLIP tower written as a Hugging Face safetensors directory (no downloads).
 
+mod common;
+
 use std::collections::HashMap;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -11,6 +13,7 @@ use std::sync::atomic::AtomicBool;
 
 use burn::module::Module;
 use burn::tensor::Device;
+use common::TINY_CAMD_MODEL;
 use safetensors::tensor::{Dtype, TensorView};
 use semboost_diffusion::checkpoint::{
     load_frozen_encoder, save_checkpoint, CheckpointMeta, ExperimentConfig, FrozenConditioner,
@@ -105,15 +108,7 @@ fn write_dataset(dir: &Path) {
 fn config_text(data: &Path, text: &str) -> String {
     format!(
         r#"
-[model]
-arch = "camd"
-latent_dim = 32
-num_layers = 1
-num_heads = 2
-ff_size = 64
-num_frames = 40
-conv_down_blocks = 2
-
+{TINY_CAMD_MODEL}
 [text]
 {text}
 

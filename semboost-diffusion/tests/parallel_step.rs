@@ -2,9 +2,12 @@
 //! split into one autodiff graph per worker thread gives the loss and the updated weights of
 //! the unsplit step.
 
+mod common;
+
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::GradientsParams;
 use burn::tensor::{Bool, Device, Tensor, TensorData};
+use common::TINY_CAMD_MODEL;
 use semboost_diffusion::checkpoint::{ExperimentConfig, TextDenoiser, TokenCondition};
 use semboost_diffusion::train::parallel::loss_and_gradients;
 use semboost_diffusion::train::train_step;
@@ -26,16 +29,8 @@ const RTOL: f32 = 1e-5;
 const WEIGHT_ATOL_OF_STEPS: f32 = 1e-2;
 const LR: f32 = 1e-2;
 
+/// The run's tables below the tiny CAMD's `[model]` ([`TINY_CAMD_MODEL`]).
 const CONFIG: &str = r#"
-[model]
-arch = "camd"
-latent_dim = 32
-num_layers = 1
-num_heads = 2
-ff_size = 64
-num_frames = 40
-conv_down_blocks = 2
-
 [text]
 d_model = 32
 n_heads = 2
@@ -192,8 +187,8 @@ fn worst(a: &[f32], b: &[f32]) -> (f32, f32) {
 }
 
 fn tiny_model() -> (TextDenoiser, ExperimentConfig) {
-    let config =
-        ExperimentConfig::from_toml_str(CONFIG, std::path::Path::new("test.toml")).unwrap();
+    let text = format!("{TINY_CAMD_MODEL}{CONFIG}");
+    let config = ExperimentConfig::from_toml_str(&text, std::path::Path::new("test.toml")).unwrap();
     assert_eq!(config.train.lr.lr as f32, LR);
     let device = semboost_model::test_device().autodiff();
     (TextDenoiser::init(&config, VOCAB, &device).unwrap(), config)

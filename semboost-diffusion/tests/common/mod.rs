@@ -7,6 +7,17 @@ use burn::nn::{Linear, LinearConfig};
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use semboost_model::{Denoiser, TextCondition};
 
+/// The `[model]` table of a tiny CAMD (D 32, one layer, a 40-frame window) for config tests.
+pub const TINY_CAMD_MODEL: &str = r#"[model]
+arch = "camd"
+latent_dim = 32
+num_layers = 1
+num_heads = 2
+ff_size = 64
+num_frames = 40
+conv_down_blocks = 2
+"#;
+
 /// Sentence width of the test text condition.
 pub const TEXT_DIM: usize = 4;
 /// Word rows of the test text condition.
