@@ -243,3 +243,27 @@ fn a_step_split_over_threads_gives_the_unsplit_steps_losses_and_weights() {
     model.visit(&mut initial);
     assert!(initial.0 != one_weights.0);
 }
+
+#[test]
+fn a_condition_with_too_few_captions_is_an_error_on_any_thread_count() {
+    let (model, config) = tiny_model();
+    for threads in [1, 2] {
+        let message = in_pool(threads, || {
+            let (batch, tokens) = batch(&model.devices()[0]);
+            let short = TokenCondition(tokens.0.rows(0..CLIPS - 2));
+            let schedule = config.diffusion.build().unwrap();
+            let mut rng = SeededRng::new(7);
+            match loss_and_gradients(&model, &schedule, &config.train, &batch, &short, &mut rng) {
+                Ok(_) => panic!(
+                    "{threads} threads: {} captions for {CLIPS} clips trained",
+                    CLIPS - 2
+                ),
+                Err(e) => e.to_string(),
+            }
+        });
+        assert!(
+            message.contains("text.sentence"),
+            "{threads} threads: {message}"
+        );
+    }
+}

@@ -121,7 +121,12 @@ impl ConditionSource<TextDenoiser> for TokenCondition {
     }
 
     fn condition_rows(&self, model: &TextDenoiser, rows: Range<usize>) -> TextCondition {
-        model.encode(&self.0.rows(rows))
+        if rows.end <= self.0.batch_size() {
+            model.encode(&self.0.rows(rows))
+        } else {
+            // Too few captions: encoded whole, so the loss reports the mismatch as an error.
+            model.encode(&self.0)
+        }
     }
 
     fn splits(&self, model: &TextDenoiser) -> bool {

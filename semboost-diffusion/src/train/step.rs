@@ -25,7 +25,7 @@ pub trait ConditionSource<M> {
     /// The condition of the batch's samples `rows` only (one chunk of the batch-parallel step,
     /// [`crate::train::parallel`]); by default [`Self::condition`] cut to those rows.
     fn condition_rows(&self, model: &M, rows: Range<usize>) -> TextCondition {
-        self.condition(model).rows(rows)
+        rows_of(self.condition(model), rows)
     }
 
     /// Whether chunks of the batch may be conditioned on separate threads with the same result:
@@ -42,7 +42,18 @@ impl<M> ConditionSource<M> for TextCondition {
     }
 
     fn condition_rows(&self, _model: &M, rows: Range<usize>) -> TextCondition {
-        self.rows(rows)
+        rows_of(self.clone(), rows)
+    }
+}
+
+/// `rows` of `condition`; a condition with fewer samples than that is returned whole, so that
+/// the loss reports the batch mismatch as an error ([`crate::loss::per_sample_loss`]) instead of
+/// the cut panicking.
+pub(crate) fn rows_of(condition: TextCondition, rows: Range<usize>) -> TextCondition {
+    if rows.end <= condition.batch() {
+        condition.rows(rows)
+    } else {
+        condition
     }
 }
 
