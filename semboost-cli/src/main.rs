@@ -70,6 +70,8 @@ enum Command {
     Import(commands::import::ImportArgs),
     /// A local web page (and JSON API): type a prompt, watch the motion in 3D, download it.
     Serve(commands::serve::ServeArgs),
+    /// The coordinator of a data-parallel training group (`train --nodes … --external-coordinator`).
+    Coordinator(commands::coordinator::CoordinatorArgs),
 }
 
 /// Reuses freed tensor buffers instead of mapping fresh pages for every op: page faults of

@@ -62,6 +62,15 @@ pub enum DiffusionError {
         step: usize,
     },
 
+    /// Data-parallel training: the ranks could not sum their gradients, or they disagree.
+    #[error("data-parallel training, rank {rank}: {cause}")]
+    DataParallel {
+        /// This process's rank.
+        rank: usize,
+        /// What went wrong (a timeout names the operation and the wait).
+        cause: Box<dyn std::error::Error + Send + Sync>,
+    },
+
     /// A checkpoint file could not be read or written.
     #[error("checkpoint {path}: {message}")]
     Checkpoint {

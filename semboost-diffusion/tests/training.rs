@@ -8,6 +8,7 @@ use std::ops::ControlFlow;
 use burn::tensor::{Bool, Device, Tensor, TensorData};
 use common::{ToyDenoiser, ToyDenoiserConfig, TEXT_DIM, WORDS};
 use semboost_diffusion::train::trainer::{write_dir_atomically, STATE_FILE};
+use semboost_diffusion::train::AllReduce;
 use semboost_diffusion::{
     BatchSource, BetaSchedule, DiffusionBatch, DiffusionError, EmaConfig, LrScheduleConfig,
     NoiseSchedule, OptimizerConfig, SeededRng, TrainConfig, Trainer,
@@ -258,4 +259,187 @@ fn atomic_directory_write_replaces_and_cleans_up() {
     assert!(failed.is_err() && target.join("b").exists());
     let leftovers = std::fs::read_dir(dir.path()).unwrap().count();
     assert_eq!(leftovers, 1, "temporary directories must be removed");
+}
+
+/// An in-process data-parallel group: `ranks` threads sum their vectors under a lock (the
+/// collective's contract, without the network).
+struct ThreadGroup {
+    rank: usize,
+    ranks: usize,
+    shared: std::sync::Arc<(std::sync::Mutex<Round>, std::sync::Condvar)>,
+}
+
+#[derive(Default)]
+struct Round {
+    arrived: usize,
+    generation: u64,
+    sum: Vec<f32>,
+    result: Vec<f32>,
+}
+
+impl ThreadGroup {
+    fn group(ranks: usize) -> Vec<ThreadGroup> {
+        let shared = std::sync::Arc::new((
+            std::sync::Mutex::new(Round::default()),
+            std::sync::Condvar::new(),
+        ));
+        (0..ranks)
+            .map(|rank| ThreadGroup {
+                rank,
+                ranks,
+                shared: shared.clone(),
+            })
+            .collect()
+    }
+}
+
+impl AllReduce for ThreadGroup {
+    fn ranks(&self) -> usize {
+        self.ranks
+    }
+
+    fn rank(&self) -> usize {
+        self.rank
+    }
+
+    fn all_reduce_sum(
+        &self,
+        values: Vec<f32>,
+        _operation: &str,
+    ) -> Result<Vec<f32>, semboost_diffusion::train::AllReduceError> {
+        let (lock, arrived) = &*self.shared;
+        let mut round = lock.lock().unwrap();
+        let generation = round.generation;
+        if round.arrived == 0 {
+            round.sum = values;
+        } else {
+            for (s, v) in round.sum.iter_mut().zip(values) {
+                *s += v;
+            }
+        }
+        round.arrived += 1;
+        if round.arrived == self.ranks {
+            round.result = std::mem::take(&mut round.sum);
+            round.arrived = 0;
+            round.generation += 1;
+            arrived.notify_all();
+        } else {
+            while round.generation == generation {
+                round = arrived.wait(round).unwrap();
+            }
+        }
+        Ok(round.result.clone())
+    }
+}
+
+fn weights(model: &ToyDenoiser) -> Vec<f32> {
+    struct Collect(Vec<f32>);
+    impl burn::module::ModuleVisitor for Collect {
+        fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
+            self.0
+                .extend(param.val().into_data().try_into_vec::<f32>().unwrap());
+        }
+    }
+    let mut visitor = Collect(Vec::new());
+    burn::module::Module::visit(model, &mut visitor);
+    visitor.0
+}
+
+/// Largest |a − b| / max(|a|, |b|, 1e-3) over all weights.
+fn max_relative_difference(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs() / x.abs().max(y.abs()).max(1e-3))
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn two_ranks_of_half_a_batch_train_the_weights_of_one_process() {
+    const STEPS: u64 = 20;
+    let start = toy_model();
+    let mut single = trainer_from(start.clone(), STEPS, true);
+    let single_losses = run(&mut single);
+    let ranks: Vec<(Vec<f32>, Vec<f32>)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = ThreadGroup::group(2)
+            .into_iter()
+            .map(|group| {
+                let start = start.clone();
+                scope.spawn(move || {
+                    let mut t = trainer_from(start, STEPS, true);
+                    t.join_group(std::sync::Arc::new(group)).unwrap();
+                    let losses = run(&mut t);
+                    (losses, weights(t.model()))
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(ranks[0].1, ranks[1].1, "the ranks' weights must be equal");
+    let difference = max_relative_difference(&ranks[0].1, &weights(single.model()));
+    assert!(
+        difference < 1e-5,
+        "weights differ by {difference} (relative)"
+    );
+    for (step, (a, b)) in single_losses.iter().zip(&ranks[0].0).enumerate() {
+        assert!(
+            (a - b).abs() <= 1e-5 * a.abs(),
+            "step {step}: loss {a} vs {b}"
+        );
+    }
+}
+
+#[test]
+fn a_group_that_disagrees_is_refused_before_the_first_step() {
+    // Two ranks that claim the same rank number.
+    let mut groups = ThreadGroup::group(2);
+    groups[1].rank = 0;
+    let errors: Vec<String> = std::thread::scope(|scope| {
+        let handles: Vec<_> = groups
+            .into_iter()
+            .map(|group| {
+                scope.spawn(move || {
+                    let mut t = trainer(3, false);
+                    t.join_group(std::sync::Arc::new(group))
+                        .unwrap_err()
+                        .to_string()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert!(
+        errors[0].contains("rank 0 was claimed by 2 processes"),
+        "{}",
+        errors[0]
+    );
+
+    // Two ranks whose weights differ (another seed or checkpoint).
+    let errors: Vec<String> = std::thread::scope(|scope| {
+        let handles: Vec<_> = ThreadGroup::group(2)
+            .into_iter()
+            .map(|group| {
+                scope.spawn(move || {
+                    let mut t = trainer(3, false);
+                    t.join_group(std::sync::Arc::new(group))
+                        .unwrap_err()
+                        .to_string()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert!(
+        errors[1].contains("differ from the group's"),
+        "{}",
+        errors[1]
+    );
+
+    // A batch smaller than the group.
+    let mut t = trainer_from(toy_model(), 3, false);
+    let err = t.join_group(std::sync::Arc::new(ThreadGroup::group(5).remove(0)));
+    assert!(err
+        .unwrap_err()
+        .to_string()
+        .contains("batch_size 4 is smaller than the 5"));
 }

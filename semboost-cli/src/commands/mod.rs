@@ -2,6 +2,8 @@
 
 pub mod bench;
 pub mod bvh;
+pub mod coordinator;
+pub mod data_parallel;
 pub mod dataset;
 pub mod edit;
 pub mod encode;
@@ -49,5 +51,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(args),
         Command::Import(args) => import::run(args),
         Command::Serve(args) => serve::run(args),
+        Command::Coordinator(args) => coordinator::run(args),
     }
 }

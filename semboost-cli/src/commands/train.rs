@@ -1,7 +1,9 @@
 //! `semboost train --config FILE.toml [--resume | --init-from CHECKPOINT]`: trains a denoiser + learned text encoder on a
 //! HumanML3D-layout dataset (or the embedded procedural one), with a progress bar, a JSONL log
 //! of loss and learning rate, and periodic atomic checkpoints (keeping the last K and the best).
-//! A NaN loss stops the run with the step number; the last good checkpoint stays.
+//! A NaN loss stops the run with the step number; the last good checkpoint stays. With `--nodes`
+//! the process is one rank of a data-parallel group ([`super::data_parallel`]): rank 0 writes
+//! the log and checkpoints, and `--resume` sends rank 0's newest checkpoint to every rank.
 
 use std::io::Write;
 use std::ops::ControlFlow;
@@ -47,13 +49,25 @@ pub struct TrainArgs {
     /// No progress bar (the log and checkpoints are still written).
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub data_parallel: super::data_parallel::DataParallelArgs,
 }
 
 type Model = TextDenoiser;
 type Source = MotionSource<TextConditioner>;
 
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
+    let plan = args.data_parallel.plan()?;
     let mut config = ExperimentConfig::from_file(&args.config)?;
+    if let Some(nodes) = args.data_parallel.nodes {
+        if nodes as usize > config.train.batch_size {
+            bail!(
+                "--nodes {nodes}: [train] batch_size {} of {} leaves a rank without a clip; use at most {0} ranks",
+                config.train.batch_size,
+                args.config.display()
+            );
+        }
+    }
     let base = args
         .config
         .parent()
@@ -78,8 +92,15 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     report_skipped(&data.skipped);
     let device = crate::backend::device()?.autodiff();
     let schedule = config.diffusion.build()?;
-    let newest = retention::newest_checkpoint(&run_dir)?;
-    let (trainer, tokenizer, past_seconds) = match (&newest, args.resume) {
+    let group = plan.map(|p| args.data_parallel.join(p)).transpose()?;
+    let rank = group
+        .as_ref()
+        .map_or(0, |g| super::data_parallel::rank_of(g.as_ref()));
+    let newest = match &group {
+        Some(g) if args.resume => newest_in_group(g.as_ref(), &run_dir)?,
+        _ => retention::newest_checkpoint(&run_dir)?,
+    };
+    let (mut trainer, tokenizer, past_seconds) = match (&newest, args.resume) {
         (Some((_, dir)), true) => resume(dir, &config, &data, schedule, device)?,
         (None, true) => bail!("--resume: {} has no checkpoint to resume from", run_dir.display()),
         (Some((step, dir)), false) => bail!(
@@ -102,6 +123,9 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         }),
         (None, None) => bail!("internal: a learned text encoder needs its tokenizer"),
     };
+    if let Some(g) = &group {
+        super::data_parallel::join_trainer(&mut trainer, g)?;
+    }
     let stats = data.stats.clone();
     let clips = data.samples.len();
     let mut source = MotionSource::new(data, conditioner, &config.data);
@@ -113,17 +137,59 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         past_seconds,
         args.quiet,
         &trainer,
+        rank == 0,
     )?;
     if !args.quiet {
+        let ranks = match &group {
+            Some(_) => format!(
+                " as rank {rank} of {}",
+                args.data_parallel.nodes.unwrap_or(1)
+            ),
+            None => String::new(),
+        };
         eprintln!(
-            "training {} clips, {} steps of batch {} → {}",
+            "training {} clips, {} steps of batch {}{ranks} → {}",
             clips,
             config.train.max_steps,
             config.train.batch_size,
             run_dir.display()
         );
     }
-    session.train(trainer, &mut source)
+    session.train(trainer, &mut source)?;
+    if let Some(g) = group {
+        super::data_parallel::leave(g);
+    }
+    Ok(())
+}
+
+/// `--resume` in a data-parallel group: rank 0's newest checkpoint, sent to every rank (their
+/// machines need not share its disk) and unpacked on the others into `SHARED_CHECKPOINT_DIR`.
+fn newest_in_group(
+    group: &super::data_parallel::GroupHandle,
+    run_dir: &Path,
+) -> anyhow::Result<Option<(u64, PathBuf)>> {
+    let rank = super::data_parallel::rank_of(group);
+    let own = if rank == 0 {
+        retention::newest_checkpoint(run_dir)?
+    } else {
+        None
+    };
+    let into = run_dir.join(super::data_parallel::SHARED_CHECKPOINT_DIR);
+    let shared = super::data_parallel::share_checkpoint(
+        group,
+        own.as_ref().map(|(_, dir)| dir.as_path()),
+        &into,
+    )?;
+    if !shared {
+        bail!("--resume: rank 0's run directory has no checkpoint to resume from");
+    }
+    Ok(match own {
+        Some(found) => Some(found),
+        None => {
+            let state = semboost_diffusion::checkpoint::read_meta(&into)?;
+            Some((state.step, into))
+        }
+    })
 }
 
 /// The dataset directory: `[data] dir` (relative to the config file), or the embedded dataset
@@ -286,7 +352,10 @@ struct Session {
     run_dir: PathBuf,
     tokenizer: Option<CaptionTokenizer>,
     stats: semboost_enhance::dataset::FeatureStats,
-    log: std::fs::File,
+    /// The log; only rank 0 of a data-parallel group writes one.
+    log: Option<std::fs::File>,
+    /// Whether this process writes the log and checkpoints (rank 0, or no group).
+    primary: bool,
     bar: ProgressBar,
     started: Instant,
     past_seconds: f64,
@@ -307,11 +376,16 @@ impl Session {
         past_seconds: f64,
         quiet: bool,
         trainer: &Trainer<Model>,
+        primary: bool,
     ) -> anyhow::Result<Self> {
         std::fs::create_dir_all(run_dir)
             .with_context(|| format!("cannot create {}", run_dir.display()))?;
         let done = trainer.steps_done();
-        let log = open_log(&run_dir.join(LOG_FILE), done)?;
+        let log = if primary {
+            Some(open_log(&run_dir.join(LOG_FILE), done)?)
+        } else {
+            None
+        };
         let bar = if quiet {
             ProgressBar::hidden()
         } else {
@@ -336,6 +410,7 @@ impl Session {
             tokenizer,
             stats,
             log,
+            primary,
             bar,
             started: Instant::now(),
             past_seconds,
@@ -408,8 +483,10 @@ impl Session {
                 "grad_norm": stats.grad_norm,
                 "seconds": self.past_seconds + self.started.elapsed().as_secs_f64(),
             });
-            writeln!(self.log, "{line}").context("cannot append to the training log")?;
-            self.log.flush().context("cannot flush the training log")?;
+            if let Some(log) = &mut self.log {
+                writeln!(log, "{line}").context("cannot append to the training log")?;
+                log.flush().context("cannot flush the training log")?;
+            }
         }
         self.bar.set_position(done);
         self.bar
@@ -427,6 +504,11 @@ impl Session {
 
     fn checkpoint(&mut self, trainer: &Trainer<Model>) -> anyhow::Result<()> {
         let step = trainer.steps_done();
+        if !self.primary {
+            // Rank 0 writes the group's checkpoints: every rank holds the same weights.
+            self.last_saved = step;
+            return Ok(());
+        }
         let mean = (self.loss_count > 0).then(|| (self.loss_sum / self.loss_count as f64) as f32);
         let mut meta = CheckpointMeta::new(step, trainer.state().last_loss, mean);
         meta.git_revision = self.git_revision.clone();

@@ -59,15 +59,43 @@ where
     M: Module + Denoiser + Sync,
     C: ConditionSource<M> + Sync + ?Sized,
 {
+    let clips = batch.motion.dims()[0];
+    loss_and_gradients_of_rows(model, schedule, config, batch, condition, rng, 0..clips)
+}
+
+/// [`loss_and_gradients`] of the batch's clips `rows` only (a data-parallel rank's share,
+/// [`crate::train::data_parallel`]): the noise is still drawn for the whole batch, and the loss
+/// is still divided by the whole batch's size, so the ranks' results sum to the batch's.
+pub fn loss_and_gradients_of_rows<M, C>(
+    model: &M,
+    schedule: &NoiseSchedule,
+    config: &TrainConfig,
+    batch: &DiffusionBatch,
+    condition: &C,
+    rng: &mut SeededRng,
+    rows: Range<usize>,
+) -> Result<LossAndGradients>
+where
+    M: Module + Denoiser + Sync,
+    C: ConditionSource<M> + Sync + ?Sized,
+{
     let noised = noise_batch(schedule, batch, config.cond_drop_prob, rng)?;
     let clips = batch.motion.dims()[0];
+    if rows.start > rows.end || rows.end > clips {
+        return Err(crate::error::DiffusionError::input(format!(
+            "rows {rows:?} of a batch of {clips} clips"
+        )));
+    }
     let split = condition.splits(model) && is_cpu(&batch.motion.device());
     let threads = if split {
         rayon::current_num_threads()
     } else {
         1
     };
-    let chunks = chunk_ranges(clips, threads);
+    let chunks: Vec<Range<usize>> = chunk_ranges(rows.len(), threads)
+        .into_iter()
+        .map(|c| c.start + rows.start..c.end + rows.start)
+        .collect();
     let step = ChunkStep {
         batch,
         noised: &noised,
@@ -76,7 +104,7 @@ where
         clips,
     };
     let parts: Vec<Result<(f32, GradientsParams)>> = if chunks.len() == 1 {
-        vec![step.run(model, 0..clips)]
+        vec![step.run(model, chunks[0].clone())]
     } else {
         chunks
             .par_iter()

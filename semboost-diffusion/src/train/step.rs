@@ -13,7 +13,8 @@ use crate::noise::SeededRng;
 use crate::schedule::NoiseSchedule;
 use crate::train::clip::{clip_grad_norm, global_grad_norm};
 use crate::train::config::TrainConfig;
-use crate::train::parallel::{loss_and_gradients, LossAndGradients};
+use crate::train::data_parallel::{shard_rows, sum_over_ranks, AllReduce};
+use crate::train::parallel::{loss_and_gradients_of_rows, LossAndGradients};
 
 /// Produces the text condition of a batch from the model being trained. Precomputed embeddings
 /// (frozen CLIP) implement it by ignoring the model; a learned encoder that is part of `M`
@@ -88,10 +89,42 @@ where
     M: Module + Denoiser + Sync,
     C: ConditionSource<M> + Sync + ?Sized,
 {
-    let LossAndGradients {
-        loss: loss_value,
-        mut grads,
-    } = loss_and_gradients(model, schedule, config, batch, condition, rng)?;
+    train_step_in_group(
+        model, optimizer, schedule, config, batch, condition, rng, step, None,
+    )
+}
+
+/// [`train_step`] as one rank of a data-parallel `group` (none: the whole batch here): this
+/// rank's rows of the batch ([`shard_rows`]), then the loss and gradients summed over the ranks
+/// before clipping and AdamW, so every rank makes the same update
+/// ([`crate::train::data_parallel`]).
+#[allow(clippy::too_many_arguments)]
+pub fn train_step_in_group<M, C>(
+    model: &M,
+    optimizer: &mut ModuleOptimizer,
+    schedule: &NoiseSchedule,
+    config: &TrainConfig,
+    batch: &DiffusionBatch,
+    condition: &C,
+    rng: &mut SeededRng,
+    step: u64,
+    group: Option<&dyn AllReduce>,
+) -> Result<(M, StepStats)>
+where
+    M: Module + Denoiser + Sync,
+    C: ConditionSource<M> + Sync + ?Sized,
+{
+    let clips = batch.motion.dims()[0];
+    let rows = match group {
+        Some(g) => shard_rows(clips, g.rank(), g.ranks()),
+        None => 0..clips,
+    };
+    let LossAndGradients { loss, grads } =
+        loss_and_gradients_of_rows(model, schedule, config, batch, condition, rng, rows)?;
+    let (loss_value, mut grads) = match group {
+        Some(g) => sum_over_ranks(model, loss, grads, g, step)?,
+        None => (loss, grads),
+    };
     if !loss_value.is_finite() {
         return Err(DiffusionError::NonFiniteLoss {
             step,

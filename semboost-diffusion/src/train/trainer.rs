@@ -7,6 +7,7 @@
 
 use std::ops::ControlFlow;
 use std::path::Path;
+use std::sync::Arc;
 
 use burn::module::Module;
 use burn::optim::ModuleOptimizer;
@@ -22,7 +23,8 @@ use crate::noise::{RngState, SeededRng};
 use crate::schedule::NoiseSchedule;
 use crate::train::config::TrainConfig;
 use crate::train::data_order::DataOrder;
-use crate::train::step::{train_step, ConditionSource, StepStats};
+use crate::train::data_parallel::{check_group, AllReduce};
+use crate::train::step::{train_step_in_group, ConditionSource, StepStats};
 
 /// Weights of the trained model (burnpack).
 pub const MODEL_FILE: &str = "model.bpk";
@@ -87,6 +89,8 @@ pub struct Trainer<M: Module + Denoiser + Sync> {
     step: u64,
     last_loss: Option<f32>,
     device: Device,
+    /// The data-parallel group this trainer is one rank of, if any.
+    group: Option<Arc<dyn AllReduce>>,
 }
 
 impl<M: Module + Denoiser + Sync> Trainer<M> {
@@ -112,6 +116,7 @@ impl<M: Module + Denoiser + Sync> Trainer<M> {
             step: 0,
             last_loss: None,
             device,
+            group: None,
         })
     }
 
@@ -163,7 +168,30 @@ impl<M: Module + Denoiser + Sync> Trainer<M> {
             step: state.step,
             last_loss: state.last_loss,
             device,
+            group: None,
         })
+    }
+
+    /// Makes this trainer one rank of a data-parallel `group`: from now on each step computes
+    /// this rank's rows of the global batch and sums the gradients over the ranks. Checks first
+    /// that the batch has a clip for every rank and that all ranks start at the same step with
+    /// the same weights ([`check_group`]).
+    pub fn join_group(&mut self, group: Arc<dyn AllReduce>) -> Result<()> {
+        if self.config.batch_size < group.ranks() {
+            return Err(DiffusionError::config(format!(
+                "[train] batch_size {} is smaller than the {} data-parallel ranks; each rank needs at least one clip",
+                self.config.batch_size,
+                group.ranks()
+            )));
+        }
+        check_group(&self.model, group.as_ref(), self.step)?;
+        self.group = Some(group);
+        Ok(())
+    }
+
+    /// The data-parallel group, if this trainer is a rank of one.
+    pub fn group(&self) -> Option<&dyn AllReduce> {
+        self.group.as_deref()
     }
 
     /// One optimiser step on the next batch of `source`. On error the trainer is unchanged
@@ -181,7 +209,7 @@ impl<M: Module + Denoiser + Sync> Trainer<M> {
         let indices = order.next_batch(self.config.batch_size)?;
         let (batch, condition) = source.batch(&indices, &mut rng, &self.device)?;
         let mut optimizer = self.optimizer.clone();
-        let (model, stats) = train_step(
+        let (model, stats) = train_step_in_group(
             &self.model,
             &mut optimizer,
             &self.schedule,
@@ -190,6 +218,7 @@ impl<M: Module + Denoiser + Sync> Trainer<M> {
             &condition,
             &mut rng,
             self.step,
+            self.group.as_deref(),
         )?;
         if let Some(ema) = &mut self.ema {
             ema.update(&model);
