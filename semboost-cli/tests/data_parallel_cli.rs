@@ -230,6 +230,27 @@ fn two_ranks_train_one_process_weights_and_resume_together() {
     );
     assert_eq!(losses(&rank0).len(), 20);
     assert!(rank1.join(".checkpoint-from-rank-0/model.bpk").is_file());
+
+    // `[train] devices = ["cpu", "cpu"]`: one command starts the second rank itself and
+    // trains the pair's weights.
+    let text = std::fs::read_to_string(&config).unwrap().replace(
+        "max_steps = 20",
+        "max_steps = 20\ndevices = [\"cpu\", \"cpu\"]",
+    );
+    let on_devices = tmp.path().join("devices.toml");
+    std::fs::write(&on_devices, text).unwrap();
+    let local = tmp.path().join("local");
+    ok(&Command::new(BIN)
+        .args(["train", "--config", on_devices.to_str().unwrap(), "--quiet"])
+        .args(["--out", local.to_str().unwrap()])
+        .output()
+        .unwrap());
+    // (Values, not bytes: a checkpoint file also holds the parameters' ids, drawn per process.)
+    assert!(
+        weights(&step_dir(&local, 20)) == weights(&step_dir(&rank0, 20)),
+        "the devices run's weights differ from the pair's"
+    );
+    assert!(local.join(".rank-1").is_dir() && !local.join(".rank-1/checkpoints").exists());
 }
 
 #[test]

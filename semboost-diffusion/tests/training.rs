@@ -111,6 +111,7 @@ fn config(max_steps: u64, ema: bool) -> TrainConfig {
         max_steps,
         seed: 17,
         lambda_vel: 0.0,
+        devices: Vec::new(),
     }
 }
 

@@ -462,6 +462,7 @@ fn time_train_step(config: &DenoiserConfig, reps: usize, device: &Device) -> any
         max_steps: 1,
         seed: 0,
         lambda_vel: 0.0,
+        devices: Vec::new(),
     };
     median_train_ms(model, &train, &batch, &text, reps)
 }

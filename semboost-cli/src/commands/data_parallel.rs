@@ -262,3 +262,123 @@ mod tests {
         assert!(route_to("no-such-host.invalid:1").is_err());
     }
 }
+
+/// `[train] devices = [...]` with two or more devices: this process trains as rank 0 on the
+/// first and starts one `semboost train` child per other device as ranks 1.., all through a
+/// coordinator on 127.0.0.1 (the processes of one machine, as `torchrun` starts them). The
+/// children are killed if this process stops first.
+#[derive(Debug, Default)]
+pub struct DeviceRanks {
+    /// The devices, rank order (empty: no local group).
+    devices: Vec<semboost_model::DeviceKind>,
+    children: Vec<(usize, std::process::Child)>,
+}
+
+impl DeviceRanks {
+    /// Reads `[train] devices` (every entry checked, every device opened once) and, for two or
+    /// more, points `args` at a local group of that many ranks with this process as rank 0.
+    /// With `--nodes` the list is not used (each rank's device is its `--device`).
+    pub fn plan(names: &[String], args: &mut DataParallelArgs) -> anyhow::Result<Self> {
+        if names.is_empty() {
+            return Ok(Self::default());
+        }
+        if args.nodes.is_some() {
+            eprintln!("warning: [train] devices is not used with --nodes: each rank trains on its --device");
+            return Ok(Self::default());
+        }
+        let devices = names
+            .iter()
+            .map(|name| {
+                name.parse::<semboost_model::DeviceKind>()
+                    .map_err(|e| anyhow::anyhow!("[train] devices: {name:?}: {e}"))
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        for kind in &devices {
+            semboost_model::device(*kind).with_context(|| format!("[train] devices: {kind}"))?;
+        }
+        if devices.len() > 1 {
+            let port = std::net::TcpListener::bind("127.0.0.1:0")
+                .and_then(|l| l.local_addr())
+                .context("[train] devices: no free port on 127.0.0.1 for the coordinator")?
+                .port();
+            args.nodes = Some(devices.len() as u32);
+            args.node_rank = 0;
+            args.coordinator = Some(format!("127.0.0.1:{port}"));
+            args.node_host = Some("127.0.0.1".into());
+            args.external_coordinator = false;
+        }
+        Ok(Self {
+            devices,
+            children: Vec::new(),
+        })
+    }
+
+    /// The device this process trains on, when `[train] devices` names it.
+    pub fn own_device(&self) -> Option<semboost_model::DeviceKind> {
+        self.devices.first().copied()
+    }
+
+    /// Starts ranks 1.. as children: the same config and flags, each on its device, each with
+    /// its own run directory `RUN_DIR/.rank-R` (they write no checkpoints; synthesised data
+    /// is generated there).
+    pub fn spawn(
+        &mut self,
+        train: &super::train::TrainArgs,
+        run_dir: &std::path::Path,
+    ) -> anyhow::Result<()> {
+        let exe = std::env::current_exe()
+            .context("[train] devices: cannot find this program to start its ranks")?;
+        let dp = &train.data_parallel;
+        let coordinator = dp.coordinator.clone().unwrap_or_default();
+        for (rank, kind) in self.devices.iter().enumerate().skip(1) {
+            let mut command = std::process::Command::new(&exe);
+            command
+                .args(["--device", &kind.to_string(), "train", "--quiet"])
+                .arg("--config")
+                .arg(&train.config)
+                .arg("--out")
+                .arg(run_dir.join(format!(".rank-{rank}")))
+                .args(["--nodes", &self.devices.len().to_string()])
+                .args(["--node-rank", &rank.to_string()])
+                .args(["--coordinator", &coordinator, "--node-host", "127.0.0.1"])
+                .args(["--collective-timeout", &dp.collective_timeout.to_string()])
+                .stdout(std::process::Stdio::null());
+            if train.resume {
+                command.arg("--resume");
+            }
+            if let Some(dir) = &train.init_from {
+                command.arg("--init-from").arg(dir);
+            }
+            let child = command
+                .spawn()
+                .with_context(|| format!("[train] devices: cannot start rank {rank} on {kind}"))?;
+            self.children.push((rank, child));
+        }
+        Ok(())
+    }
+
+    /// Waits for every child; one that failed is an error naming its rank and device.
+    pub fn finish(mut self) -> anyhow::Result<()> {
+        for (rank, mut child) in std::mem::take(&mut self.children) {
+            let status = child
+                .wait()
+                .with_context(|| format!("waiting for rank {rank}"))?;
+            if !status.success() {
+                bail!(
+                    "rank {rank} (device {}) stopped with {status}; its error is above",
+                    self.devices[rank]
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Drop for DeviceRanks {
+    fn drop(&mut self) {
+        for (_, child) in &mut self.children {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}

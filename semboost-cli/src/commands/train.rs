@@ -56,9 +56,11 @@ pub struct TrainArgs {
 type Model = TextDenoiser;
 type Source = MotionSource<TextConditioner>;
 
-pub fn run(args: TrainArgs) -> anyhow::Result<()> {
-    let plan = args.data_parallel.plan()?;
+pub fn run(mut args: TrainArgs) -> anyhow::Result<()> {
     let mut config = ExperimentConfig::from_file(&args.config)?;
+    let mut device_ranks =
+        super::data_parallel::DeviceRanks::plan(&config.train.devices, &mut args.data_parallel)?;
+    let plan = args.data_parallel.plan()?;
     if let Some(nodes) = args.data_parallel.nodes {
         if nodes as usize > config.train.batch_size {
             bail!(
@@ -87,10 +89,15 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| base.join(&config.run.out_dir));
+    device_ranks.spawn(&args, &run_dir)?;
     let data_dir = prepare_data(&config.data, &base, &run_dir)?;
     let data = MotionData::load(&data_dir, &config.data)?;
     report_skipped(&data.skipped);
-    let device = crate::backend::device()?.autodiff();
+    let device = match device_ranks.own_device() {
+        Some(kind) => semboost_model::device(kind)?,
+        None => crate::backend::device()?,
+    }
+    .autodiff();
     let schedule = config.diffusion.build()?;
     let group = plan.map(|p| args.data_parallel.join(p)).transpose()?;
     let rank = group
@@ -159,7 +166,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     if let Some(g) = group {
         super::data_parallel::leave(g);
     }
-    Ok(())
+    device_ranks.finish()
 }
 
 /// `--resume` in a data-parallel group: rank 0's newest checkpoint, sent to every rank (their
@@ -313,9 +320,14 @@ fn resume(
 ) -> anyhow::Result<(Trainer<Model>, Option<CaptionTokenizer>, f64)> {
     let saved =
         ExperimentConfig::from_file(&dir.join(semboost_diffusion::checkpoint::CONFIG_FILE))?;
+    // The device list may change between runs: the global batch, and so every number, stays.
+    let same_train = semboost_diffusion::TrainConfig {
+        devices: config.train.devices.clone(),
+        ..saved.train.clone()
+    } == config.train;
     if saved.model != config.model
         || saved.text != config.text
-        || saved.train != config.train
+        || !same_train
         || saved.diffusion != config.diffusion
     {
         bail!(

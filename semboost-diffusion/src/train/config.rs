@@ -113,6 +113,13 @@ pub struct TrainConfig {
     /// frame-to-frame differences ([`crate::loss::velocity_l2`]); 0 = the plain x0 objective.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub lambda_vel: f32,
+    /// Devices of this machine to train on data-parallel, one rank each, e.g.
+    /// `["cuda:0", "cuda:1"]` (`semboost train` starts a process per device; see
+    /// [`crate::train::data_parallel`]). Empty: one process on the `--device` flag's device.
+    /// `batch_size` stays the global batch, so the run's numbers do not depend on this list and
+    /// a run may resume on another one.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub devices: Vec<String>,
 }
 
 fn is_zero(v: &f32) -> bool {
