@@ -13,6 +13,9 @@ use burn::module::{Module, ModuleVisitor, Param};
 use burn::tensor::{Device, Tensor};
 use semboost_diffusion::checkpoint::LoadedModel;
 
+#[path = "common/dataset.rs"]
+mod dataset;
+
 const BIN: &str = env!("CARGO_BIN_EXE_semboost");
 const SMOKE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/smoke.toml");
 /// The acceptance's bound on the weights of 2 × half batch against 1 × whole batch:
@@ -49,26 +52,7 @@ fn free_port() -> u16 {
 
 /// A small enhanced dataset that every run reads (`[data] dir`), made once per test.
 fn dataset(root: &Path) -> PathBuf {
-    let raw = root.join("raw");
-    let enhanced = root.join("enhanced");
-    let run = |args: &[&str]| ok(&Command::new(BIN).args(args).output().unwrap());
-    run(&[
-        "synth",
-        "--out",
-        raw.to_str().unwrap(),
-        "--clips",
-        "24",
-        "--seed",
-        "5",
-    ]);
-    run(&[
-        "enhance",
-        "--dataset",
-        raw.to_str().unwrap(),
-        "--out",
-        enhanced.to_str().unwrap(),
-    ]);
-    enhanced
+    dataset::enhanced_dataset(BIN, root, 24, 5)
 }
 
 /// The smoke config on `data` with `max_steps` steps and a checkpoint every 10.

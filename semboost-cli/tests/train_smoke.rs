@@ -5,6 +5,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+#[path = "common/dataset.rs"]
+mod dataset;
+
 const BIN: &str = env!("CARGO_BIN_EXE_semboost");
 const SMOKE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/smoke.toml");
 /// Give up waiting for the killed run after this long (it needs a few seconds).
@@ -37,27 +40,9 @@ fn losses(run: &Path) -> Vec<(u64, f32)> {
         .collect()
 }
 
-/// A small enhanced dataset made with the CLI's own `synth` and `enhance`.
+/// A small enhanced dataset (24 clips, seed 3).
 fn dataset(root: &Path) -> PathBuf {
-    let raw = root.join("raw");
-    let enhanced = root.join("enhanced");
-    ok(&semboost(&[
-        "synth",
-        "--out",
-        raw.to_str().unwrap(),
-        "--clips",
-        "24",
-        "--seed",
-        "3",
-    ]));
-    ok(&semboost(&[
-        "enhance",
-        "--dataset",
-        raw.to_str().unwrap(),
-        "--out",
-        enhanced.to_str().unwrap(),
-    ]));
-    enhanced
+    dataset::enhanced_dataset(BIN, root, 24, 3)
 }
 
 /// The smoke config with `[data] dir` = `data` and some `[train]`/`[run]` values replaced.

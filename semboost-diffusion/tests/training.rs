@@ -390,12 +390,9 @@ fn two_ranks_of_half_a_batch_train_the_weights_of_one_process() {
     }
 }
 
-#[test]
-fn a_group_that_disagrees_is_refused_before_the_first_step() {
-    // Two ranks that claim the same rank number.
-    let mut groups = ThreadGroup::group(2);
-    groups[1].rank = 0;
-    let errors: Vec<String> = std::thread::scope(|scope| {
+/// Each group member tries to join a fresh 3-step trainer on its own thread; their errors.
+fn join_errors(groups: Vec<ThreadGroup>) -> Vec<String> {
+    std::thread::scope(|scope| {
         let handles: Vec<_> = groups
             .into_iter()
             .map(|group| {
@@ -408,28 +405,23 @@ fn a_group_that_disagrees_is_refused_before_the_first_step() {
             })
             .collect();
         handles.into_iter().map(|h| h.join().unwrap()).collect()
-    });
+    })
+}
+
+#[test]
+fn a_group_that_disagrees_is_refused_before_the_first_step() {
+    // Two ranks that claim the same rank number.
+    let mut groups = ThreadGroup::group(2);
+    groups[1].rank = 0;
+    let errors = join_errors(groups);
     assert!(
         errors[0].contains("rank 0 was claimed by 2 processes"),
         "{}",
         errors[0]
     );
 
-    // Two ranks whose weights differ (another seed or checkpoint).
-    let errors: Vec<String> = std::thread::scope(|scope| {
-        let handles: Vec<_> = ThreadGroup::group(2)
-            .into_iter()
-            .map(|group| {
-                scope.spawn(move || {
-                    let mut t = trainer(3, false);
-                    t.join_group(std::sync::Arc::new(group))
-                        .unwrap_err()
-                        .to_string()
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap()).collect()
-    });
+    // Two ranks whose weights differ (each trainer draws its own initial weights).
+    let errors = join_errors(ThreadGroup::group(2));
     assert!(
         errors[1].contains("differ from the group's"),
         "{}",
