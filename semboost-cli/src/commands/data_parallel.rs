@@ -5,12 +5,14 @@
 
 use std::net::{ToSocketAddrs, UdpSocket};
 use std::sync::Arc;
+#[cfg(feature = "collective")]
 use std::time::Duration;
 
 use anyhow::{bail, Context};
 use clap::Args;
 
 /// Longest `--collective-timeout` accepted (a day): a limit, not a default.
+#[cfg_attr(not(feature = "collective"), allow(dead_code))]
 const MAX_TIMEOUT_S: f64 = 86_400.0;
 
 /// Data-parallel training over processes and machines.

@@ -465,8 +465,16 @@ impl Session {
             self.checkpoint(&trainer)?;
         }
         let seconds = self.past_seconds + self.started.elapsed().as_secs_f64();
+        let written = if self.primary {
+            format!(
+                "checkpoints in {}",
+                self.run_dir.join(retention::CHECKPOINTS_DIR).display()
+            )
+        } else {
+            "rank 0 wrote the checkpoints".to_string()
+        };
         eprintln!(
-            "done: {} steps, last loss {}, {:.1} s of training; checkpoints in {}",
+            "done: {} steps, last loss {}, {:.1} s of training; {written}",
             trainer.steps_done(),
             trainer
                 .state()
@@ -474,7 +482,6 @@ impl Session {
                 .map(|l| format!("{l:.5}"))
                 .unwrap_or_else(|| "-".into()),
             seconds,
-            self.run_dir.join(retention::CHECKPOINTS_DIR).display()
         );
         Ok(())
     }

@@ -68,13 +68,7 @@ pub(crate) fn sum_over_ranks<M: Module>(
     values.extend(presence);
     values.push(loss);
     let operation = format!("gradient all-reduce of step {}", step + 1);
-    let summed =
-        group
-            .all_reduce_sum(values, &operation)
-            .map_err(|cause| DiffusionError::DataParallel {
-                rank: group.rank(),
-                cause,
-            })?;
+    let summed = reduce_checked(group, values, &operation)?;
     let loss = summed[summed.len() - 1];
     let presence_start = summed.len() - 1 - params;
     let mut rebuild = Rebuild {
@@ -86,6 +80,26 @@ pub(crate) fn sum_over_ranks<M: Module>(
     };
     model.visit(&mut rebuild);
     Ok((loss, rebuild.grads))
+}
+
+/// [`AllReduce::all_reduce_sum`] whose answer must have the length that was sent.
+fn reduce_checked(group: &dyn AllReduce, values: Vec<f32>, operation: &str) -> Result<Vec<f32>> {
+    let rank = group.rank();
+    let sent = values.len();
+    let summed = group
+        .all_reduce_sum(values, operation)
+        .map_err(|cause| DiffusionError::DataParallel { rank, cause })?;
+    if summed.len() != sent {
+        return Err(DiffusionError::DataParallel {
+            rank,
+            cause: format!(
+                "{operation}: sent {sent} values, got {} back (do all ranks train the same model?)",
+                summed.len()
+            )
+            .into(),
+        });
+    }
+    Ok(summed)
 }
 
 /// Checks before the first step that the group is what this rank expects: every rank number
@@ -105,9 +119,7 @@ pub fn check_group<M: Module>(model: &M, group: &dyn AllReduce, step: u64) -> Re
     values[rank] = 1.0;
     let fingerprint = weight_fingerprint(model);
     values.extend([step as f32, fingerprint]);
-    let summed = group
-        .all_reduce_sum(values, "start-up check")
-        .map_err(|cause| DiffusionError::DataParallel { rank, cause })?;
+    let summed = reduce_checked(group, values, "start-up check")?;
     if let Some((r, count)) = summed[..ranks].iter().enumerate().find(|(_, c)| **c != 1.0) {
         return Err(fail(format!(
             "rank {r} was claimed by {count} processes; give each process its own --node-rank 0..{}",
@@ -250,9 +262,7 @@ pub fn share_checkpoint(group: &dyn AllReduce, dir: Option<&Path>, into: &Path) 
         } else {
             vec![0.0; end - start]
         };
-        let summed = group
-            .all_reduce_sum(chunk, "checkpoint transfer")
-            .map_err(|cause| DiffusionError::DataParallel { rank, cause })?;
+        let summed = reduce_checked(group, chunk, "checkpoint transfer")?;
         values_to_bytes(&summed, &mut bytes);
     }
     bytes.truncate(len as usize);
@@ -267,13 +277,7 @@ fn all_reduce_u64(group: &dyn AllReduce, value: u64, operation: &str) -> Result<
     let pieces: Vec<f32> = (0..4)
         .map(|i| ((value >> (16 * i)) & 0xffff) as f32)
         .collect();
-    let summed =
-        group
-            .all_reduce_sum(pieces, operation)
-            .map_err(|cause| DiffusionError::DataParallel {
-                rank: group.rank(),
-                cause,
-            })?;
+    let summed = reduce_checked(group, pieces, operation)?;
     Ok(summed
         .iter()
         .enumerate()
