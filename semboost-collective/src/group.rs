@@ -186,7 +186,7 @@ fn config_error(setting: &'static str, problem: String) -> CollectiveError {
 }
 
 /// Checks `HOST:PORT` (port 1–65535) and returns the port.
-pub(crate) fn host_port(text: &str) -> Result<u16, String> {
+pub fn host_port(text: &str) -> Result<u16, String> {
     let (host, port) = text
         .rsplit_once(':')
         .ok_or_else(|| format!("{text:?}; expected HOST:PORT"))?;

@@ -22,4 +22,4 @@ mod logging;
 
 pub use coordinator::{run_coordinator, spawn_coordinator};
 pub use error::CollectiveError;
-pub use group::{Group, GroupConfig, MAX_NODES};
+pub use group::{host_port, Group, GroupConfig, MAX_NODES};

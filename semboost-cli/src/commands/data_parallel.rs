@@ -228,13 +228,8 @@ fn quiet_transport_panics() {
 /// The port of a `HOST:PORT` coordinator address.
 #[cfg(feature = "collective")]
 fn coordinator_port(coordinator: &str) -> anyhow::Result<u16> {
-    coordinator
-        .rsplit_once(':')
-        .and_then(|(_, p)| p.parse::<u16>().ok())
-        .filter(|p| *p > 0)
-        .with_context(|| {
-            format!("--coordinator {coordinator:?}: expected HOST:PORT with a port 1–65535")
-        })
+    semboost_collective::host_port(coordinator)
+        .map_err(|problem| anyhow::anyhow!("--coordinator {problem}"))
 }
 
 /// The local address of the interface the OS would use to reach `target` (no packet is sent).
