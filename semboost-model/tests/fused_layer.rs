@@ -220,3 +220,184 @@ fn fused_mdm_layer_matches_tensor_ops_with_and_without_a_frame_mask() {
     let z = random([1, SEQ, D], &autodiff);
     assert!(fused::mdm_layer(&layer, &z, None).is_none(), "autodiff");
 }
+
+/// Leaves of `Device::flex().autodiff()` holding the same values, one per path compared.
+fn twin_leaves(dims: [usize; 4], device: &Device) -> (Tensor<4>, Tensor<4>) {
+    let values = Tensor::<4>::random(dims, Distribution::Normal(0.0, 1.0), device).into_data();
+    let leaf = || Tensor::<4>::from_data(values.clone(), device).require_grad();
+    (leaf(), leaf())
+}
+
+fn max_relative_gap_4(a: Tensor<4>, b: Tensor<4>) -> f32 {
+    let [n0, n1, n2, n3] = a.dims();
+    max_relative_gap(a.reshape([n0 * n1, n2, n3]), b.reshape([n0 * n1, n2, n3]))
+}
+
+/// `Σ out ⊙ w` for a fixed random `w`, so every output element gets its own upstream gradient.
+fn weighted_sum(out: Tensor<4>, weights: &Tensor<4>) -> Tensor<1> {
+    (out * weights.clone()).sum()
+}
+
+#[test]
+fn training_attention_matches_burn_attention_in_values_and_gradients() {
+    use burn::tensor::module::attention;
+    use burn::tensor::ops::AttentionModuleOptions;
+    use semboost_model::layers::attention::scaled_dot_product;
+
+    let device = Device::flex().autodiff();
+    assert!(fused::is_flex_autodiff(&Tensor::<1>::zeros([1], &device)));
+    for masked in [false, true] {
+        let (q, q_ref) = twin_leaves([2, HEADS, SEQ, 16], &device);
+        let (k, k_ref) = twin_leaves([2, HEADS, WORDS, 16], &device);
+        let (v, v_ref) = twin_leaves([2, HEADS, WORDS, 16], &device);
+        // Clip 1 has every word masked: its rows must come out zero, not NaN, on both paths.
+        let mask = masked.then(|| word_mask(&device));
+        let ours = scaled_dot_product(q.clone(), k.clone(), v.clone(), mask.clone());
+        let expanded = mask.map(|m| m.reshape([2, 1, 1, WORDS]).expand([2, HEADS, SEQ, WORDS]));
+        let reference = attention(
+            q_ref.clone(),
+            k_ref.clone(),
+            v_ref.clone(),
+            expanded,
+            None,
+            AttentionModuleOptions::default(),
+        );
+        let weights = Tensor::<4>::random(ours.dims(), Distribution::Normal(0.0, 1.0), &device);
+        let gap = max_relative_gap_4(ours.clone(), reference.clone());
+        assert!(gap < 1e-5, "masked={masked}: output gap {gap:e}");
+        let grads = weighted_sum(ours, &weights).backward();
+        let grads_ref = weighted_sum(reference, &weights).backward();
+        for (name, leaf, leaf_ref) in [("q", &q, &q_ref), ("k", &k, &k_ref), ("v", &v, &v_ref)] {
+            let ours = leaf.grad(&grads).expect("gradient of our path");
+            let theirs = leaf_ref.grad(&grads_ref).expect("gradient of burn's path");
+            let finite = ours.clone().into_data().try_to_vec::<f32>().expect("f32");
+            assert!(
+                finite.iter().all(|g| g.is_finite()),
+                "masked={masked}: d{name} not finite"
+            );
+            let gap = max_relative_gap_4(ours, theirs);
+            assert!(gap < 1e-5, "masked={masked}: d{name} gap {gap:e}");
+        }
+    }
+}
+
+#[test]
+fn one_op_softmax_matches_burn_softmax_and_falls_back_off_autodiff() {
+    use burn::tensor::activation::softmax;
+
+    let device = Device::flex().autodiff();
+    let (scores, scores_ref) = twin_leaves([2, HEADS, SEQ, WORDS], &device);
+    let ours = fused::masked_softmax(scores.clone(), 0.5, None);
+    let reference = softmax(scores_ref.clone().mul_scalar(0.5), 3);
+    assert!(max_relative_gap_4(ours.clone(), reference.clone()) < 1e-5);
+    let weights = Tensor::<4>::random(ours.dims(), Distribution::Normal(0.0, 1.0), &device);
+    let grads = weighted_sum(ours, &weights).backward();
+    let grads_ref = weighted_sum(reference, &weights).backward();
+    let gap = max_relative_gap_4(
+        scores.grad(&grads).expect("ours"),
+        scores_ref.grad(&grads_ref).expect("burn's"),
+    );
+    assert!(gap < 1e-5, "dscores gap {gap:e}");
+
+    // Off autodiff (and for a mask of the wrong width) the tensor-op version answers.
+    let inference = Device::flex();
+    assert!(!fused::is_flex_autodiff(&Tensor::<1>::zeros(
+        [1],
+        &inference
+    )));
+    let plain = Tensor::<4>::random([2, HEADS, SEQ, WORDS], Distribution::Default, &inference);
+    let gap = max_relative_gap_4(
+        fused::masked_softmax(plain.clone(), 2.0, None),
+        softmax(plain.mul_scalar(2.0), 3),
+    );
+    assert!(gap < 1e-5, "inference fallback gap {gap:e}");
+}
+
+/// Leaves of `Device::flex().autodiff()` holding the same values, one per path compared.
+fn twin_leaves_3(dims: [usize; 3], device: &Device) -> (Tensor<3>, Tensor<3>) {
+    let values = random(dims, device).into_data();
+    let leaf = || Tensor::<3>::from_data(values.clone(), device).require_grad();
+    (leaf(), leaf())
+}
+
+fn assert_close(ours: Tensor<3>, theirs: Tensor<3>, what: &str) {
+    let finite = ours.clone().into_data().try_to_vec::<f32>().expect("f32");
+    assert!(finite.iter().all(|v| v.is_finite()), "{what}: not finite");
+    let gap = max_relative_gap(ours, theirs);
+    assert!(gap < 1e-5, "{what}: gap {gap:e}");
+}
+
+#[test]
+fn one_op_swiglu_gate_matches_burn_in_values_and_gradients() {
+    use burn::tensor::activation::silu;
+
+    let device = Device::flex().autodiff();
+    let (gate, gate_ref) = twin_leaves_3([2, SEQ, D], &device);
+    let (up, up_ref) = twin_leaves_3([2, SEQ, D], &device);
+    let ours = fused::swiglu_gate(gate.clone(), up.clone());
+    let reference = silu(gate_ref.clone()) * up_ref.clone();
+    assert_close(ours.clone(), reference.clone(), "output");
+    let weights = random(ours.dims(), &device);
+    let grads = (ours * weights.clone()).sum().backward();
+    let grads_ref = (reference * weights).sum().backward();
+    assert_close(
+        gate.grad(&grads).unwrap(),
+        gate_ref.grad(&grads_ref).unwrap(),
+        "dgate",
+    );
+    assert_close(
+        up.grad(&grads).unwrap(),
+        up_ref.grad(&grads_ref).unwrap(),
+        "dup",
+    );
+}
+
+#[test]
+fn one_op_rms_norm_matches_burn_in_values_and_gradients() {
+    use burn::module::Param;
+    use burn::nn::RmsNormConfig;
+
+    let device = Device::flex().autodiff();
+    let gamma = Tensor::<1>::random([D], Distribution::Normal(1.0, 0.5), &device).into_data();
+    let norm = || {
+        let mut norm = RmsNormConfig::new(D).init(&device);
+        norm.gamma = Param::from_tensor(Tensor::from_data(gamma.clone(), &device));
+        norm
+    };
+    let (ours_norm, reference_norm) = (norm(), norm());
+    let (x, x_ref) = twin_leaves_3([2, SEQ, D], &device);
+    let ours = fused::rms_norm(&ours_norm, x.clone());
+    let reference = reference_norm.forward(x_ref.clone());
+    assert_close(ours.clone(), reference.clone(), "output");
+    let weights = random(ours.dims(), &device);
+    let grads = (ours * weights.clone()).sum().backward();
+    let grads_ref = (reference * weights).sum().backward();
+    assert_close(
+        x.grad(&grads).unwrap(),
+        x_ref.grad(&grads_ref).unwrap(),
+        "dx",
+    );
+    let d_gamma = ours_norm
+        .gamma
+        .val()
+        .grad(&grads)
+        .expect("dgamma")
+        .reshape([1, 1, D]);
+    let d_gamma_ref = reference_norm
+        .gamma
+        .val()
+        .grad(&grads_ref)
+        .unwrap()
+        .reshape([1, 1, D]);
+    assert_close(d_gamma, d_gamma_ref, "dgamma");
+
+    // Off autodiff burn's module answers.
+    let inference = Device::flex();
+    let plain = RmsNormConfig::new(D).init(&inference);
+    let x = random([2, SEQ, D], &inference);
+    assert_close(
+        fused::rms_norm(&plain, x.clone()),
+        plain.forward(x),
+        "inference",
+    );
+}

@@ -97,6 +97,7 @@ const LEXICON: &[(&str, &str, &str)] = &[
     ("out", "out", "ADV"),
     ("light", "light", "ADJ"),
     ("slow", "slow", "ADJ"),
+    ("quick", "quick", "ADJ"),
     ("normal", "normal", "ADJ"),
     ("little", "little", "ADJ"),
     ("half", "half", "ADJ"),

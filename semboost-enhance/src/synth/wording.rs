@@ -281,6 +281,8 @@ fn extra_phrase(action: &Action, rng: &mut impl Rng) -> Option<String> {
                     "turns all the way back",
                     "rotates 180 degrees",
                     "turns around to face behind him",
+                    "does a quick 180",
+                    "does a 180 turn",
                 ]
             } else {
                 return None;
@@ -319,6 +321,8 @@ fn extra_phrase(action: &Action, rng: &mut impl Rng) -> Option<String> {
                         "leaps into the air",
                         "hops in place",
                         "hops up and down",
+                        "hops on the spot",
+                        "hops on both feet",
                     ],
                 )
             };

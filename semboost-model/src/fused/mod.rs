@@ -19,16 +19,24 @@
 //! runs the tensor ops) and for MDM's layer with and without a frame mask. Set
 //! `SEMBOOST_FUSED=0` to turn it off (A/B timing).
 //!
+//! Training has fused ops of its own on burn-flex's autodiff backend (issue #21): attention's
+//! softmax, RMSNorm and SwiGLU's gate, each one autodiff op with a hand-written backward
+//! instead of burn's composition of 3–10 ops (`flex_autodiff.rs` says why).
+//!
 //! [`RefinedLayer`]: crate::layers::RefinedLayer
 //! [`MdmEncoderLayer`]: crate::mdm::MdmEncoderLayer
 
 mod attention;
+mod flex_autodiff;
 mod host;
 mod kernels;
 mod layer;
 mod matmul;
 mod mdm_layer;
 mod packed;
+mod rms_norm_autodiff;
+mod softmax_autodiff;
+mod swiglu_autodiff;
 
 use std::sync::OnceLock;
 
@@ -36,8 +44,12 @@ use burn::tensor::Device;
 
 use crate::batch_parallel::is_cpu_inference;
 
+pub use flex_autodiff::is_flex_autodiff;
 pub use layer::refined_layer;
 pub use mdm_layer::mdm_layer;
+pub use rms_norm_autodiff::rms_norm;
+pub use softmax_autodiff::masked_softmax;
+pub use swiglu_autodiff::swiglu_gate;
 
 /// Environment switch: `SEMBOOST_FUSED=0` runs the tensor-op layers everywhere.
 pub const FUSED_ENV: &str = "SEMBOOST_FUSED";

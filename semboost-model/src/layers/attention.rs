@@ -114,6 +114,13 @@ pub fn scaled_dot_product(
     v: Tensor<4>,
     key_mask: Option<Tensor<2, Bool>>,
 ) -> Tensor<4> {
+    #[cfg(feature = "flex")]
+    if crate::fused::is_flex_autodiff(&q) {
+        // Training on the CPU: one softmax op whose backward reuses its output (fused/).
+        let scale = 1.0 / (q.dims()[3] as f32).sqrt();
+        let scores = q.matmul(k.swap_dims(2, 3));
+        return crate::fused::masked_softmax(scores, scale, key_mask).matmul(v);
+    }
     let [b, h, sq, _] = q.dims();
     let sk = k.dims()[2];
     let mask = key_mask.map(|m| m.reshape([b, 1, 1, sk]).expand([b, h, sq, sk]));

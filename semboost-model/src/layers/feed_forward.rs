@@ -4,7 +4,7 @@
 use burn::config::Config;
 use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
-use burn::tensor::{activation, Device, Tensor};
+use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use super::Activation;
@@ -108,8 +108,12 @@ impl FeedForward {
     pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
         match self {
             FeedForward::Swiglu(f) => {
-                let gate = activation::silu(f.w1.forward(x.clone()));
-                f.w2.forward(gate * f.w3.forward(x))
+                let (gate, up) = (f.w1.forward(x.clone()), f.w3.forward(x));
+                #[cfg(feature = "flex")]
+                let hidden = crate::fused::swiglu_gate(gate, up);
+                #[cfg(not(feature = "flex"))]
+                let hidden = burn::tensor::activation::silu(gate) * up;
+                f.w2.forward(hidden)
             }
             FeedForward::Mlp(f) => f.w2.forward(f.activation.forward(f.w1.forward(x))),
         }

@@ -63,6 +63,9 @@ impl Norm {
     /// - output: `[..., d_model]`
     pub fn forward<const D: usize>(&self, x: Tensor<D>) -> Tensor<D> {
         match self {
+            #[cfg(feature = "flex")]
+            Norm::Rms(norm) => crate::fused::rms_norm(norm, x),
+            #[cfg(not(feature = "flex"))]
             Norm::Rms(norm) => norm.forward(x),
             Norm::Layer(norm) => norm.forward(x),
         }

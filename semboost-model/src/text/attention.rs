@@ -74,10 +74,20 @@ impl SelfAttention {
             .matmul(k.swap_dims(2, 3))
             .div_scalar((head_dim as f64).sqrt())
             + bias;
-        let context = softmax(scores, 3).matmul(v);
+        let context = probabilities(scores).matmul(v);
         self.output
             .forward(context.swap_dims(1, 2).reshape([batch, len, width]))
     }
+}
+
+/// `softmax(scores)` over the keys: for training on the CPU the one-op softmax whose backward
+/// reuses its output (`crate::fused`), burn's otherwise.
+fn probabilities(scores: Tensor<4>) -> Tensor<4> {
+    #[cfg(feature = "flex")]
+    if crate::fused::is_flex_autodiff(&scores) {
+        return crate::fused::masked_softmax(scores, 1.0, None);
+    }
+    softmax(scores, 3)
 }
 
 /// Additive bias that hides padding keys.

@@ -1,0 +1,43 @@
+//! Glue shared by the training ops of `fused/` (issue #21): which tensors they take (`f32`
+//! tensors of burn-flex's autodiff backend) and row-major `f32` access to burn-flex tensors.
+//!
+//! Why own ops at all: on `Autodiff<Flex>` burn composes softmax, RMSNorm and SwiGLU's gate
+//! from 3–10 element-wise ops each, every one a pass over memory and an autodiff node whose
+//! backward is more passes (and a scalar `expf` per element for sigmoid and exp). One op with a
+//! hand-written backward does each in one pass forward and one backward.
+
+use burn::backend::autodiff::Autodiff;
+use burn::tensor::{DType, Tensor, TensorData};
+use burn_flex::{Flex, FlexTensor};
+
+/// burn-flex's autodiff backend, as `Device::flex().autodiff()` makes it.
+pub type FlexAutodiff = Autodiff<Flex>;
+
+/// Whether `tensor` is an `f32` tensor of burn-flex's autodiff backend (the ops' domain).
+pub fn is_flex_autodiff<const D: usize>(tensor: &Tensor<D>) -> bool {
+    tensor.dtype() == DType::F32 && tensor.clone().try_into_primitive::<FlexAutodiff>().is_ok()
+}
+
+/// A copy of the elements of `x` in row-major order.
+pub fn contiguous_values(x: &FlexTensor) -> Vec<f32> {
+    row_major(&x.to_contiguous()).to_vec()
+}
+
+/// The elements of the contiguous tensor `x`, borrowed.
+pub fn row_major(x: &FlexTensor) -> &[f32] {
+    let (start, end) = x
+        .layout()
+        .contiguous_offsets()
+        .expect("to_contiguous gives a contiguous layout");
+    &x.storage::<f32>()[start..end]
+}
+
+/// The dimensions of `x`.
+pub fn dims_of(x: &FlexTensor) -> Vec<usize> {
+    x.layout().shape().iter().copied().collect()
+}
+
+/// A contiguous `f32` burn-flex tensor of `values`.
+pub fn flex_tensor(values: Vec<f32>, dims: Vec<usize>) -> FlexTensor {
+    FlexTensor::from_data(TensorData::new(values, dims))
+}
