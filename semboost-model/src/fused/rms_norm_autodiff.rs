@@ -15,7 +15,7 @@ use burn::tensor::Tensor;
 use burn_flex::{Flex, FlexTensor};
 
 use super::flex_autodiff::{
-    contiguous_values, dims_of, flex_tensor, is_flex_autodiff, FlexAutodiff,
+    contiguous_values, dims_of, flex_tensor, is_flex_autodiff, row_major, FlexAutodiff,
 };
 
 /// `norm.forward(x)`: the one-op version on `f32` burn-flex autodiff tensors, burn's module
@@ -79,7 +79,8 @@ impl Backward<Flex, 2> for RmsNormBackward {
         let grad = grads.consume::<Flex>(&ops.node);
         let (x, gamma, inv_rms) = ops.state;
         let dims = dims_of(&x);
-        let x = contiguous_values(&x);
+        let x = x.to_contiguous();
+        let x = row_major(&x);
         let gamma = contiguous_values(&gamma);
         let mut g = contiguous_values(&grad);
         let d = gamma.len();

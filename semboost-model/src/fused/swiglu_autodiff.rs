@@ -15,7 +15,7 @@ use burn::tensor::Tensor;
 use burn_flex::{Flex, FlexTensor};
 
 use super::flex_autodiff::{
-    contiguous_values, dims_of, flex_tensor, is_flex_autodiff, FlexAutodiff,
+    contiguous_values, dims_of, flex_tensor, is_flex_autodiff, row_major, FlexAutodiff,
 };
 use super::kernels::exp_in_place;
 
@@ -78,10 +78,13 @@ impl Backward<Flex, 2> for SwiGluBackward {
         let grad = grads.consume::<Flex>(&ops.node);
         let (gate, up) = ops.state;
         let dims = dims_of(&gate);
-        let a = contiguous_values(&gate);
-        let b = contiguous_values(&up);
-        let g = contiguous_values(&grad);
-        let s = sigmoid(&a);
+        let (gate, up, grad) = (
+            gate.to_contiguous(),
+            up.to_contiguous(),
+            grad.to_contiguous(),
+        );
+        let (a, b, g) = (row_major(&gate), row_major(&up), row_major(&grad));
+        let s = sigmoid(a);
         if let Some(node) = gate_node {
             let da = (0..a.len())
                 .map(|i| g[i] * b[i] * s[i] * (1.0 + a[i] * (1.0 - s[i])))
