@@ -17,6 +17,7 @@ use burn_flex::{Flex, FlexTensor};
 use super::flex_autodiff::{
     contiguous_values, dims_of, flex_tensor, is_flex_autodiff, row_major, FlexAutodiff,
 };
+use super::kernels::rms;
 
 /// `norm.forward(x)`: the one-op version on `f32` burn-flex autodiff tensors, burn's module
 /// anywhere else.
@@ -54,11 +55,10 @@ pub fn rms_norm<const D: usize>(norm: &RmsNorm, x: Tensor<D>) -> Tensor<D> {
 fn forward(x: &FlexTensor, gamma: &FlexTensor, eps: f32) -> (FlexTensor, Vec<f32>) {
     let gamma = contiguous_values(gamma);
     let mut y = contiguous_values(x);
-    let d = gamma.len();
     let inv_rms: Vec<f32> = y
-        .chunks_exact_mut(d)
+        .chunks_exact_mut(gamma.len())
         .map(|row| {
-            let r = 1.0 / (row.iter().map(|v| v * v).sum::<f32>() / d as f32 + eps).sqrt();
+            let r = 1.0 / rms(row, eps);
             row.iter_mut().zip(&gamma).for_each(|(v, g)| *v *= r * g);
             r
         })

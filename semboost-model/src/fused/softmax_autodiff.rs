@@ -39,19 +39,22 @@ pub fn masked_softmax(
     key_mask: Option<Tensor<2, Bool>>,
 ) -> Tensor<4> {
     let [batch, _, _, keys] = scores.dims();
+    // `Err` for a mask the one-op version cannot read (wrong shape): burn's ops take it.
     let excluded = match &key_mask {
-        Some(mask) if mask.dims() == [batch, keys] => {
-            mask.clone().into_data().try_to_vec::<bool>().ok()
-        }
-        Some(_) => None,
-        None => Some(Vec::new()),
+        None => Ok(None),
+        Some(mask) if mask.dims() == [batch, keys] => mask
+            .clone()
+            .into_data()
+            .try_to_vec::<bool>()
+            .map(Some)
+            .map_err(drop),
+        Some(_) => Err(()),
     };
-    match (excluded, is_flex_autodiff(&scores)) {
-        (Some(excluded), true) => {
+    match excluded {
+        Ok(excluded) if is_flex_autodiff(&scores) => {
             let scores = scores
                 .try_into_primitive::<FlexAutodiff>()
                 .expect("checked by is_flex_autodiff");
-            let excluded = (!excluded.is_empty()).then_some(excluded);
             Tensor::from_primitive::<FlexAutodiff>(softmax_op(scores, scale, excluded))
         }
         _ => composed_softmax(scores, scale, key_mask),

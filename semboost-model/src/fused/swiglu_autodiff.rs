@@ -17,7 +17,7 @@ use burn_flex::{Flex, FlexTensor};
 use super::flex_autodiff::{
     contiguous_values, dims_of, flex_tensor, is_flex_autodiff, row_major, FlexAutodiff,
 };
-use super::kernels::exp_in_place;
+use super::kernels::{exp_in_place, silu_times};
 
 /// `silu(gate) ⊙ up` element-wise: the one-op version on `f32` burn-flex autodiff tensors of
 /// one shape, burn's tensor ops anywhere else.
@@ -54,14 +54,11 @@ fn sigmoid(x: &[f32]) -> Vec<f32> {
     s
 }
 
-/// `a ⊙ σ(a) ⊙ b`.
+/// `a ⊙ σ(a) ⊙ b` (the inference kernel's SwiGLU gate).
 fn forward(gate: &FlexTensor, up: &FlexTensor) -> FlexTensor {
-    let a = contiguous_values(gate);
-    let mut out = contiguous_values(up);
-    let s = sigmoid(&a);
-    out.iter_mut()
-        .zip(a.iter().zip(&s))
-        .for_each(|(o, (&a, &s))| *o *= a * s);
+    let mut out = contiguous_values(gate);
+    let up = up.to_contiguous();
+    silu_times(&mut out, row_major(&up));
     flex_tensor(out, dims_of(gate))
 }
 
