@@ -313,9 +313,26 @@ def physical(joints):
 
 # ---------------------------------------------------------------- captions and vocabulary
 
-def normalise(text):
-    """Lower-case, punctuation stripped, whitespace collapsed."""
-    return " ".join(re.sub(r"[^\w\s]", "", text.lower()).split())
+def normalise(text, rules=()):
+    """Lower-case, the tokenizer's Replace rules (the subject rule), punctuation stripped,
+    whitespace collapsed."""
+    text = text.lower()
+    for pattern, content in rules:
+        text = re.sub(pattern, content, text)
+    return " ".join(re.sub(r"[^\w\s]", "", text).split())
+
+
+def replace_rules(tokenizer):
+    """The (regex, content) Replace normalisers of a tokenizer.json, in order: with
+    `canonical_subjects` the encoder reads "somebody hops" as "a person hops", so that is the
+    wording that must not be a training caption."""
+    if tokenizer is None:
+        return []
+    with open(tokenizer, encoding="utf-8") as f:
+        normalizer = json.load(f).get("normalizer") or {}
+    steps = normalizer.get("normalizers", [normalizer])
+    return [(n["pattern"]["Regex"], n["content"]) for n in steps
+            if n.get("type") == "Replace" and "Regex" in n.get("pattern", {})]
 
 
 def caption_files(folder):
@@ -323,35 +340,40 @@ def caption_files(folder):
     return sorted(glob.glob(os.path.join(texts if os.path.isdir(texts) else folder, "*.txt")))
 
 
-def training_captions(folder):
+def training_captions(folder, rules):
     """Normalised captions of a dataset folder (HumanML3D lines cut at the first '#')."""
     caps = set()
     for path in caption_files(folder):
         with open(path, encoding="utf-8") as f:
-            caps.update(normalise(line.split("#", 1)[0]) for line in f if line.strip())
+            caps.update(normalise(line.split("#", 1)[0], rules) for line in f if line.strip())
     caps.discard("")
     return caps
 
 
-def check_held_out(wordings, folder):
-    """Exit 2 if a wording is a training caption; returns the number of captions read."""
-    caps = training_captions(folder)
+def check_held_out(wordings, folder, rules):
+    """Exit 2 if a wording is a training caption, both as the encoder reads them (after the
+    tokenizer's `rules`); returns the number of captions read."""
+    caps = training_captions(folder, rules)
     if not caps:
         die(f"no captions found under {folder}")
-    clash = [w for w in wordings if normalise(w) in caps]
+    clash = [w for w in wordings if normalise(w, rules) in caps]
     if clash:
         die("yardstick wordings equal training captions of " + folder + ":\n  "
                  + "\n  ".join(clash) + "\nedit WORDINGS in models/check_motion.py")
     return len(caps)
 
 
-def unknown_words(wordings, tokenizer):
-    """Words per wording that the WordLevel tokenizer maps to [UNK] (lower-case, \\w+ split)."""
+def unknown_words(wordings, tokenizer, rules):
+    """Words per wording that the WordLevel tokenizer maps to [UNK] (lower-case, its Replace
+    `rules`, \\w+ split)."""
     with open(tokenizer, encoding="utf-8") as f:
         vocab = json.load(f)["model"]["vocab"]
     out = {}
     for w in wordings:
-        missing = [t for t in re.findall(r"\w+|[^\w\s]+", w.lower()) if t not in vocab]
+        text = w.lower()
+        for pattern, content in rules:
+            text = re.sub(pattern, content, text)
+        missing = [t for t in re.findall(r"\w+|[^\w\s]+", text) if t not in vocab]
         if missing:
             out[w] = missing
     return out
@@ -602,7 +624,8 @@ def main():
     actions = chosen_actions(args.actions)
     prompts = [w for a in actions for w in WORDINGS[a]]
     tok = tokenizer_path(args.checkpoint)
-    unk = unknown_words(prompts, tok) if tok else {}
+    rules = replace_rules(tok)
+    unk = unknown_words(prompts, tok, rules) if tok else {}
     if unk:
         print(f"warning: {len(unk)} wordings have words unknown to {tok}", file=sys.stderr)
     with tempfile.TemporaryDirectory(prefix="semboost-check-") as tmp:
@@ -611,13 +634,13 @@ def main():
             real_dir = os.path.join(tmp, "real")
             synth_real(args, real_dir)
             if args.train_captions is None:
-                n = check_held_out(prompts, real_dir)
+                n = check_held_out(prompts, real_dir, rules)
                 held_out_note = (f"training captions: none equal a wording ({n} captions of the "
                                  f"{REAL_CLIPS} synth clips only; pass --train-captions)")
         else:
             real_dir = args.real
         if args.train_captions:
-            counts = [check_held_out(prompts, folder) for folder in args.train_captions]
+            counts = [check_held_out(prompts, folder, rules) for folder in args.train_captions]
             held_out_note = "training captions: none equal a wording (" + ", ".join(
                 f"{n} of {folder}" for n, folder in zip(counts, args.train_captions)) + ")"
         clips = load_real(real_dir)

@@ -6,7 +6,9 @@
 
 use burn::tensor::{Bool, Device, Distribution, Tensor, TensorData};
 use semboost_model::fused;
-use semboost_model::layers::{Activation, FeedForwardKind, NormKind, RefinedLayerConfig};
+use semboost_model::layers::{
+    Activation, FeedForwardKind, NormKind, RefinedLayerConfig, RotaryPositions,
+};
 use semboost_model::mdm::MdmEncoderLayerConfig;
 
 const D: usize = 64;
@@ -400,4 +402,104 @@ fn one_op_rms_norm_matches_burn_in_values_and_gradients() {
         plain.forward(x),
         "inference",
     );
+}
+
+/// burn's attention on the split heads, with the rotary positions of `layers/rope.rs`: the
+/// reference the one-op attention core must match.
+fn composed_attention(
+    (q, k, v): (Tensor<3>, Tensor<3>, Tensor<3>),
+    rotary: Option<(&RotaryPositions, &RotaryPositions)>,
+    mask: Option<Tensor<2, Bool>>,
+) -> Tensor<3> {
+    use burn::tensor::module::attention;
+    use burn::tensor::ops::AttentionModuleOptions;
+    use semboost_model::layers::attention::{merge_heads, split_heads};
+    let (q, k, v) = (
+        split_heads(q, HEADS),
+        split_heads(k, HEADS),
+        split_heads(v, HEADS),
+    );
+    let (q, k) = match rotary {
+        Some((query, key)) => (query.rotate(q), key.rotate(k)),
+        None => (q, k),
+    };
+    let mask = mask.map(|m| m.reshape([2, 1, 1, WORDS]).expand([2, HEADS, SEQ, WORDS]));
+    merge_heads(attention(
+        q,
+        k,
+        v,
+        mask,
+        None,
+        AttentionModuleOptions::default(),
+    ))
+}
+
+#[test]
+fn one_op_attention_core_matches_burn_with_rotary_positions_and_masks() {
+    use semboost_model::layers::rope::rope_table_values;
+
+    let device = Device::flex().autodiff();
+    // Twin leaves on the same device: the reference is burn's own ops end to end.
+    let reference_device = device.clone();
+    let head_dim = D / HEADS;
+    let table_values = rope_table_values(SEQ, head_dim);
+    let table = |device: &Device| {
+        Tensor::<3>::from_data(
+            TensorData::new(table_values.clone(), [SEQ, head_dim / 2, 2]),
+            device,
+        )
+    };
+    let twin = |dims: [usize; 3]| {
+        let values = random(dims, &device).into_data();
+        let ours = Tensor::<3>::from_data(values.clone(), &device).require_grad();
+        let theirs = Tensor::<3>::from_data(values, &reference_device).require_grad();
+        (ours, theirs)
+    };
+    for (rope, masked) in [(false, false), (true, false), (false, true), (true, true)] {
+        let (q, q_ref) = twin([2, SEQ, D]);
+        let (k, k_ref) = twin([2, WORDS, D]);
+        let (v, v_ref) = twin([2, WORDS, D]);
+        let what = format!("rope={rope} masked={masked}");
+        let positions = |device: &Device| {
+            let table = table(device);
+            (
+                RotaryPositions::from_table(&table, SEQ),
+                RotaryPositions::from_table(&table, WORDS),
+            )
+        };
+        let (ours_pos, ref_pos) = (positions(&device), positions(&reference_device));
+        let angles = rope.then(|| fused::RotaryAngles {
+            query: ours_pos.0.angles().unwrap(),
+            key: ours_pos.1.angles().unwrap(),
+        });
+        // Clip 1 has every word masked: zeros and finite gradients on both paths.
+        let mask = masked.then(|| word_mask(&device));
+        let ours = fused::multi_head_attention((&q, &k, &v), HEADS, angles, mask.as_ref())
+            .unwrap_or_else(|| panic!("{what}: the one-op version declined"));
+        let reference = composed_attention(
+            (q_ref.clone(), k_ref.clone(), v_ref.clone()),
+            rope.then_some((&ref_pos.0, &ref_pos.1)),
+            masked.then(|| word_mask(&reference_device)),
+        );
+        let on_ours = |t: Tensor<3>| Tensor::<3>::from_data(t.into_data(), &device);
+        assert_close(
+            ours.clone(),
+            on_ours(reference.clone()),
+            &format!("{what}: output"),
+        );
+        let weights = random(ours.dims(), &device);
+        let weights_ref = Tensor::<3>::from_data(weights.clone().into_data(), &reference_device);
+        let grads = (ours * weights).sum().backward();
+        let grads_ref = (reference * weights_ref).sum().backward();
+        for (name, leaf, leaf_ref) in [("q", &q, &q_ref), ("k", &k, &k_ref), ("v", &v, &v_ref)] {
+            assert_close(
+                leaf.grad(&grads).expect("gradient of the one-op path"),
+                on_ours(leaf_ref.grad(&grads_ref).expect("gradient of burn's path")),
+                &format!("{what}: d{name}"),
+            );
+        }
+    }
+    // Off autodiff it declines, and the caller keeps burn's ops.
+    let plain = random([2, SEQ, D], &Device::flex());
+    assert!(fused::multi_head_attention((&plain, &plain, &plain), HEADS, None, None).is_none());
 }

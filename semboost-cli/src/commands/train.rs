@@ -262,7 +262,8 @@ fn fresh(
     } else {
         let tokenizer_config = CaptionTokenizerConfig::new()
             .with_vocab_size(config.text.vocab_size)
-            .with_min_frequency(config.text.min_frequency);
+            .with_min_frequency(config.text.min_frequency)
+            .with_canonical_subjects(config.text.canonical_subjects);
         Some(CaptionTokenizer::train(
             &data.captions(),
             &tokenizer_config,

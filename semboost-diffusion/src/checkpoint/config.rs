@@ -86,6 +86,11 @@ pub struct TextSpec {
     /// Words seen fewer times become [UNK].
     #[serde(default = "default_min_frequency")]
     pub min_frequency: u64,
+    /// Learned encoder only: its tokenizer reads "somebody", "a man", "the woman" … as "a person"
+    /// (`semboost_model::text::subject`), in training and at inference. A checkpoint's
+    /// `tokenizer.json` must agree with it.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub canonical_subjects: bool,
 }
 
 impl TextSpec {
@@ -100,6 +105,9 @@ impl TextSpec {
                 "[text] `weights` is only for a frozen encoder (kind = \"clip\" or \"minilm\")"
                     .to_string(),
             ),
+            (true, _) if self.canonical_subjects => Some(format!(
+                "[text] canonical_subjects is for the learned encoder's tokenizer, not kind = \"{kind}\""
+            )),
             (false, None) if self.d_ff == 0 => {
                 Some("[text] d_ff must be ≥ 1 for the learned encoder".to_string())
             }
@@ -108,6 +116,10 @@ impl TextSpec {
         };
         problem.map_or(Ok(()), |p| Err(DiffusionError::config(p)))
     }
+}
+
+fn is_false(value: &bool) -> bool {
+    !value
 }
 
 fn default_heads() -> usize {

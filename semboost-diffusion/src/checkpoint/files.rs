@@ -154,8 +154,10 @@ impl LoadedModel {
             placeholder_tokenizer()?
         } else {
             let tokenizer_path = require(dir, TOKENIZER_FILE)?;
-            CaptionTokenizer::from_file(&tokenizer_path)
-                .map_err(|e| ckpt_err(&tokenizer_path, e))?
+            let tokenizer = CaptionTokenizer::from_file(&tokenizer_path)
+                .map_err(|e| ckpt_err(&tokenizer_path, e))?;
+            check_subject_rule(&tokenizer, &config, &tokenizer_path)?;
+            tokenizer
         };
         let stats = read_stats(dir, config.data.features)?;
         let weights = [EMA_FILE, MODEL_FILE]
@@ -232,6 +234,27 @@ impl LoadedModel {
             .map_err(|e| DiffusionError::Data(Box::new(e)))?;
         Ok(self.model.encode(&tokens))
     }
+}
+
+/// `tokenizer.json` folds subjects into "a person" exactly when config.toml says so, so that a
+/// hand-edited file cannot make the encoder read captions other than the way it was trained.
+fn check_subject_rule(
+    tokenizer: &CaptionTokenizer,
+    config: &ExperimentConfig,
+    path: &Path,
+) -> Result<()> {
+    let wanted = config.text.canonical_subjects;
+    if tokenizer.canonicalizes_subjects() == wanted {
+        return Ok(());
+    }
+    let has = if wanted { "lacks" } else { "has" };
+    Err(ckpt_err(
+        path,
+        format!(
+            "its normalizer {has} the subject rule (semboost_model::text::subject), but \
+             config.toml's [text] canonical_subjects = {wanted}"
+        ),
+    ))
 }
 
 /// A vocabulary of only [PAD] and [UNK], for checkpoints without a learned encoder.

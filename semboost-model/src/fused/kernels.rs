@@ -46,6 +46,25 @@ pub fn softmax_rows(scores: &mut [f32], cols: usize, excluded: Option<&[bool]>) 
     }
 }
 
+/// The backward of a row softmax of `scale · x`, in place: each `cols`-wide row of `grad` (the
+/// output gradient `g`) becomes `scale · y ⊙ (g − Σ g ⊙ y)`, `y` the matching row of
+/// `probabilities` (the softmax Jacobian-vector product).
+pub fn softmax_backward_rows(grad: &mut [f32], probabilities: &[f32], cols: usize, scale: f32) {
+    if cols == 0 {
+        return;
+    }
+    for (g_row, y_row) in grad
+        .chunks_exact_mut(cols)
+        .zip(probabilities.chunks_exact(cols))
+    {
+        let dot: f32 = g_row.iter().zip(y_row).map(|(g, y)| g * y).sum();
+        g_row
+            .iter_mut()
+            .zip(y_row)
+            .for_each(|(g, &y)| *g = scale * y * (*g - dot));
+    }
+}
+
 /// LayerNorm of every `d`-wide row of `x`, in place: `(x − mean) / sqrt(var + eps) · gamma +
 /// beta` with the population variance (as `burn::nn::LayerNorm` and PyTorch).
 ///

@@ -19,14 +19,17 @@
 //! runs the tensor ops) and for MDM's layer with and without a frame mask. Set
 //! `SEMBOOST_FUSED=0` to turn it off (A/B timing).
 //!
-//! Training has fused ops of its own on burn-flex's autodiff backend (issue #21): attention's
-//! softmax, RMSNorm and SwiGLU's gate, each one autodiff op with a hand-written backward
-//! instead of burn's composition of 3–10 ops (`flex_autodiff.rs` says why).
+//! Training has fused ops of its own on burn-flex's autodiff backend (issue #21): multi-head
+//! attention's core (rotary positions, scores, softmax and values on strided head views, no
+//! head split or merge copies), attention's softmax, RMSNorm and SwiGLU's gate, each one autodiff
+//! op with a hand-written backward instead of burn's composition of 3–20 ops
+//! (`flex_autodiff.rs` says why).
 //!
 //! [`RefinedLayer`]: crate::layers::RefinedLayer
 //! [`MdmEncoderLayer`]: crate::mdm::MdmEncoderLayer
 
 mod attention;
+mod attention_autodiff;
 mod flex_autodiff;
 mod host;
 mod kernels;
@@ -44,6 +47,7 @@ use burn::tensor::Device;
 
 use crate::batch_parallel::is_cpu_inference;
 
+pub use attention_autodiff::{multi_head_attention, RotaryAngles};
 pub use flex_autodiff::is_flex_autodiff;
 pub use layer::refined_layer;
 pub use mdm_layer::mdm_layer;

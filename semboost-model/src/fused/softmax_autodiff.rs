@@ -23,7 +23,7 @@ use burn_flex::{Flex, FlexTensor};
 use super::flex_autodiff::{
     contiguous_values, dims_of, flex_tensor, is_flex_autodiff, row_major, FlexAutodiff,
 };
-use super::kernels::softmax_rows;
+use super::kernels::{softmax_backward_rows, softmax_rows};
 
 /// `softmax(scale · scores)` over the last axis, keys where `key_mask` is `true` excluded. On
 /// `f32` burn-flex autodiff tensors this is the one-op version; anywhere else (or for a mask
@@ -146,16 +146,7 @@ fn softmax_grad(probabilities: &FlexTensor, grad: &FlexTensor, scale: f32) -> Fl
     let dims = dims_of(probabilities);
     let keys = *dims.last().expect("softmax output has a last axis");
     let probabilities = probabilities.to_contiguous();
-    let y = row_major(&probabilities);
     let mut g = contiguous_values(grad);
-    if keys > 0 {
-        for (g_row, y_row) in g.chunks_exact_mut(keys).zip(y.chunks_exact(keys)) {
-            let dot: f32 = g_row.iter().zip(y_row).map(|(g, y)| g * y).sum();
-            g_row
-                .iter_mut()
-                .zip(y_row)
-                .for_each(|(g, &y)| *g = scale * y * (*g - dot));
-        }
-    }
+    softmax_backward_rows(&mut g, row_major(&probabilities), keys, scale);
     flex_tensor(g, dims)
 }

@@ -79,15 +79,51 @@ impl Attention {
         rotary: Option<QueryKeyRotary<'_>>,
         key_mask: Option<Tensor<2, Bool>>,
     ) -> Tensor<3> {
-        let q = split_heads(self.wq.forward(queries), self.n_heads);
-        let k = split_heads(self.wk.forward(memory.clone()), self.n_heads);
-        let v = split_heads(self.wv.forward(memory), self.n_heads);
+        let q = self.wq.forward(queries);
+        let k = self.wk.forward(memory.clone());
+        let v = self.wv.forward(memory);
+        #[cfg(feature = "flex")]
+        if let Some(out) = self.fused_training_core((&q, &k, &v), rotary, key_mask.as_ref()) {
+            return self.wo.forward(out);
+        }
+        let (q, k, v) = (
+            split_heads(q, self.n_heads),
+            split_heads(k, self.n_heads),
+            split_heads(v, self.n_heads),
+        );
         let (q, k) = match rotary {
             Some(rot) => (rot.query.rotate(q), rot.key.rotate(k)),
             None => (q, k),
         };
         let out = scaled_dot_product(q, k, v, key_mask);
         self.wo.forward(merge_heads(out))
+    }
+}
+
+impl Attention {
+    /// Training on the CPU (burn-flex autodiff): rotary positions, scores, softmax and values as
+    /// one op on strided head views (`fused/attention_autodiff.rs`); `None` elsewhere.
+    ///
+    /// # Shapes
+    /// - `q`: `(B, Sq, D)`, `k`, `v`: `(B, Sk, D)` (projected); output: `(B, Sq, D)`
+    #[cfg(feature = "flex")]
+    fn fused_training_core(
+        &self,
+        qkv: (&Tensor<3>, &Tensor<3>, &Tensor<3>),
+        rotary: Option<QueryKeyRotary<'_>>,
+        key_mask: Option<&Tensor<2, Bool>>,
+    ) -> Option<Tensor<3>> {
+        if !crate::fused::is_flex_autodiff(qkv.0) {
+            return None;
+        }
+        let angles = match rotary {
+            Some(rot) => Some(crate::fused::RotaryAngles {
+                query: rot.query.angles()?,
+                key: rot.key.angles()?,
+            }),
+            None => None,
+        };
+        crate::fused::multi_head_attention(qkv, self.n_heads, angles, key_mask)
     }
 }
 

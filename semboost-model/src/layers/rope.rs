@@ -48,6 +48,8 @@ pub fn init_rope_table(rows: usize, head_dim: usize, device: &Device) -> RopeTab
 pub struct RotaryPositions {
     cos: Tensor<5>,
     sin: Tensor<5>,
+    /// Rows `0..len` of the table, `(len, hd/2, 2)`.
+    rows: Tensor<3>,
 }
 
 impl RotaryPositions {
@@ -58,8 +60,19 @@ impl RotaryPositions {
     pub fn from_table(table: &Tensor<3>, len: usize) -> Self {
         let rows = table.clone().narrow(0, 0, len);
         let cos = rows.clone().narrow(2, 0, 1).unsqueeze_dims::<5>(&[0, 1]);
-        let sin = rows.narrow(2, 1, 1).unsqueeze_dims::<5>(&[0, 1]);
-        Self { cos, sin }
+        let sin = rows.clone().narrow(2, 1, 1).unsqueeze_dims::<5>(&[0, 1]);
+        Self { cos, sin, rows }
+    }
+
+    /// The `[cos, sin]` values of rows `0..len`, row-major (`(len, hd/2, 2)`, the layout of
+    /// `fused::kernels::rotate_pairs`); `None` when they cannot be read as `f32`.
+    pub fn angles(&self) -> Option<Vec<f32>> {
+        self.rows
+            .clone()
+            .into_data()
+            .convert::<f32>()
+            .try_to_vec::<f32>()
+            .ok()
     }
 
     /// Rotates adjacent pairs of the head vectors.

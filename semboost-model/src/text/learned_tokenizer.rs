@@ -1,8 +1,9 @@
 //! Word-level caption tokenizer trained on the dataset's captions with the `tokenizers` crate
 //! and saved as `tokenizer.json` inside the checkpoint (DESIGN.md §Checkpoints).
 //!
-//! Lower-cases, splits words from punctuation (`\w+|[^\w\s]+`) and maps each word to an id;
-//! words outside the vocabulary become [`UNK_TOKEN`]. Padding is [`PAD_TOKEN`] (id 0).
+//! Lower-cases (and, with `canonical_subjects`, folds the subject into "a person":
+//! [`super::subject`]), splits words from punctuation (`\w+|[^\w\s]+`) and maps each word to an
+//! id; words outside the vocabulary become [`UNK_TOKEN`]. Padding is [`PAD_TOKEN`] (id 0).
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -10,12 +11,12 @@ use std::path::Path;
 use burn::config::Config;
 use tokenizers::models::wordlevel::{WordLevel, WordLevelTrainer};
 use tokenizers::models::TrainerWrapper;
-use tokenizers::normalizers::Lowercase;
 use tokenizers::pre_tokenizers::whitespace::Whitespace;
 use tokenizers::{AddedToken, Tokenizer};
 
 use super::caption::{read_utf8, validate_captions, TokenBatch};
 use super::hf_tokenizer::parse_tokenizer_json;
+use super::subject::{caption_normalizer, is_canonical_subject_normalizer};
 use super::TextError;
 
 /// Padding token, always id 0.
@@ -32,6 +33,10 @@ pub struct CaptionTokenizerConfig {
     /// Words seen fewer times than this become [`UNK_TOKEN`].
     #[config(default = 1)]
     pub min_frequency: u64,
+    /// Read "somebody", "a man", "the woman" … as "a person" / "the person", in training and at
+    /// inference ([`super::subject`]).
+    #[config(default = false)]
+    pub canonical_subjects: bool,
 }
 
 /// The learned encoder's tokenizer.
@@ -61,7 +66,7 @@ impl CaptionTokenizer {
             .build()
             .map_err(|e| TextError::tokenizer(None, e))?;
         let mut tokenizer = Tokenizer::new(model);
-        tokenizer.with_normalizer(Some(Lowercase));
+        tokenizer.with_normalizer(Some(caption_normalizer(config.canonical_subjects)?));
         tokenizer.with_pre_tokenizer(Some(Whitespace {}));
         let trainer = WordLevelTrainer::builder()
             .vocab_size(config.vocab_size)
@@ -116,6 +121,11 @@ impl CaptionTokenizer {
     /// Vocabulary size, special tokens included (rows of the embedding table).
     pub fn vocab_size(&self) -> usize {
         self.inner.get_vocab_size(true)
+    }
+
+    /// Whether the tokenizer folds subjects into "a person" ([`super::subject`]).
+    pub fn canonicalizes_subjects(&self) -> bool {
+        is_canonical_subject_normalizer(self.inner.get_normalizer())
     }
 
     /// Id of a token, if it is in the vocabulary.
@@ -202,6 +212,35 @@ mod tests {
         );
         assert_eq!(loaded.vocab_size(), tokenizer.vocab_size());
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn canonical_subjects_share_ids_and_survive_saving() {
+        let config = CaptionTokenizerConfig::new().with_canonical_subjects(true);
+        let captions = [
+            "Somebody hops in place.",
+            "a man walks",
+            "the woman sits down",
+        ];
+        let tokenizer = CaptionTokenizer::train(&captions, &config).unwrap();
+        assert!(tokenizer.canonicalizes_subjects());
+        // The vocabulary is counted after the rule: the folded words never get an id.
+        assert_eq!(tokenizer.token_to_id("somebody"), None);
+        assert_eq!(tokenizer.token_to_id("man"), None);
+        let hops = tokenizer.encode("a person hops").unwrap();
+        assert_eq!(tokenizer.encode("Someone hops").unwrap(), hops);
+        assert_eq!(tokenizer.encode("a guy hops").unwrap(), hops);
+        let path =
+            std::env::temp_dir().join(format!("semboost-tok-cs-{}.json", std::process::id()));
+        tokenizer.save(&path).unwrap();
+        let loaded = CaptionTokenizer::from_file(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        assert!(loaded.canonicalizes_subjects());
+        assert_eq!(
+            loaded.encode("the lady hops").unwrap(),
+            tokenizer.encode("the person hops").unwrap()
+        );
+        assert!(!trained().canonicalizes_subjects());
     }
 
     #[test]

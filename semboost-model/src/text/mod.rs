@@ -24,6 +24,7 @@ mod learned;
 mod learned_tokenizer;
 mod minilm;
 mod pooling;
+pub mod subject;
 mod weights;
 
 use burn::tensor::Device;
