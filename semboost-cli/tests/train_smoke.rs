@@ -397,6 +397,44 @@ fn init_from_fine_tunes_a_checkpoints_weights_in_a_new_run() {
         std::fs::read(tuned.join("best/tokenizer.json")).unwrap()
     );
 
+    // The subject rule may be switched on when fine-tuning: same vocabulary, the rule added,
+    // and the new checkpoint loads (config.toml and tokenizer.json agree).
+    let with_rule = tmp.path().join("with_rule.toml");
+    let text = std::fs::read_to_string(SMOKE).unwrap();
+    assert!(text.contains("[text]\n"), "smoke config has a [text] table");
+    std::fs::write(
+        &with_rule,
+        text.replace("[text]\n", "[text]\ncanonical_subjects = true\n"),
+    )
+    .unwrap();
+    let ruled = tmp.path().join("ruled");
+    let init = ["--init-from", best.to_str().unwrap()];
+    ok(&train(&ruled, with_rule.to_str().unwrap(), &init));
+    let json = |dir: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join("tokenizer.json")).unwrap()).unwrap()
+    };
+    let (before, after) = (json(&best), json(&ruled.join("best")));
+    assert_eq!(before["model"], after["model"], "the vocabulary is kept");
+    assert!(
+        after["normalizer"].to_string().contains("somebody"),
+        "{}",
+        after["normalizer"]
+    );
+    let loaded = semboost_diffusion::checkpoint::LoadedModel::load(
+        &ruled.join("best"),
+        &semboost_model::test_device(),
+    )
+    .expect("the fine-tuned checkpoint loads");
+    assert!(loaded.tokenizer.canonicalizes_subjects());
+    // ... and not off again.
+    let out = train(
+        &tmp.path().join("unruled"),
+        SMOKE,
+        &["--init-from", ruled.join("best").to_str().unwrap()],
+    );
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("canonical_subjects"));
+
     // Another architecture is refused before any step; --init-from and --resume exclude each other.
     let wider = tmp.path().join("wider.toml");
     let text = std::fs::read_to_string(SMOKE).unwrap();

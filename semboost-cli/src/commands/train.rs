@@ -20,7 +20,7 @@ use semboost_diffusion::checkpoint::retention::{self, BEST_DIR};
 use semboost_diffusion::checkpoint::{
     load_frozen_encoder, read_meta, resolve_weights, save_checkpoint, CheckpointMeta,
     ExperimentConfig, FrozenConditioner, LearnedConditioner, LoadedModel, TextConditioner,
-    TextDenoiser, TOKENIZER_FILE,
+    TextDenoiser, TextSpec, TOKENIZER_FILE,
 };
 use semboost_diffusion::data::{DataConfig, MotionData, MotionSource, SynthSource};
 use semboost_diffusion::{DiffusionError, StepStats, Trainer};
@@ -293,13 +293,32 @@ fn warm_start(
 ) -> anyhow::Result<(Trainer<Model>, Option<CaptionTokenizer>, f64)> {
     let loaded = LoadedModel::load(dir, &device)
         .with_context(|| format!("--init-from {}", dir.display()))?;
-    if loaded.config.model != config.model || loaded.config.text != config.text {
+    let (had_rule, wants_rule) = (
+        loaded.config.text.canonical_subjects,
+        config.text.canonical_subjects,
+    );
+    // The subject rule may be switched on for fine-tuning (the vocabulary stays), not off.
+    let saved_text = TextSpec {
+        canonical_subjects: wants_rule,
+        ..loaded.config.text.clone()
+    };
+    if loaded.config.model != config.model || saved_text != config.text {
         bail!(
             "--init-from {}: the checkpoint's [model] or [text] table differs from the config's; fine-tuning keeps the architecture",
             dir.display()
         );
     }
-    let tokenizer = (!config.text.kind.is_frozen()).then_some(loaded.tokenizer);
+    if had_rule && !wants_rule {
+        bail!(
+            "--init-from {}: the checkpoint reads captions with [text] canonical_subjects = true; the config must keep it",
+            dir.display()
+        );
+    }
+    let tokenizer = match config.text.kind.is_frozen() {
+        true => None,
+        false if wants_rule && !had_rule => Some(loaded.tokenizer.with_canonical_subjects()?),
+        false => Some(loaded.tokenizer),
+    };
     // Dropout draws from the backend's RNG, as the fresh run's initialisation does.
     device.seed(config.train.seed);
     let trainer = Trainer::new(

@@ -123,6 +123,14 @@ impl CaptionTokenizer {
         self.inner.get_vocab_size(true)
     }
 
+    /// The same vocabulary with the subject rule on ([`super::subject`]), for fine-tuning a
+    /// checkpoint trained without it: the folded words keep their ids but no caption reaches
+    /// them any more.
+    pub fn with_canonical_subjects(mut self) -> Result<Self, TextError> {
+        self.inner.with_normalizer(Some(caption_normalizer(true)?));
+        Ok(self)
+    }
+
     /// Whether the tokenizer folds subjects into "a person" ([`super::subject`]).
     pub fn canonicalizes_subjects(&self) -> bool {
         is_canonical_subject_normalizer(self.inner.get_normalizer())
