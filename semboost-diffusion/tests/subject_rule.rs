@@ -9,8 +9,8 @@ use semboost_model::text::subject::caption_normalizer;
 
 const DEMO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/demo");
 
-/// A copy of the shipped model with `canonical_subjects` set to `in_config` in config.toml
-/// and the subject rule in tokenizer.json when `in_tokenizer`.
+/// A copy of the shipped model with `canonical_subjects` set to `in_config` in config.toml and
+/// the subject rule in tokenizer.json when `in_tokenizer` (plain `Lowercase` otherwise).
 fn demo_copy(in_config: bool, in_tokenizer: bool) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     for entry in std::fs::read_dir(DEMO).unwrap() {
@@ -25,13 +25,11 @@ fn demo_copy(in_config: bool, in_tokenizer: bool) -> tempfile::TempDir {
     let text = config["text"].as_table_mut().unwrap();
     text.insert("canonical_subjects".into(), toml::Value::Boolean(in_config));
     std::fs::write(&config_path, toml::to_string(&config).unwrap()).unwrap();
-    if in_tokenizer {
-        let path = dir.path().join("tokenizer.json");
-        let mut json: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        json["normalizer"] = serde_json::to_value(caption_normalizer(true).unwrap()).unwrap();
-        std::fs::write(&path, serde_json::to_string_pretty(&json).unwrap()).unwrap();
-    }
+    let path = dir.path().join("tokenizer.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    json["normalizer"] = serde_json::to_value(caption_normalizer(in_tokenizer).unwrap()).unwrap();
+    std::fs::write(&path, serde_json::to_string_pretty(&json).unwrap()).unwrap();
     dir
 }
 
@@ -53,15 +51,17 @@ fn a_tokenizer_that_disagrees_with_config_toml_is_refused() {
 
 #[test]
 fn a_checkpoint_with_the_rule_reads_somebody_as_a_person() {
-    let dir = demo_copy(true, true);
-    let model = load(dir.path()).expect("config and tokenizer agree");
-    assert!(model.tokenizer.canonicalizes_subjects());
-    let ids = |text| model.tokenizer.encode(text).unwrap();
+    // The shipped model (stage 10) is trained with the rule.
+    let shipped = load(Path::new(DEMO)).unwrap();
+    assert!(shipped.config.text.canonical_subjects);
+    assert!(shipped.tokenizer.canonicalizes_subjects());
+    let ids = |text| shipped.tokenizer.encode(text).unwrap();
     assert_eq!(ids("Somebody hops"), ids("a person hops"));
     assert_eq!(ids("the woman sits down"), ids("the person sits down"));
-    // Without the rule (the shipped files) the subjects stay apart.
-    let shipped = load(Path::new(DEMO)).unwrap();
-    assert!(!shipped.tokenizer.canonicalizes_subjects());
-    let shipped_ids = |text| shipped.tokenizer.encode(text).unwrap();
-    assert_ne!(shipped_ids("Somebody hops"), shipped_ids("a person hops"));
+    // Without it (both files agreeing) the subjects stay apart.
+    let dir = demo_copy(false, false);
+    let plain = load(dir.path()).expect("config and tokenizer agree");
+    assert!(!plain.tokenizer.canonicalizes_subjects());
+    let plain_ids = |text| plain.tokenizer.encode(text).unwrap();
+    assert_ne!(plain_ids("Somebody hops"), plain_ids("a person hops"));
 }
