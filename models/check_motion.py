@@ -313,13 +313,17 @@ def physical(joints):
 
 # ---------------------------------------------------------------- captions and vocabulary
 
-def normalise(text, rules=()):
-    """Lower-case, the tokenizer's Replace rules (the subject rule), punctuation stripped,
-    whitespace collapsed."""
+def read_as_encoder(text, rules):
+    """Lower-cased, then the tokenizer's Replace `rules` (the subject rule), in order."""
     text = text.lower()
     for pattern, content in rules:
         text = re.sub(pattern, content, text)
-    return " ".join(re.sub(r"[^\w\s]", "", text).split())
+    return text
+
+
+def normalise(text, rules=()):
+    """As the encoder reads it, punctuation stripped, whitespace collapsed."""
+    return " ".join(re.sub(r"[^\w\s]", "", read_as_encoder(text, rules)).split())
 
 
 def replace_rules(tokenizer):
@@ -370,9 +374,7 @@ def unknown_words(wordings, tokenizer, rules):
         vocab = json.load(f)["model"]["vocab"]
     out = {}
     for w in wordings:
-        text = w.lower()
-        for pattern, content in rules:
-            text = re.sub(pattern, content, text)
+        text = read_as_encoder(w, rules)
         missing = [t for t in re.findall(r"\w+|[^\w\s]+", text) if t not in vocab]
         if missing:
             out[w] = missing
