@@ -16,26 +16,43 @@ pub fn attend_heads(
     excluded: Option<&[bool]>,
     out: &mut [f32],
 ) {
+    let (sq, sk) = (q.at.rows, k.at.rows);
+    let mut scores = vec![0.0; sq * sk];
+    for h in 0..heads {
+        attend_head((q, k, v), (h, heads), excluded, &mut scores, out);
+    }
+}
+
+/// Head `h` of `heads`: leaves `softmax(q_h k_hᵀ / sqrt(hd))` in `probabilities` and writes
+/// `probabilities · v_h` into columns `h·hd..` of `out`.
+///
+/// # Shapes
+/// - `q`: `(Sq, D)`, `k`, `v`: `(Sk, D)` (any row stride), `out`: `(Sq, D)` row-major
+/// - `excluded`: optional `(Sk)`; `probabilities`: `(Sq, Sk)` row-major
+pub fn attend_head(
+    (q, k, v): (Mat<'_>, Mat<'_>, Mat<'_>),
+    (h, heads): (usize, usize),
+    excluded: Option<&[bool]>,
+    probabilities: &mut [f32],
+    out: &mut [f32],
+) {
     let (sq, d) = (q.at.rows, q.at.cols);
     let sk = k.at.rows;
     let hd = d / heads;
     let scale = 1.0 / (hd as f32).sqrt();
-    let mut scores = vec![0.0; sq * sk];
-    for h in 0..heads {
-        let cols = h * hd;
-        let k_t = k.columns(cols, hd).transposed();
-        let score_at = Strides::row_major(sq, sk);
-        matmul(
-            &mut scores,
-            score_at,
-            q.columns(cols, hd),
-            k_t,
-            scale,
-            false,
-        );
-        softmax_rows(&mut scores, sk, excluded);
-        let out_at = Strides::row_major(sq, d).columns(cols, hd);
-        let p = Mat::row_major(&scores, sq, sk);
-        matmul(out, out_at, p, v.columns(cols, hd), 1.0, false);
-    }
+    let cols = h * hd;
+    let k_t = k.columns(cols, hd).transposed();
+    let score_at = Strides::row_major(sq, sk);
+    matmul(
+        probabilities,
+        score_at,
+        q.columns(cols, hd),
+        k_t,
+        scale,
+        false,
+    );
+    softmax_rows(probabilities, sk, excluded);
+    let out_at = Strides::row_major(sq, d).columns(cols, hd);
+    let p = Mat::row_major(probabilities, sq, sk);
+    matmul(out, out_at, p, v.columns(cols, hd), 1.0, false);
 }

@@ -24,11 +24,12 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::tensor::{Bool, Tensor};
 use burn_flex::{Flex, FlexTensor};
 
+use super::attention::attend_head;
 use super::flex_autodiff::{
     contiguous_values, dims_of, flex_tensor, is_flex_autodiff, row_major, FlexAutodiff,
 };
-use super::host::clip;
-use super::kernels::{rotate_pairs, softmax_backward_rows, softmax_rows};
+use super::host::{clip, clip_mut, mask_values};
+use super::kernels::{rotate_pairs, softmax_backward_rows};
 use super::matmul::{matmul, Mat, Strides};
 
 /// Rotary angles of the query rows and of the key rows: `(len, hd/2, 2)` `[cos, sin]` values
@@ -70,10 +71,7 @@ pub fn multi_head_attention(
     if !shapes_fit || !is_flex_autodiff(q) || !is_flex_autodiff(k) || !is_flex_autodiff(v) {
         return None;
     }
-    let excluded = match key_mask {
-        Some(mask) => Some(mask.clone().into_data().try_to_vec::<bool>().ok()?),
-        None => None,
-    };
+    let excluded = key_mask.map(mask_values);
     let primitive = |t: &Tensor<3>| {
         t.clone()
             .try_into_primitive::<FlexAutodiff>()
@@ -136,37 +134,16 @@ fn forward(
             rotate_pairs(clip_mut(&mut k, batch, b), width, head_dim, &angles.key);
         }
     }
-    let scale = 1.0 / (head_dim as f32).sqrt();
     let mut probabilities = vec![0.0; batch * heads * queries * keys];
     let mut output = vec![0.0; batch * queries * width];
     for b in 0..batch {
-        let (q_b, k_b, v_b) = (clip(&q, batch, b), clip(&k, batch, b), clip(&v, batch, b));
+        let view = |values, rows| Mat::row_major(clip(values, batch, b), rows, width);
+        let qkv = (view(&q, queries), view(&k, keys), view(&v, keys));
         let mask = excluded.map(|m| clip(m, batch, b));
         let out_b = clip_mut(&mut output, batch, b);
         let p_b = clip_mut(&mut probabilities, batch, b);
         for (h, p) in p_b.chunks_exact_mut(queries * keys).enumerate() {
-            let cols = h * head_dim;
-            let q_h = Mat::row_major(q_b, queries, width).columns(cols, head_dim);
-            let k_h = Mat::row_major(k_b, keys, width).columns(cols, head_dim);
-            matmul(
-                p,
-                Strides::row_major(queries, keys),
-                q_h,
-                k_h.transposed(),
-                scale,
-                false,
-            );
-            softmax_rows(p, keys, mask);
-            let v_h = Mat::row_major(v_b, keys, width).columns(cols, head_dim);
-            let out_at = Strides::row_major(queries, width).columns(cols, head_dim);
-            matmul(
-                out_b,
-                out_at,
-                Mat::row_major(p, queries, keys),
-                v_h,
-                1.0,
-                false,
-            );
+            attend_head(qkv, (h, heads), mask, p, out_b);
         }
     }
     let saved = Saved {
@@ -177,12 +154,6 @@ fn forward(
         dims: [batch, queries, keys, width],
     };
     (output, saved)
-}
-
-/// Clip `b` of a buffer holding `batch` equally long clips, mutably ([`clip`]'s twin).
-fn clip_mut<T>(values: &mut [T], batch: usize, b: usize) -> &mut [T] {
-    let per_clip = values.len() / batch;
-    &mut values[b * per_clip..(b + 1) * per_clip]
 }
 
 /// The backward of [`multi_head_attention`].

@@ -70,6 +70,12 @@ pub fn clip<T>(values: &[T], batch: usize, b: usize) -> &[T] {
     &values[b * len..(b + 1) * len]
 }
 
+/// Clip `b` of a buffer holding `batch` equally long clips, mutably.
+pub fn clip_mut<T>(values: &mut [T], batch: usize, b: usize) -> &mut [T] {
+    let len = values.len() / batch;
+    &mut values[b * len..(b + 1) * len]
+}
+
 /// `forward_clip(b, z_b)` for every clip `b` of `z`, gathered into a tensor on `z`'s device
 /// (`None` when `z` cannot be borrowed).
 ///

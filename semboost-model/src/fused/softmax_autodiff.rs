@@ -23,6 +23,7 @@ use burn_flex::{Flex, FlexTensor};
 use super::flex_autodiff::{
     contiguous_values, dims_of, flex_tensor, is_flex_autodiff, row_major, FlexAutodiff,
 };
+use super::host::mask_values;
 use super::kernels::{softmax_backward_rows, softmax_rows};
 
 /// `softmax(scale · scores)` over the last axis, keys where `key_mask` is `true` excluded. On
@@ -39,26 +40,17 @@ pub fn masked_softmax(
     key_mask: Option<Tensor<2, Bool>>,
 ) -> Tensor<4> {
     let [batch, _, _, keys] = scores.dims();
-    // `Err` for a mask the one-op version cannot read (wrong shape): burn's ops take it.
-    let excluded = match &key_mask {
-        None => Ok(None),
-        Some(mask) if mask.dims() == [batch, keys] => mask
-            .clone()
-            .into_data()
-            .try_to_vec::<bool>()
-            .map(Some)
-            .map_err(drop),
-        Some(_) => Err(()),
-    };
-    match excluded {
-        Ok(excluded) if is_flex_autodiff(&scores) => {
-            let scores = scores
-                .try_into_primitive::<FlexAutodiff>()
-                .expect("checked by is_flex_autodiff");
-            Tensor::from_primitive::<FlexAutodiff>(softmax_op(scores, scale, excluded))
-        }
-        _ => composed_softmax(scores, scale, key_mask),
+    // Only masks of shape (B, Sk) are read, and only for the one-op version: anything else
+    // goes to burn's ops without a read-back.
+    let readable = key_mask.as_ref().is_none_or(|m| m.dims() == [batch, keys]);
+    if !readable || !is_flex_autodiff(&scores) {
+        return composed_softmax(scores, scale, key_mask);
     }
+    let excluded = key_mask.as_ref().map(mask_values);
+    let scores = scores
+        .try_into_primitive::<FlexAutodiff>()
+        .expect("checked by is_flex_autodiff");
+    Tensor::from_primitive::<FlexAutodiff>(softmax_op(scores, scale, excluded))
 }
 
 /// [`masked_softmax`] from burn's tensor ops, as `burn::tensor::module::attention`'s fallback

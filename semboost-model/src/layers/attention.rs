@@ -98,9 +98,7 @@ impl Attention {
         let out = scaled_dot_product(q, k, v, key_mask);
         self.wo.forward(merge_heads(out))
     }
-}
 
-impl Attention {
     /// Training on the CPU (burn-flex autodiff): rotary positions, scores, softmax and values as
     /// one op on strided head views (`fused/attention_autodiff.rs`); `None` elsewhere.
     ///
