@@ -115,11 +115,17 @@ fn config(max_steps: u64, ema: bool) -> TrainConfig {
     }
 }
 
+/// The starting weights of every test here, the same in every process: the tests compare runs
+/// number by number, and the 1-vs-2-rank test's worst weight depends on where training starts.
+/// Over seeds 0..60 its largest relative difference had a median of 5e-7 and a maximum of
+/// 9.3e-6 (a weight of 2.8e-4, where the 1e-3 floor of [`max_relative_difference`] turns an
+/// absolute 9e-9 into that). Drawing from burn's process-wide stream instead, seeded from
+/// entropy, made that test fail about one run in twenty (issue #21's CI, session 15).
 fn toy_model() -> ToyDenoiser {
     ToyDenoiserConfig::new(FEATURES)
         .with_max_frames(FRAMES)
         .with_steps(100)
-        .init(&semboost_model::test_device().autodiff())
+        .init_seeded(17, &semboost_model::test_device().autodiff())
 }
 
 fn trainer(max_steps: u64, ema: bool) -> Trainer<ToyDenoiser> {
@@ -355,11 +361,12 @@ fn max_relative_difference(a: &[f32], b: &[f32]) -> f32 {
         .fold(0.0, f32::max)
 }
 
-#[test]
-fn two_ranks_of_half_a_batch_train_the_weights_of_one_process() {
-    const STEPS: u64 = 20;
-    let start = toy_model();
-    let mut single = trainer_from(start.clone(), STEPS, true);
+/// The trajectories of one process at batch 4 and of two ranks at batch 2 each, from the same
+/// weights: (single losses, single weights, each rank's losses and weights).
+type Trajectories = (Vec<f32>, Vec<f32>, Vec<(Vec<f32>, Vec<f32>)>);
+
+fn one_and_two_ranks(start: ToyDenoiser, steps: u64) -> Trajectories {
+    let mut single = trainer_from(start.clone(), steps, true);
     let single_losses = run(&mut single);
     let ranks: Vec<(Vec<f32>, Vec<f32>)> = std::thread::scope(|scope| {
         let handles: Vec<_> = ThreadGroup::group(2)
@@ -367,7 +374,7 @@ fn two_ranks_of_half_a_batch_train_the_weights_of_one_process() {
             .map(|group| {
                 let start = start.clone();
                 scope.spawn(move || {
-                    let mut t = trainer_from(start, STEPS, true);
+                    let mut t = trainer_from(start, steps, true);
                     t.join_group(std::sync::Arc::new(group)).unwrap();
                     let losses = run(&mut t);
                     (losses, weights(t.model()))
@@ -376,8 +383,15 @@ fn two_ranks_of_half_a_batch_train_the_weights_of_one_process() {
             .collect();
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
+    (single_losses, weights(single.model()), ranks)
+}
+
+#[test]
+fn two_ranks_of_half_a_batch_train_the_weights_of_one_process() {
+    const STEPS: u64 = 20;
+    let (single_losses, single_weights, ranks) = one_and_two_ranks(toy_model(), STEPS);
     assert_eq!(ranks[0].1, ranks[1].1, "the ranks' weights must be equal");
-    let difference = max_relative_difference(&ranks[0].1, &weights(single.model()));
+    let difference = max_relative_difference(&ranks[0].1, &single_weights);
     assert!(
         difference < 1e-5,
         "weights differ by {difference} (relative)"
@@ -390,14 +404,23 @@ fn two_ranks_of_half_a_batch_train_the_weights_of_one_process() {
     }
 }
 
-/// Each group member tries to join a fresh 3-step trainer on its own thread; their errors.
+/// Each group member tries to join a fresh 3-step trainer on its own thread, each with weights
+/// of its own (seeded by its index); their errors.
 fn join_errors(groups: Vec<ThreadGroup>) -> Vec<String> {
     std::thread::scope(|scope| {
         let handles: Vec<_> = groups
             .into_iter()
-            .map(|group| {
+            .enumerate()
+            .map(|(member, group)| {
                 scope.spawn(move || {
-                    let mut t = trainer(3, false);
+                    let model = ToyDenoiserConfig::new(FEATURES)
+                        .with_max_frames(FRAMES)
+                        .with_steps(100)
+                        .init_seeded(
+                            100 + member as u64,
+                            &semboost_model::test_device().autodiff(),
+                        );
+                    let mut t = trainer_from(model, 3, false);
                     t.join_group(std::sync::Arc::new(group))
                         .unwrap_err()
                         .to_string()
@@ -420,7 +443,7 @@ fn a_group_that_disagrees_is_refused_before_the_first_step() {
         errors[0]
     );
 
-    // Two ranks whose weights differ (each trainer draws its own initial weights).
+    // Two ranks whose weights differ (each member's trainer starts from its own seed).
     let errors = join_errors(ThreadGroup::group(2));
     assert!(
         errors[1].contains("differ from the group's"),

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use burn::config::Config;
-use burn::module::Module;
+use burn::module::{Module, Param};
 use burn::nn::{Linear, LinearConfig};
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use semboost_model::{Denoiser, TextCondition};
@@ -37,6 +37,7 @@ pub struct ToyDenoiserConfig {
 }
 
 impl ToyDenoiserConfig {
+    /// Weights from burn's initialiser, drawn from the backend's process-wide random stream.
     pub fn init(&self, device: &Device) -> ToyDenoiser {
         ToyDenoiser {
             motion: LinearConfig::new(self.features, self.features).init(device),
@@ -46,6 +47,43 @@ impl ToyDenoiserConfig {
             max_frames: self.max_frames,
             steps: self.steps,
         }
+    }
+
+    /// The same model with the same uniform ranges as [`Self::init`], drawn from a stream of
+    /// its own. The backend's random stream is shared by every test of a process and seeded
+    /// from entropy, so tests that compare two training runs number by number start from
+    /// weights that no earlier test and no other process can change.
+    pub fn init_seeded(&self, seed: u64, device: &Device) -> ToyDenoiser {
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+        ToyDenoiser {
+            motion: seeded_linear(self.features, self.features, &mut rng, device),
+            time: seeded_linear(1, self.features, &mut rng, device),
+            text: seeded_linear(TEXT_DIM, self.features, &mut rng, device),
+            features: self.features,
+            max_frames: self.max_frames,
+            steps: self.steps,
+        }
+    }
+}
+
+/// A linear layer drawn from U(−k, k), k = 1/√d_input, burn's default range for [`Linear`].
+fn seeded_linear(
+    d_input: usize,
+    d_output: usize,
+    rng: &mut rand_chacha::ChaCha8Rng,
+    device: &Device,
+) -> Linear {
+    let k = (1.0 / d_input as f64).sqrt() as f32;
+    let mut draw = |n: usize| -> Vec<f32> {
+        (0..n)
+            .map(|_| rand::Rng::random_range(rng, -k..k))
+            .collect()
+    };
+    let weight = TensorData::new(draw(d_input * d_output), [d_input, d_output]);
+    let bias = TensorData::new(draw(d_output), [d_output]);
+    Linear {
+        weight: Param::from_tensor(Tensor::from_data(weight, device)),
+        bias: Some(Param::from_tensor(Tensor::from_data(bias, device))),
     }
 }
 
