@@ -322,6 +322,8 @@ pub fn verb_phrase(action: &Action, rng: &mut impl Rng) -> String {
                 "gets up from a chair",
                 "rises from the chair",
                 "stands up from sitting",
+                "gets up from the seat",
+                "stands up from his seat",
             ],
         )
         .into(),

@@ -423,6 +423,8 @@ fn extra_phrase(action: &Action, rng: &mut impl Rng) -> Option<String> {
                 "gets to his feet",
                 "stands up from a chair",
                 "gets up from sitting",
+                "rises from his seat",
+                "gets up out of the seat",
             ],
         ),
         Action::Crouch {
