@@ -115,17 +115,21 @@ fn config(max_steps: u64, ema: bool) -> TrainConfig {
     }
 }
 
-/// The starting weights of every test here, the same in every process: the tests compare runs
-/// number by number, and the 1-vs-2-rank test's worst weight depends on where training starts.
-/// Over seeds 0..60 its largest relative difference had a median of 5e-7 and a maximum of
-/// 9.3e-6 (a weight of 2.8e-4, where the 1e-3 floor of [`max_relative_difference`] turns an
-/// absolute 9e-9 into that). Drawing from burn's process-wide stream instead, seeded from
-/// entropy, made that test fail about one run in twenty (issue #21's CI, session 15).
+/// The starting weights of the tests here, the same in every process: they compare runs number
+/// by number. Drawing from burn's process-wide stream instead, seeded from entropy, made the
+/// 1-vs-2-rank test fail about one run in twenty (session 15's CI): its worst weight depends on
+/// where training starts. Over seeds 0..60 its largest relative difference had a median of 5e-7
+/// and a maximum of 9.3e-6 (a weight of 2.8e-4, where the 1e-3 floor of
+/// [`max_relative_difference`] turns an absolute 9e-9 into that).
 fn toy_model() -> ToyDenoiser {
+    seeded_toy_model(17)
+}
+
+fn seeded_toy_model(seed: u64) -> ToyDenoiser {
     ToyDenoiserConfig::new(FEATURES)
         .with_max_frames(FRAMES)
         .with_steps(100)
-        .init_seeded(17, &semboost_model::test_device().autodiff())
+        .init_seeded(seed, &semboost_model::test_device().autodiff())
 }
 
 fn trainer(max_steps: u64, ema: bool) -> Trainer<ToyDenoiser> {
@@ -386,21 +390,28 @@ fn one_and_two_ranks(start: ToyDenoiser, steps: u64) -> Trajectories {
     (single_losses, weights(single.model()), ranks)
 }
 
+/// From eight starting points, not one: which weight ends up worst depends on the start.
 #[test]
 fn two_ranks_of_half_a_batch_train_the_weights_of_one_process() {
     const STEPS: u64 = 20;
-    let (single_losses, single_weights, ranks) = one_and_two_ranks(toy_model(), STEPS);
-    assert_eq!(ranks[0].1, ranks[1].1, "the ranks' weights must be equal");
-    let difference = max_relative_difference(&ranks[0].1, &single_weights);
-    assert!(
-        difference < 1e-5,
-        "weights differ by {difference} (relative)"
-    );
-    for (step, (a, b)) in single_losses.iter().zip(&ranks[0].0).enumerate() {
-        assert!(
-            (a - b).abs() <= 1e-5 * a.abs(),
-            "step {step}: loss {a} vs {b}"
+    for seed in 0..8 {
+        let (single_losses, single_weights, ranks) =
+            one_and_two_ranks(seeded_toy_model(seed), STEPS);
+        assert_eq!(
+            ranks[0].1, ranks[1].1,
+            "seed {seed}: the ranks' weights must be equal"
         );
+        let difference = max_relative_difference(&ranks[0].1, &single_weights);
+        assert!(
+            difference < 1e-5,
+            "seed {seed}: weights differ by {difference} (relative)"
+        );
+        for (step, (a, b)) in single_losses.iter().zip(&ranks[0].0).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-5 * a.abs(),
+                "seed {seed}, step {step}: loss {a} vs {b}"
+            );
+        }
     }
 }
 
@@ -413,13 +424,7 @@ fn join_errors(groups: Vec<ThreadGroup>) -> Vec<String> {
             .enumerate()
             .map(|(member, group)| {
                 scope.spawn(move || {
-                    let model = ToyDenoiserConfig::new(FEATURES)
-                        .with_max_frames(FRAMES)
-                        .with_steps(100)
-                        .init_seeded(
-                            100 + member as u64,
-                            &semboost_model::test_device().autodiff(),
-                        );
+                    let model = seeded_toy_model(100 + member as u64);
                     let mut t = trainer_from(model, 3, false);
                     t.join_group(std::sync::Arc::new(group))
                         .unwrap_err()
