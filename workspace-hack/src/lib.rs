@@ -1,5 +1,5 @@
 //! No code: a dependency of every workspace crate whose only job is to pin one feature set for
-//! the shared third-party crates (serde, syn, proc-macro2, tokio, libc, …), as cargo-hakari
+//! the shared third-party crates (serde, syn, proc-macro2, libc, …), as cargo-hakari
 //! generates it (`.config/hakari.toml`, `cargo hakari generate`).
 //!
 //! CI builds the workspace three ways: the CPU pass, the wgpu pass and the cuda check
