@@ -1,10 +1,11 @@
 //! Training settings, serialisable so the CLI's TOML can carry them (unknown keys are rejected).
 
-use burn::optim::{AdamWConfig, ModuleOptimizer};
+use burn::optim::ModuleOptimizer;
 use serde::{Deserialize, Serialize};
 
 use crate::ema::EmaConfig;
 use crate::error::{DiffusionError, Result};
+use crate::train::adamw::{AdamWParams, FusedAdamW};
 use crate::train::lr::LrScheduleConfig;
 
 /// Default classifier-free condition dropout (MDM's `cond_mask_prob`).
@@ -56,14 +57,20 @@ impl Default for OptimizerConfig {
 }
 
 impl OptimizerConfig {
-    /// A fresh AdamW (clipping is applied by the train step, globally).
+    /// A fresh AdamW (clipping is applied by the train step, globally): burn's, with its
+    /// update done in one pass on burn-flex ([`FusedAdamW`]).
     pub fn init(&self) -> ModuleOptimizer {
-        AdamWConfig::new()
-            .with_beta_1(self.beta1)
-            .with_beta_2(self.beta2)
-            .with_epsilon(self.epsilon)
-            .with_weight_decay(self.weight_decay)
-            .init()
+        ModuleOptimizer::from(FusedAdamW::new(self.adamw_params()))
+    }
+
+    /// The AdamW hyper-parameters of this config.
+    pub fn adamw_params(&self) -> AdamWParams {
+        AdamWParams {
+            beta_1: self.beta1,
+            beta_2: self.beta2,
+            epsilon: self.epsilon,
+            weight_decay: self.weight_decay,
+        }
     }
 
     fn validate(&self) -> Result<()> {

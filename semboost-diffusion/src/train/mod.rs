@@ -3,6 +3,7 @@
 //! ([`crate::ema`]) and a resumable loop ([`trainer`]) with its checkpoint state, on one process
 //! or as one rank of a data-parallel group ([`data_parallel`]).
 
+pub mod adamw;
 pub mod clip;
 pub mod config;
 pub mod data_order;
@@ -12,6 +13,7 @@ pub mod parallel;
 pub mod step;
 pub mod trainer;
 
+pub use adamw::{AdamWParams, FusedAdamW};
 pub use config::{OptimizerConfig, TrainConfig};
 pub use data_order::DataOrder;
 pub use data_parallel::{AllReduce, AllReduceError};
