@@ -11,8 +11,9 @@
 //! same way, no fused multiply-add), so the result is the same to the bit
 //! (`tests/adamw.rs` checks it against burn's optimiser over several steps). The state is burn's
 //! [`AdamWState`], so `optimizer.bpk` files written before this stay loadable and the other way
-//! round. Every tensor this pass does not cover — another backend, another dtype, a strided
-//! view, AMSGrad's extra moment — goes to burn's [`AdamW`] itself.
+//! round. A strided gradient is copied to a contiguous one first; every tensor this pass does
+//! not cover — another backend, another dtype, AMSGrad's extra moment — goes to burn's
+//! [`AdamW`] itself.
 
 use burn::optim::{AdamW, AdamWConfig, AdamWState, AdaptiveMomentumState, LearningRate, Optimizer};
 #[cfg(feature = "flex")]
@@ -137,11 +138,6 @@ impl StepScalars {
     }
 }
 
-/// One parameter's update, split into chunks of this many elements: each chunk is a rayon
-/// task (tensors up to one chunk stay on the calling thread).
-#[cfg(feature = "flex")]
-const ELEMENTS_PER_TASK: usize = 1 << 15;
-
 /// One element-wise pass of a chunk: the moments `m`, `v` updated in place, the new weights
 /// written to `out`.
 #[cfg(feature = "flex")]
@@ -158,6 +154,7 @@ fn update_all(
     v: &mut [f32],
     out: &mut [MaybeUninit<f32>],
 ) {
+    use crate::train::flex_tensors::ELEMENTS_PER_TASK;
     use rayon::prelude::*;
     let kernel = update_kernel();
     let n = ELEMENTS_PER_TASK;
@@ -252,11 +249,11 @@ mod flex {
     //! The one-pass update on burn-flex tensors.
 
     use super::*;
-    use burn::tensor::DType;
-    use burn_flex::{Flex, FlexTensor};
+    use crate::train::flex_tensors::{contiguous_f32, from_flex, in_place, values};
+    use burn_flex::FlexTensor;
 
-    /// The step's inputs handed back when they are not all contiguous `f32` burn-flex tensors
-    /// of one shape (or the state carries AMSGrad's moment), for burn's optimiser to take.
+    /// The step's inputs handed back when they are not all `f32` burn-flex tensors of one
+    /// shape (or the state carries AMSGrad's moment), for burn's optimiser to take.
     type Inputs<const D: usize> = (Tensor<D>, Tensor<D>, Option<AdamWState<D>>);
     type Done<const D: usize> = (Tensor<D>, Option<AdamWState<D>>);
 
@@ -268,99 +265,69 @@ mod flex {
         grad: Tensor<D>,
         state: Option<AdamWState<D>>,
     ) -> Result<Done<D>, Inputs<D>> {
-        if !covered(&tensor, &grad, state.as_ref()) {
+        let Some(inputs) = FlexInputs::of(&tensor, &grad, state.as_ref()) else {
             return Err((tensor, grad, state));
-        }
-        let shape = tensor.shape();
-        let (time, moments) = match state {
-            Some(s) => (
-                s.momentum.time + 1,
-                Some((s.momentum.moment_1, s.momentum.moment_2)),
-            ),
-            None => (1, None),
         };
-        let scalars = StepScalars::new(params, lr, time, moments.is_none());
-        let weights = into_flex(tensor);
-        let grads = into_flex(grad);
-        let (mut m, mut v) = match moments {
-            Some((m, v)) => (owned(into_flex(m)), owned(into_flex(v))),
-            None => (zeros_like(&grads), zeros_like(&grads)),
+        let time = state.as_ref().map_or(1, |s| s.momentum.time + 1);
+        // The flex handles now hold the only other references: dropping these lets the
+        // moments be updated in their own buffers.
+        drop((tensor, grad, state));
+        let shape = inputs.weights.layout().shape().clone();
+        let scalars = StepScalars::new(params, lr, time, inputs.moments.is_none());
+        let (mut m, mut v) = match inputs.moments {
+            Some((m, v)) => (in_place(m), in_place(v)),
+            None => (zeros_like(&inputs.grads), zeros_like(&inputs.grads)),
         };
-        let len = weights.layout().shape().num_elements();
+        let len = shape.num_elements();
         let mut updated = Vec::with_capacity(len);
         update_all(
             &scalars,
-            values(&weights),
-            values(&grads),
+            values(&inputs.weights),
+            values(&inputs.grads),
             m.storage_mut::<f32>(),
             v.storage_mut::<f32>(),
             &mut updated.spare_capacity_mut()[..len],
         );
         // SAFETY: `update_all` wrote every one of the first `len` elements.
         unsafe { updated.set_len(len) };
-        let updated = FlexTensor::from_data(burn::tensor::TensorData::new(updated, shape.clone()));
+        let updated = FlexTensor::from_data(burn::tensor::TensorData::new(updated, shape));
         let momentum = AdaptiveMomentumState::new(time, from_flex(m), from_flex(v));
         Ok((from_flex(updated), Some(AdamWState::new(momentum))))
     }
 
-    /// Whether the weight, its gradient and its moments (when there are any yet) are
-    /// contiguous `f32` burn-flex tensors of one shape with no AMSGrad moment.
-    fn covered<const D: usize>(
-        tensor: &Tensor<D>,
-        grad: &Tensor<D>,
-        state: Option<&AdamWState<D>>,
-    ) -> bool {
-        let shape = tensor.shape();
-        let plain = |t: &Tensor<D>| {
-            t.dtype() == DType::F32
-                && t.shape() == shape
-                && t.clone()
-                    .try_into_primitive::<Flex>()
-                    .is_ok_and(|f| f.layout().contiguous_offsets().is_some())
-        };
-        plain(tensor)
-            && plain(grad)
-            && state.is_none_or(|s| {
-                s.momentum.max_moment_2.is_none()
-                    && plain(&s.momentum.moment_1)
-                    && plain(&s.momentum.moment_2)
+    /// A step's tensors as contiguous `f32` burn-flex tensors.
+    struct FlexInputs {
+        weights: FlexTensor,
+        grads: FlexTensor,
+        /// The moments, `None` on the first step.
+        moments: Option<(FlexTensor, FlexTensor)>,
+    }
+
+    impl FlexInputs {
+        /// The weight, its gradient and its moments (when there are any yet), if all are `f32`
+        /// burn-flex tensors of one shape and there is no AMSGrad moment.
+        fn of<const D: usize>(
+            tensor: &Tensor<D>,
+            grad: &Tensor<D>,
+            state: Option<&AdamWState<D>>,
+        ) -> Option<Self> {
+            let shape = tensor.shape();
+            let flex = |t: &Tensor<D>| (t.shape() == shape).then(|| contiguous_f32(t)).flatten();
+            let moments = match state {
+                None => None,
+                Some(s) if s.momentum.max_moment_2.is_some() => return None,
+                Some(s) => Some((flex(&s.momentum.moment_1)?, flex(&s.momentum.moment_2)?)),
+            };
+            Some(Self {
+                weights: flex(tensor)?,
+                grads: flex(grad)?,
+                moments,
             })
-    }
-
-    fn into_flex<const D: usize>(tensor: Tensor<D>) -> FlexTensor {
-        tensor
-            .try_into_primitive::<Flex>()
-            .unwrap_or_else(|_| unreachable!("`covered` checked the backend"))
-    }
-
-    fn from_flex<const D: usize>(tensor: FlexTensor) -> Tensor<D> {
-        Tensor::from_primitive::<Flex>(tensor)
-    }
-
-    /// The tensor's elements, borrowed.
-    fn values(tensor: &FlexTensor) -> &[f32] {
-        tensor
-            .as_slice::<f32>()
-            .unwrap_or_else(|| unreachable!("`covered` checked the layout"))
-    }
-
-    /// A moment's buffer to update in place: its own storage when nothing else holds it and it
-    /// spans the whole buffer, else a contiguous copy.
-    fn owned(tensor: FlexTensor) -> FlexTensor {
-        let whole =
-            tensor.layout().contiguous_offsets() == Some((0, tensor.storage::<f32>().len()));
-        if tensor.is_unique() && whole {
-            tensor
-        } else {
-            FlexTensor::from_data(burn::tensor::TensorData::new(
-                values(&tensor).to_vec(),
-                tensor.layout().shape().clone(),
-            ))
         }
     }
 
     fn zeros_like(tensor: &FlexTensor) -> FlexTensor {
-        FlexTensor::zeros(tensor.layout().shape().clone(), DType::F32)
+        FlexTensor::zeros(tensor.layout().shape().clone(), burn::tensor::DType::F32)
     }
 }
 
@@ -412,7 +379,7 @@ mod tests {
 
     #[test]
     fn chunks_cover_every_element_once() {
-        let n = 3 * ELEMENTS_PER_TASK + 5;
+        let n = 3 * crate::train::flex_tensors::ELEMENTS_PER_TASK + 5;
         let weights: Vec<f32> = (0..n).map(|i| i as f32).collect();
         let grads = vec![1.0; n];
         let (mut m, mut v) = (vec![0.0; n], vec![0.0; n]);

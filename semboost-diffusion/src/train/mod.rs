@@ -8,6 +8,9 @@ pub mod clip;
 pub mod config;
 pub mod data_order;
 pub mod data_parallel;
+#[cfg(feature = "flex")]
+mod flex_tensors;
+pub mod grad_sum;
 pub mod lr;
 pub mod parallel;
 pub mod step;

@@ -23,7 +23,7 @@
 use std::ops::Range;
 
 use burn::module::{Module, ModuleMapper, Param};
-use burn::optim::{GradientsAccumulator, GradientsParams};
+use burn::optim::GradientsParams;
 use burn::tensor::Tensor;
 use rayon::prelude::*;
 use semboost_model::batch_parallel::is_cpu;
@@ -34,6 +34,7 @@ use crate::loss::{noise_batch, per_sample_loss, DiffusionBatch, NoisedBatch};
 use crate::noise::SeededRng;
 use crate::schedule::NoiseSchedule;
 use crate::train::config::TrainConfig;
+use crate::train::grad_sum::sum_gradients;
 use crate::train::step::ConditionSource;
 
 /// The batch loss and its gradients.
@@ -112,15 +113,15 @@ where
             .collect()
     };
     let mut loss = 0.0;
-    let mut summed = GradientsAccumulator::<M>::new();
+    let mut grads = Vec::with_capacity(parts.len());
     for part in parts {
-        let (chunk_loss, grads) = part?;
+        let (chunk_loss, chunk_grads) = part?;
         loss += chunk_loss;
-        summed.accumulate(model, grads);
+        grads.push(chunk_grads);
     }
     Ok(LossAndGradients {
         loss,
-        grads: summed.grads(),
+        grads: sum_gradients(model, grads),
     })
 }
 
