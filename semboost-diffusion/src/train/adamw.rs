@@ -15,10 +15,10 @@
 //! not cover — another backend, another dtype, AMSGrad's extra moment — goes to burn's
 //! [`AdamW`] itself.
 
-use burn::optim::{AdamW, AdamWConfig, AdamWState, AdaptiveMomentumState, LearningRate, Optimizer};
 #[cfg(feature = "flex")]
 use std::mem::MaybeUninit;
 
+use burn::optim::{AdamW, AdamWConfig, AdamWState, LearningRate, Optimizer};
 use burn::tensor::{Device, Tensor};
 
 /// AdamW's hyper-parameters, as [`AdamWConfig`] takes them.
@@ -250,6 +250,7 @@ mod flex {
 
     use super::*;
     use crate::train::flex_tensors::{contiguous_f32, from_flex, in_place, values};
+    use burn::optim::AdaptiveMomentumState;
     use burn_flex::FlexTensor;
 
     /// The step's inputs handed back when they are not all `f32` burn-flex tensors of one
