@@ -3,7 +3,7 @@
 //!
 //! Why: burn's [`AdamW`] composes the update from ten tensor ops, each a pass over the
 //! parameter's memory and most of them a fresh buffer. At the paper's size (≈ 40 M parameters)
-//! that took 140–220 ms of a 1.2–1.4 s training step on 2 cores, on one thread while the other
+//! that took 100–220 ms of a 0.8–1.4 s training step on 2 cores, on one thread while the other
 //! waited. Here every element's moments and weight are updated in one pass, the moments in
 //! place, with large tensors split over rayon's workers.
 //!
@@ -78,8 +78,8 @@ impl Optimizer for FusedAdamW {
     }
 }
 
-#[cfg(feature = "flex")]
 /// burn's bias corrections `1 − βᵗ` for step `time` (1-based), in `f32` as burn rounds them.
+#[cfg(feature = "flex")]
 fn bias_corrections(params: &AdamWParams, time: usize) -> (f32, f32) {
     let t = time as i32;
     (1f32 - params.beta_1.powi(t), 1f32 - params.beta_2.powi(t))
