@@ -35,10 +35,30 @@ def fmt(v):
     return "—" if v is None else f"{v:.1f}"
 
 
-def median_gflops(rounds, name):
-    """The median GFLOP/s as text; "—" for a row without a FLOP count (train_step_demo)."""
+def median_rate(rounds, name):
+    """The median GFLOP/s; None for a row without a FLOP count (train_step_demo)."""
     rates = [r[name]["gflops"] for r in rounds if name in r and r[name]["gflops"] is not None]
-    return f"{statistics.median(rates):.0f}" if rates else "—"
+    return statistics.median(rates) if rates else None
+
+
+def median_gflops(rounds, name):
+    """[`median_rate`] as text, "—" when there is none."""
+    rate = median_rate(rounds, name)
+    return "—" if rate is None else f"{rate:.0f}"
+
+
+# Summary rows that each side picks for itself (`gemm`: each side's fastest shape), so their
+# times are of different work: their ratio is taken from the rates instead.
+BEST_OF_ROWS = {"gemm"}
+
+
+def ratio(name, ours, torch, om, tm):
+    """ours / PyTorch as a time ratio (< 1: we are faster)."""
+    if name in BEST_OF_ROWS:
+        og, tg = median_rate(ours, name), median_rate(torch, name)
+        if og and tg:
+            return tg / og
+    return om / tm
 
 
 def table(ours, torch):
@@ -55,7 +75,8 @@ def table(ours, torch):
         om, tm = statistics.median(o), statistics.median(t)
         lines.append(
             f"| {name} | {' / '.join(fmt(v) for v in o)} | {fmt(om)} | {og} "
-            f"| {' / '.join(fmt(v) for v in t)} | {fmt(tm)} | {tg} | {om / tm:.2f} |"
+            f"| {' / '.join(fmt(v) for v in t)} | {fmt(tm)} | {tg} "
+            f"| {ratio(name, ours, torch, om, tm):.2f} |"
         )
     return "\n".join(lines)
 
