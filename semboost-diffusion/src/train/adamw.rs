@@ -138,36 +138,49 @@ impl StepScalars {
     }
 }
 
-/// One element-wise pass of a chunk: the moments `m`, `v` updated in place, the new weights
-/// written to `out`.
+/// One parameter's buffers (or a chunk of them): the weights and gradients read, the moments
+/// `m`, `v` updated in place, the new weights written to `out`. All are the same length.
 #[cfg(feature = "flex")]
-type UpdateKernel =
-    fn(&StepScalars, &[f32], &[f32], &mut [f32], &mut [f32], &mut [MaybeUninit<f32>]);
+struct Buffers<'a> {
+    weights: &'a [f32],
+    grads: &'a [f32],
+    m: &'a mut [f32],
+    v: &'a mut [f32],
+    out: &'a mut [MaybeUninit<f32>],
+}
 
-/// Updates `weights` (written to `out`), `m` and `v` element by element, in parallel chunks.
+/// One element-wise pass over [`Buffers`].
 #[cfg(feature = "flex")]
-fn update_all(
-    scalars: &StepScalars,
-    weights: &[f32],
-    grads: &[f32],
-    m: &mut [f32],
-    v: &mut [f32],
-    out: &mut [MaybeUninit<f32>],
-) {
+type UpdateKernel = fn(&StepScalars, Buffers<'_>);
+
+/// Updates every element of `all`, in parallel chunks.
+#[cfg(feature = "flex")]
+fn update_all(scalars: &StepScalars, all: Buffers<'_>) {
     use crate::train::flex_tensors::ELEMENTS_PER_TASK;
     use rayon::prelude::*;
     let kernel = update_kernel();
     let n = ELEMENTS_PER_TASK;
-    if weights.len() <= n {
-        kernel(scalars, weights, grads, m, v, out);
+    if all.weights.len() <= n {
+        kernel(scalars, all);
         return;
     }
-    weights
+    all.weights
         .par_chunks(n)
-        .zip(grads.par_chunks(n))
-        .zip(m.par_chunks_mut(n))
-        .zip(v.par_chunks_mut(n).zip(out.par_chunks_mut(n)))
-        .for_each(|(((w, g), m), (v, out))| kernel(scalars, w, g, m, v, out));
+        .zip(all.grads.par_chunks(n))
+        .zip(all.m.par_chunks_mut(n))
+        .zip(all.v.par_chunks_mut(n).zip(all.out.par_chunks_mut(n)))
+        .for_each(|(((weights, grads), m), (v, out))| {
+            kernel(
+                scalars,
+                Buffers {
+                    weights,
+                    grads,
+                    m,
+                    v,
+                    out,
+                },
+            )
+        });
 }
 
 /// The widest compiled variant of the update loop this CPU runs. Each is the same IEEE
@@ -178,57 +191,42 @@ fn update_kernel() -> UpdateKernel {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the CPU has AVX-512F (checked just above).
-        return |s, w, g, m, v, o| unsafe { update_avx512(s, w, g, m, v, o) };
+        return |s, b| unsafe { update_avx512(s, b) };
     }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2 (checked just above).
-        return |s, w, g, m, v, o| unsafe { update_avx2(s, w, g, m, v, o) };
+        return |s, b| unsafe { update_avx2(s, b) };
     }
     update_loop
 }
 
-/// [`update_loop`] compiled for AVX-512 (the loop is vectorised by the compiler).
-#[cfg(all(feature = "flex", target_arch = "x86_64"))]
-#[target_feature(enable = "avx512f")]
-unsafe fn update_avx512(
-    s: &StepScalars,
-    w: &[f32],
-    g: &[f32],
-    m: &mut [f32],
-    v: &mut [f32],
-    out: &mut [MaybeUninit<f32>],
-) {
-    update_loop(s, w, g, m, v, out);
+/// Defines `$name`: [`update_loop`] compiled with the target features `$features` (the loop is
+/// vectorised by the compiler at that width). Callers check the CPU has them.
+macro_rules! update_compiled_for {
+    ($name:ident, $features:literal) => {
+        #[cfg(all(feature = "flex", target_arch = "x86_64"))]
+        #[target_feature(enable = $features)]
+        unsafe fn $name(s: &StepScalars, buffers: Buffers<'_>) {
+            update_loop(s, buffers);
+        }
+    };
 }
 
-/// [`update_loop`] compiled for AVX2.
-#[cfg(all(feature = "flex", target_arch = "x86_64"))]
-#[target_feature(enable = "avx2")]
-unsafe fn update_avx2(
-    s: &StepScalars,
-    w: &[f32],
-    g: &[f32],
-    m: &mut [f32],
-    v: &mut [f32],
-    out: &mut [MaybeUninit<f32>],
-) {
-    update_loop(s, w, g, m, v, out);
-}
+update_compiled_for!(update_avx512, "avx512f");
+update_compiled_for!(update_avx2, "avx2");
 
 /// The update of one chunk, branch-free inside its loops so that they vectorise.
 #[cfg(feature = "flex")]
 #[inline(always)]
-fn update_loop(
-    s: &StepScalars,
-    weights: &[f32],
-    grads: &[f32],
-    m: &mut [f32],
-    v: &mut [f32],
-    out: &mut [MaybeUninit<f32>],
-) {
-    let moments = m.iter_mut().zip(v.iter_mut());
-    let elements = weights.iter().zip(grads).zip(moments).zip(out.iter_mut());
+fn update_loop(s: &StepScalars, b: Buffers<'_>) {
+    let moments = b.m.iter_mut().zip(b.v.iter_mut());
+    let elements = b
+        .weights
+        .iter()
+        .zip(b.grads)
+        .zip(moments)
+        .zip(b.out.iter_mut());
     if s.first {
         for (((&w, &g), (m, v)), out) in elements {
             *m = g * s.factor_1;
@@ -283,11 +281,13 @@ mod flex {
         let mut updated = Vec::with_capacity(len);
         update_all(
             &scalars,
-            values(&inputs.weights),
-            values(&inputs.grads),
-            m.storage_mut::<f32>(),
-            v.storage_mut::<f32>(),
-            &mut updated.spare_capacity_mut()[..len],
+            Buffers {
+                weights: values(&inputs.weights),
+                grads: values(&inputs.grads),
+                m: m.storage_mut::<f32>(),
+                v: v.storage_mut::<f32>(),
+                out: &mut updated.spare_capacity_mut()[..len],
+            },
         );
         // SAFETY: `update_all` wrote every one of the first `len` elements.
         unsafe { updated.set_len(len) };
@@ -343,17 +343,24 @@ mod tests {
         weight_decay: 0.01,
     };
 
-    /// `update_loop`'s results for one step of `weights` from moments `m`, `v`.
+    /// `kernel`'s new weights for one step of `weights` from moments `m`, `v`.
     fn run(
         kernel: UpdateKernel,
         s: &StepScalars,
-        w: &[f32],
-        g: &[f32],
+        weights: &[f32],
+        grads: &[f32],
         m: &mut [f32],
         v: &mut [f32],
     ) -> Vec<f32> {
-        let mut out = vec![MaybeUninit::new(f32::NAN); w.len()];
-        kernel(s, w, g, m, v, &mut out);
+        let mut out = vec![MaybeUninit::new(f32::NAN); weights.len()];
+        let buffers = Buffers {
+            weights,
+            grads,
+            m,
+            v,
+            out: &mut out,
+        };
+        kernel(s, buffers);
         // SAFETY: every element was initialised above.
         out.iter().map(|o| unsafe { o.assume_init() }).collect()
     }
@@ -386,7 +393,14 @@ mod tests {
         let (mut m, mut v) = (vec![0.0; n], vec![0.0; n]);
         let mut out = vec![MaybeUninit::new(f32::NAN); n];
         let scalars = StepScalars::new(&PARAMS, 0.0, 1, true);
-        update_all(&scalars, &weights, &grads, &mut m, &mut v, &mut out);
+        let buffers = Buffers {
+            weights: &weights,
+            grads: &grads,
+            m: &mut m,
+            v: &mut v,
+            out: &mut out,
+        };
+        update_all(&scalars, buffers);
         for (i, o) in out.iter().enumerate() {
             // SAFETY: every element was initialised above.
             assert_eq!(unsafe { o.assume_init() }, i as f32, "element {i}");
@@ -402,17 +416,13 @@ mod tests {
         {
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: only called on this CPU, which has AVX2.
-                variants.push(("avx2", |s, w, g, m, v, o| unsafe {
-                    update_avx2(s, w, g, m, v, o)
-                }));
+                variants.push(("avx2", |s, b| unsafe { update_avx2(s, b) }));
             } else {
                 eprintln!("NOTICE: CPU lacks AVX2: the avx2 AdamW kernel is not tested here");
             }
             if std::arch::is_x86_feature_detected!("avx512f") {
                 // SAFETY: only called on this CPU, which has AVX-512F.
-                variants.push(("avx512f", |s, w, g, m, v, o| unsafe {
-                    update_avx512(s, w, g, m, v, o)
-                }));
+                variants.push(("avx512f", |s, b| unsafe { update_avx512(s, b) }));
             } else {
                 eprintln!("NOTICE: CPU lacks AVX-512F: the avx512 AdamW kernel is not tested here");
             }
