@@ -22,11 +22,21 @@ pub fn global_grad_norm<M: Module>(module: &M, grads: &GradientsParams) -> f32 {
 /// Scales every gradient by min(1, max_norm / (‖g‖ + ε)) and returns the norm before clipping.
 pub fn clip_grad_norm<M: Module>(module: &M, grads: &mut GradientsParams, max_norm: f32) -> f32 {
     let norm = global_grad_norm(module, grads);
+    clip_to_max_norm(module, grads, norm, max_norm);
+    norm
+}
+
+/// [`clip_grad_norm`] for gradients whose global norm `norm` is already known.
+pub fn clip_to_max_norm<M: Module>(
+    module: &M,
+    grads: &mut GradientsParams,
+    norm: f32,
+    max_norm: f32,
+) {
     let coef = max_norm / (norm + NORM_EPS);
     if coef < 1.0 {
         module.visit(&mut Scale { grads, coef });
     }
-    norm
 }
 
 struct SquaredNorm<'a> {

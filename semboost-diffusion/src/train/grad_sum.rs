@@ -4,48 +4,75 @@
 //! single-threaded tensor op, which took 40–80 ms of a paper-size step (≈ 40 M parameters) with
 //! the second core idle. Here the additions on burn-flex run over both cores, into the first
 //! chunk's buffer. Every element is still `g₀ + g₁ (+ g₂ …)` in chunk order, so the sum is the
-//! same to the bit as burn's.
+//! same to the bit as burn's. The last addition also sums the squares of what it writes, so the
+//! step's global gradient norm needs no pass of its own (11–20 ms at the paper's size).
 
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::GradientsParams;
 use burn::tensor::Tensor;
 
+/// The chunks' gradients summed.
+pub struct SummedGradients {
+    /// Σ of the parts, per parameter.
+    pub grads: GradientsParams,
+    /// The global L2 norm of `grads`, when every summed parameter's squares were taken on the
+    /// way (burn-flex, two or more parts); `None` otherwise.
+    pub norm: Option<f32>,
+}
+
 /// Σ of `parts` (in order) for every parameter of `model` that has a gradient in any part.
-pub fn sum_gradients<M: Module>(model: &M, parts: Vec<GradientsParams>) -> GradientsParams {
+pub fn sum_gradients<M: Module>(model: &M, parts: Vec<GradientsParams>) -> SummedGradients {
     let mut visitor = SumParts {
         parts,
         sum: GradientsParams::new(),
+        squares: Some(0.0),
     };
     model.visit(&mut visitor);
-    visitor.sum
+    SummedGradients {
+        grads: visitor.sum,
+        norm: visitor.squares.map(|s| s.sqrt() as f32),
+    }
 }
 
 struct SumParts {
     parts: Vec<GradientsParams>,
     sum: GradientsParams,
+    /// Σ of the squares of every gradient summed so far; `None` once one was not measured.
+    squares: Option<f64>,
 }
 
 impl ModuleVisitor for SumParts {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        let mut grads = self
+        let mut grads: Vec<Tensor<D>> = self
             .parts
             .iter_mut()
-            .filter_map(|part| part.remove::<D>(param.id));
-        if let Some(first) = grads.next() {
-            let sum = grads.fold(first, add);
-            self.sum.register(param.id, sum);
-        }
+            .filter_map(|part| part.remove::<D>(param.id))
+            .collect();
+        let Some(last) = grads.pop() else {
+            return;
+        };
+        let (sum, squares) = match grads.into_iter().reduce(add) {
+            Some(sum) => add_measuring(sum, last),
+            None => (last, None),
+        };
+        self.squares = self.squares.zip(squares).map(|(total, s)| total + s);
+        self.sum.register(param.id, sum);
     }
 }
 
 /// `sum + next`, on both cores and in `sum`'s buffer where it can be.
 fn add<const D: usize>(sum: Tensor<D>, next: Tensor<D>) -> Tensor<D> {
+    add_measuring(sum, next).0
+}
+
+/// [`add`], with the sum of the squares of the result when it ran on burn-flex.
+fn add_measuring<const D: usize>(sum: Tensor<D>, next: Tensor<D>) -> (Tensor<D>, Option<f64>) {
     #[cfg(feature = "flex")]
     let (sum, next) = match flex::add(sum, next) {
-        Ok(total) => return total,
+        Ok((total, squares)) => return (total, Some(squares)),
         Err(operands) => operands,
     };
-    sum.add(next)
+    (sum.add(next), None)
 }
 
 #[cfg(feature = "flex")]
@@ -57,11 +84,12 @@ mod flex {
         contiguous_f32, from_flex, in_place, values, ELEMENTS_PER_TASK,
     };
 
-    /// `sum + next` for `f32` burn-flex tensors of one shape, else the operands back.
+    /// `sum + next` and the sum of its squares, for `f32` burn-flex tensors of one shape; else
+    /// the operands back.
     pub(super) fn add<const D: usize>(
         sum: Tensor<D>,
         next: Tensor<D>,
-    ) -> Result<Tensor<D>, (Tensor<D>, Tensor<D>)> {
+    ) -> Result<(Tensor<D>, f64), (Tensor<D>, Tensor<D>)> {
         let operands = (sum.shape() == next.shape())
             .then(|| Some((contiguous_f32(&sum)?, contiguous_f32(&next)?)))
             .flatten();
@@ -72,21 +100,28 @@ mod flex {
         // its own buffer.
         drop((sum, next));
         let mut total = in_place(total);
-        add_into(total.storage_mut::<f32>(), values(&next_flex));
-        Ok(from_flex(total))
+        let squares = add_into(total.storage_mut::<f32>(), values(&next_flex));
+        Ok((from_flex(total), squares))
     }
 
-    /// `total[i] += next[i]`, in chunks over rayon's workers.
-    pub(super) fn add_into(total: &mut [f32], next: &[f32]) {
-        let add = |(t, n): (&mut [f32], &[f32])| t.iter_mut().zip(n).for_each(|(t, n)| *t += *n);
+    /// `total[i] += next[i]`, in chunks over rayon's workers; returns Σ total[i]² (in `f64`,
+    /// chunk by chunk in order, so it does not depend on which thread ran which chunk).
+    pub(super) fn add_into(total: &mut [f32], next: &[f32]) -> f64 {
+        let add = |(t, n): (&mut [f32], &[f32])| {
+            t.iter_mut().zip(n).fold(0.0f64, |squares, (t, n)| {
+                *t += *n;
+                squares + f64::from(*t) * f64::from(*t)
+            })
+        };
         if total.len() <= ELEMENTS_PER_TASK {
-            add((total, next));
-        } else {
-            total
-                .par_chunks_mut(ELEMENTS_PER_TASK)
-                .zip(next.par_chunks(ELEMENTS_PER_TASK))
-                .for_each(add);
+            return add((total, next));
         }
+        let partial: Vec<f64> = total
+            .par_chunks_mut(ELEMENTS_PER_TASK)
+            .zip(next.par_chunks(ELEMENTS_PER_TASK))
+            .map(add)
+            .collect();
+        partial.iter().sum()
     }
 }
 
@@ -133,7 +168,17 @@ mod tests {
             accumulated.accumulate(&model, part);
         }
         let want = accumulated.grads();
-        let got = sum_gradients(&model, copies);
+        let summed = sum_gradients(&model, copies);
+        #[cfg(feature = "flex")]
+        {
+            let norm = summed.norm.expect("burn-flex measures the norm");
+            let reference = crate::train::clip::global_grad_norm(&model, &want);
+            assert!(
+                (norm - reference).abs() <= 1e-6 * reference,
+                "{norm} vs {reference}"
+            );
+        }
+        let got = summed.grads;
         assert_eq!(bits(&got, &model.weight), bits(&want, &model.weight));
         let bias = model.bias.as_ref().expect("bias");
         assert_eq!(bits(&got, bias), bits(&want, bias));
@@ -145,7 +190,12 @@ mod tests {
         let n = 2 * crate::train::flex_tensors::ELEMENTS_PER_TASK + 3;
         let mut total: Vec<f32> = (0..n).map(|i| i as f32).collect();
         let next = vec![0.5; n];
-        flex::add_into(&mut total, &next);
+        let squares = flex::add_into(&mut total, &next);
         assert!(total.iter().enumerate().all(|(i, t)| *t == i as f32 + 0.5));
+        let want: f64 = (0..n).map(|i| (i as f64 + 0.5).powi(2)).sum();
+        assert!(
+            (squares - want).abs() <= 1e-12 * want,
+            "{squares} vs {want}"
+        );
     }
 }

@@ -43,6 +43,9 @@ pub struct LossAndGradients {
     pub loss: f32,
     /// Gradients of that mean with respect to every parameter of the model.
     pub grads: GradientsParams,
+    /// Their global L2 norm, when summing the chunks computed it on the way
+    /// ([`sum_gradients`]); `None`: compute it from `grads`.
+    pub grad_norm: Option<f32>,
 }
 
 /// Draws the step's noise for the whole batch, then computes the loss and its gradients in one
@@ -119,9 +122,11 @@ where
         loss += chunk_loss;
         grads.push(chunk_grads);
     }
+    let summed = sum_gradients(model, grads);
     Ok(LossAndGradients {
         loss,
-        grads: sum_gradients(model, grads),
+        grads: summed.grads,
+        grad_norm: summed.norm,
     })
 }
 

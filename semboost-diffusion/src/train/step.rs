@@ -11,7 +11,7 @@ use crate::error::{DiffusionError, Result};
 use crate::loss::DiffusionBatch;
 use crate::noise::SeededRng;
 use crate::schedule::NoiseSchedule;
-use crate::train::clip::{clip_grad_norm, global_grad_norm};
+use crate::train::clip::{clip_to_max_norm, global_grad_norm};
 use crate::train::config::TrainConfig;
 use crate::train::data_parallel::{shard_rows, sum_over_ranks, AllReduce};
 use crate::train::parallel::{loss_and_gradients_of_rows, LossAndGradients};
@@ -119,11 +119,17 @@ where
         Some(g) => shard_rows(clips, g.rank(), g.ranks()),
         None => 0..clips,
     };
-    let LossAndGradients { loss, grads } =
-        loss_and_gradients_of_rows(model, schedule, config, batch, condition, rng, rows)?;
-    let (loss_value, mut grads) = match group {
-        Some(g) => sum_over_ranks(model, loss, grads, g, step)?,
-        None => (loss, grads),
+    let LossAndGradients {
+        loss,
+        grads,
+        grad_norm,
+    } = loss_and_gradients_of_rows(model, schedule, config, batch, condition, rng, rows)?;
+    let (loss_value, mut grads, known_norm) = match group {
+        Some(g) => {
+            let (loss, grads) = sum_over_ranks(model, loss, grads, g, step)?;
+            (loss, grads, None)
+        }
+        None => (loss, grads, grad_norm),
     };
     if !loss_value.is_finite() {
         return Err(DiffusionError::NonFiniteLoss {
@@ -131,10 +137,10 @@ where
             loss: loss_value,
         });
     }
-    let grad_norm = match config.optimizer.grad_clip_norm {
-        Some(max_norm) => clip_grad_norm(model, &mut grads, max_norm),
-        None => global_grad_norm(model, &grads),
-    };
+    let grad_norm = known_norm.unwrap_or_else(|| global_grad_norm(model, &grads));
+    if let Some(max_norm) = config.optimizer.grad_clip_norm {
+        clip_to_max_norm(model, &mut grads, grad_norm, max_norm);
+    }
     if !grad_norm.is_finite() {
         return Err(DiffusionError::NonFiniteGradient { step });
     }
