@@ -104,13 +104,16 @@ mod flex {
         Ok((from_flex(total), squares))
     }
 
-    /// `total[i] += next[i]`, in chunks over rayon's workers; returns Σ total[i]² (in `f64`,
-    /// chunk by chunk in order, so it does not depend on which thread ran which chunk).
+    /// `total[i] += next[i]`, in chunks over rayon's workers; returns Σ total[i]², summed in
+    /// `f64` chunk by chunk in order, so it does not depend on which thread ran which chunk.
+    /// Each square is taken in `f32`, as burn's norm takes it: a gradient element past
+    /// ≈ 1.8e19 still makes the norm infinite, and the step stops with a non-finite gradient
+    /// instead of letting AdamW's second moment overflow.
     pub(super) fn add_into(total: &mut [f32], next: &[f32]) -> f64 {
         let add = |(t, n): (&mut [f32], &[f32])| {
             t.iter_mut().zip(n).fold(0.0f64, |squares, (t, n)| {
                 *t += *n;
-                squares + f64::from(*t) * f64::from(*t)
+                squares + f64::from(*t * *t)
             })
         };
         if total.len() <= ELEMENTS_PER_TASK {
@@ -169,14 +172,15 @@ mod tests {
         }
         let want = accumulated.grads();
         let summed = sum_gradients(&model, copies);
-        #[cfg(feature = "flex")]
-        {
-            let norm = summed.norm.expect("burn-flex measures the norm");
-            let reference = crate::train::clip::global_grad_norm(&model, &want);
-            assert!(
-                (norm - reference).abs() <= 1e-6 * reference,
-                "{norm} vs {reference}"
-            );
+        let on_flex = cfg!(feature = "flex")
+            && semboost_model::backend::test_device_kind() == semboost_model::DeviceKind::Cpu;
+        match summed.norm {
+            Some(norm) => {
+                let reference = crate::train::clip::global_grad_norm(&model, &want);
+                let gap = (norm - reference).abs();
+                assert!(gap <= 1e-6 * reference, "{norm} vs {reference}");
+            }
+            None => assert!(!on_flex, "burn-flex measures the norm on the way"),
         }
         let got = summed.grads;
         assert_eq!(bits(&got, &model.weight), bits(&want, &model.weight));
@@ -193,9 +197,9 @@ mod tests {
         let squares = flex::add_into(&mut total, &next);
         assert!(total.iter().enumerate().all(|(i, t)| *t == i as f32 + 0.5));
         let want: f64 = (0..n).map(|i| (i as f64 + 0.5).powi(2)).sum();
-        assert!(
-            (squares - want).abs() <= 1e-12 * want,
-            "{squares} vs {want}"
-        );
+        assert!((squares - want).abs() <= 1e-7 * want, "{squares} vs {want}");
+        let mut huge = vec![0.0f32, 2e19];
+        let overflowing = flex::add_into(&mut huge, &[0.0, 0.0]);
+        assert!(overflowing.is_infinite(), "{overflowing}");
     }
 }
