@@ -222,8 +222,25 @@ fn lock_foot(joints: &mut [[Vec3; JOINTS]], leg: [usize; 4], height: f32) {
         let (new_knee, new_ankle) = two_bone_ik(frame[hip], frame[knee], a, thigh, shin);
         frame[knee] = new_knee;
         frame[ankle] = new_ankle;
-        frame[toe] = new_ankle + (o - a).normalize_or_zero() * target_bone_length(toe);
+        frame[toe] = toe_position(new_ankle, o, target_bone_length(toe));
     }
+}
+
+/// The toe hung from `ankle` towards `target` at the toe bone's `length`, turned up in its
+/// vertical plane when that leaves it below the target's height. A swing lifts the ankle and the
+/// toe targets by the same amount, but a foot that hangs steeper than the model's, under an ankle
+/// that IK stops short, would otherwise brush the floor while it moves (session 18: a circling
+/// model's left toe swept 2 m/s at 3–4 cm, a flat foot under a lifted ankle).
+fn toe_position(ankle: Vec3, target: Vec3, length: f32) -> Vec3 {
+    let toe = ankle + (target - ankle).normalize_or_zero() * length;
+    if toe.y >= target.y {
+        return toe;
+    }
+    let Some(forward) = horizontal(target - ankle).try_normalize() else {
+        return toe;
+    };
+    let rise = ((target.y - ankle.y) / length).clamp(-1.0, 1.0);
+    ankle + (forward * (1.0 - rise * rise).sqrt() + Vec3::Y * rise) * length
 }
 
 /// Where the foot of `leg` is held: from the frame its ankle and toe both come within `height`
@@ -303,7 +320,7 @@ fn foot_targets(
 /// within 5 cm of the floor), so the foot's progress from one hold to the next follows a
 /// minimum-jerk profile (10s³ − 15s⁴ + 6s⁵: no speed at either end) along the straight line
 /// between them, plus the model's own departure from its straight line (a kick's reach, the
-/// swing's height), faded in and out by sin(πs). The foot clears that line by a lift of up to
+/// swing's height), faded in and out by sin(πs). The foot clears the higher hold by a lift of up to
 /// [`STEP_LIFT_M`] (half the step's length for short steps), reached [`STEP_LIFT_RAMP_FRAMES`]
 /// after leaving and kept until as long before landing: a foot that moves is in the air. (A lift
 /// of sin(πs) instead left the first and last quarters of a long swing, where a circling
@@ -323,11 +340,19 @@ fn swing(
     let step = horizontal(to.ankle - from.ankle).length();
     let ramp = ((t - t0).min(t1 - t) as f32 / STEP_LIFT_RAMP_FRAMES as f32).min(1.0);
     let lift = STEP_LIFT_M.min(STEP_LIFT_PER_STEP * step) * ramp * ramp * (3.0 - 2.0 * ramp);
+    // The model's sideways departure starts a frame after the lift does and ends a frame before
+    // it: the foot leaves and lands vertically instead of sliding its first and last frame.
+    let frames_in = (t - t0).min(t1 - t) as f32;
+    let airborne =
+        ((frames_in - 1.0) / (STEP_LIFT_RAMP_FRAMES as f32 - 1.0).max(1.0)).clamp(0.0, 1.0);
     let place = |j: usize, a0: Vec3, a1: Vec3| {
         let line = a0.lerp(a1, progress);
         let model_line = joints[t0][j].lerp(joints[t1][j], s);
-        let mut p = line + (joints[t][j] - model_line) * bump;
-        p.y = p.y.max(line.y + lift);
+        let departure = (joints[t][j] - model_line) * bump;
+        let mut p = line + horizontal(departure) * airborne + Vec3::Y * departure.y;
+        // Clear the higher foothold, not the line between them: two holds can differ by a few
+        // centimetres, and a foot moving over the floor at the lower one's height skates.
+        p.y = p.y.max(a0.y.max(a1.y) + lift);
         p
     };
     (
@@ -609,6 +634,22 @@ mod tests {
         let jitter = |t: usize| if t % 2 == 0 { 0.02 } else { -0.02 };
         let left = with(&jitter, sigma) / with(&jitter, 0.0);
         assert!(left < 0.02, "jitter kept {left}");
+    }
+
+    #[test]
+    fn a_toe_hanging_below_its_target_turns_up_to_its_height() {
+        let (ankle, length) = (Vec3::new(0.0, 0.17, 0.0), 0.14);
+        // Steeper than the bone allows at that height: the toe would end 5 cm below its target.
+        let target = Vec3::new(0.02, 0.10, 0.03);
+        let toe = toe_position(ankle, target, length);
+        assert!((toe.y - target.y).abs() < 1e-6, "{toe}");
+        assert!(((toe - ankle).length() - length).abs() < 1e-6);
+        let heading = horizontal(toe - ankle).normalize();
+        assert!((heading - horizontal(target - ankle).normalize()).length() < 1e-6);
+        // A toe that stays at its target's height or above is left where the bone points.
+        let high = Vec3::new(0.2, 0.12, 0.0);
+        let toe = toe_position(ankle, high, length);
+        assert!((toe - (ankle + (high - ankle).normalize() * length)).length() < 1e-6);
     }
 
     #[test]
