@@ -8,6 +8,7 @@ use burn::nn::{Linear, LinearConfig};
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
+use crate::layers::ForwardRows;
 use crate::layers::{RefinedLayer, RefinedLayerConfig};
 
 /// Time/text fusion choice.
@@ -60,6 +61,7 @@ impl ConditionCompressor {
         let [b, r, d] = text.dims();
         let time = time.reshape([b, 1, d]).expand([b, r, d]);
         let h = Tensor::cat(vec![time, text], 2);
-        self.compress.forward(self.fusion.forward(h, None, None))
+        self.compress
+            .forward_rows(self.fusion.forward(h, None, None))
     }
 }

@@ -8,6 +8,7 @@ use burn::nn::{Linear, LinearConfig};
 use burn::tensor::{Device, Tensor};
 
 use super::conv_encoder::{ConvEncoder, ConvEncoderConfig};
+use crate::layers::ForwardRows;
 use crate::layers::{RefinedLayer, RefinedLayerConfig};
 
 /// Configuration of a [`Defe`].
@@ -57,6 +58,7 @@ impl Defe {
             .reshape([b, 1, d])
             .expand([b, n, d]);
         let h = Tensor::cat(vec![frames, global], 2);
-        self.compress.forward(self.fusion.forward(h, None, None))
+        self.compress
+            .forward_rows(self.fusion.forward(h, None, None))
     }
 }

@@ -27,6 +27,7 @@ use burn::tensor::{Bool, Device, Int, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::denoiser::{Denoiser, TextCondition};
+use crate::layers::ForwardRows;
 use crate::layers::{
     Activation, FeedForwardKind, NormKind, RefinedLayerConfig, TimestepEmbedder,
     TimestepEmbedderConfig,
@@ -318,7 +319,7 @@ impl Camd {
     /// - output: `(B, num_frames, D)`
     pub fn frame_tokens(&self, x_t: Tensor<3>) -> Tensor<3> {
         let x = self.pad_frames(x_t);
-        let frames = self.pose_embedding.forward(x.clone());
+        let frames = self.pose_embedding.forward_rows(x.clone());
         match &self.defe {
             Some(defe) => defe.forward(x, frames),
             None => frames,
@@ -351,7 +352,7 @@ impl Camd {
         let word_mask =
             (self.mask_words && words.is_some()).then(|| text.word_mask.clone().bool_not());
         let z = self.decoder.forward(z, words.as_ref(), word_mask);
-        self.pose_final.forward(z.narrow(1, 1, frames_out))
+        self.pose_final.forward_rows(z.narrow(1, 1, frames_out))
     }
 }
 

@@ -9,6 +9,7 @@ use burn::tensor::ops::AttentionModuleOptions;
 use burn::tensor::{Bool, Device, Tensor};
 
 use super::rope::RotaryPositions;
+use crate::layers::ForwardRows;
 
 /// Configuration of an [`Attention`].
 #[derive(Config, Debug)]
@@ -79,12 +80,12 @@ impl Attention {
         rotary: Option<QueryKeyRotary<'_>>,
         key_mask: Option<Tensor<2, Bool>>,
     ) -> Tensor<3> {
-        let q = self.wq.forward(queries);
-        let k = self.wk.forward(memory.clone());
-        let v = self.wv.forward(memory);
+        let q = self.wq.forward_rows(queries);
+        let k = self.wk.forward_rows(memory.clone());
+        let v = self.wv.forward_rows(memory);
         #[cfg(feature = "flex")]
         if let Some(out) = self.fused_training_core((&q, &k, &v), rotary, key_mask.as_ref()) {
-            return self.wo.forward(out);
+            return self.wo.forward_rows(out);
         }
         let (q, k, v) = (
             split_heads(q, self.n_heads),
@@ -96,7 +97,7 @@ impl Attention {
             None => (q, k),
         };
         let out = scaled_dot_product(q, k, v, key_mask);
-        self.wo.forward(merge_heads(out))
+        self.wo.forward_rows(merge_heads(out))
     }
 
     /// Training on the CPU (burn-flex autodiff): rotary positions, scores, softmax and values as

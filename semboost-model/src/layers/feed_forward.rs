@@ -8,6 +8,7 @@ use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use super::Activation;
+use crate::layers::ForwardRows;
 
 /// llama's `multiple_of`: SwiGLU hidden widths are rounded up to a multiple of this.
 pub const SWIGLU_MULTIPLE_OF: usize = 256;
@@ -108,14 +109,16 @@ impl FeedForward {
     pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
         match self {
             FeedForward::Swiglu(f) => {
-                let (gate, up) = (f.w1.forward(x.clone()), f.w3.forward(x));
+                let (gate, up) = (f.w1.forward_rows(x.clone()), f.w3.forward_rows(x));
                 #[cfg(feature = "flex")]
                 let hidden = crate::fused::swiglu_gate(gate, up);
                 #[cfg(not(feature = "flex"))]
                 let hidden = burn::tensor::activation::silu(gate) * up;
-                f.w2.forward(hidden)
+                f.w2.forward_rows(hidden)
             }
-            FeedForward::Mlp(f) => f.w2.forward(f.activation.forward(f.w1.forward(x))),
+            FeedForward::Mlp(f) => {
+                f.w2.forward_rows(f.activation.forward(f.w1.forward_rows(x)))
+            }
         }
     }
 }

@@ -6,6 +6,7 @@ pub mod feed_forward;
 pub mod norm;
 pub mod refined_layer;
 pub mod rope;
+pub mod rows;
 pub mod sinusoid;
 pub mod timestep;
 
@@ -15,5 +16,6 @@ pub use feed_forward::{FeedForward, FeedForwardConfig, FeedForwardKind};
 pub use norm::{Norm, NormConfig, NormKind};
 pub use refined_layer::{RefinedLayer, RefinedLayerConfig};
 pub use rope::{RopeTable, RotaryPositions};
+pub use rows::ForwardRows;
 pub use sinusoid::sinusoid_table;
 pub use timestep::{TimestepEmbedder, TimestepEmbedderConfig};

@@ -7,6 +7,7 @@ use burn::nn::{LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::tensor::{activation, Bool, Device, Tensor};
 
 use crate::layers::attention::{merge_heads, scaled_dot_product, split_heads};
+use crate::layers::ForwardRows;
 
 /// PyTorch's `layer_norm_eps` default, used by MDM.
 pub const MDM_LAYER_NORM_EPS: f64 = 1e-5;
@@ -65,12 +66,12 @@ impl PackedSelfAttention {
     /// - output: `(B, S, D)`
     pub fn forward(&self, z: Tensor<3>, key_mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
         let d = z.dims()[2];
-        let qkv = self.in_proj.forward(z);
+        let qkv = self.in_proj.forward_rows(z);
         let q = split_heads(qkv.clone().narrow(2, 0, d), self.n_heads);
         let k = split_heads(qkv.clone().narrow(2, d, d), self.n_heads);
         let v = split_heads(qkv.narrow(2, 2 * d, d), self.n_heads);
         self.out_proj
-            .forward(merge_heads(scaled_dot_product(q, k, v, key_mask)))
+            .forward_rows(merge_heads(scaled_dot_product(q, k, v, key_mask)))
     }
 }
 
@@ -114,7 +115,7 @@ impl MdmEncoderLayer {
             .forward(z.clone() + self.self_attn.forward(z, key_mask));
         let ff = self
             .linear2
-            .forward(activation::gelu(self.linear1.forward(z.clone())));
+            .forward_rows(activation::gelu(self.linear1.forward_rows(z.clone())));
         self.norm2.forward(z + ff)
     }
 }

@@ -20,6 +20,7 @@ use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 
 use crate::denoiser::{Denoiser, TextCondition};
 use crate::layers::sinusoid::{sinusoid_table, SINUSOID_ROWS};
+use crate::layers::ForwardRows;
 use crate::layers::{TimestepEmbedder, TimestepEmbedderConfig};
 
 /// Configuration of [`Mdm`]. Defaults are the released `humanml_trans_enc_512` model.
@@ -149,7 +150,7 @@ impl Denoiser for Mdm {
         let keep = drop_condition.bool_not().float().unsqueeze_dim::<2>(1);
         let c = self.embed_text.forward(text.sentence.clone() * keep);
         let cond = (c + e_t).reshape([b, 1, d]);
-        let frames = self.pose_embedding.forward(x_t);
+        let frames = self.pose_embedding.forward_rows(x_t);
         let pe = self.pe.clone().narrow(0, 0, n + 1).unsqueeze_dim::<3>(0);
         let mut z = Tensor::cat(vec![cond, frames], 1) + pe;
 
@@ -163,7 +164,7 @@ impl Denoiser for Mdm {
         for layer in &self.layers {
             z = layer.forward(z, key_mask.clone());
         }
-        self.pose_final.forward(z.narrow(1, 1, n))
+        self.pose_final.forward_rows(z.narrow(1, 1, n))
     }
 
     fn feature_dim(&self) -> usize {

@@ -4,6 +4,7 @@
 //! The four projections keep PyTorch's separate query/key/value/output layout so checkpoint
 //! tensors map onto them one-to-one (`attention.self.query` in BERT, `self_attn.q_proj` in CLIP).
 
+use crate::layers::ForwardRows;
 use burn::config::Config;
 use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
@@ -67,16 +68,16 @@ impl SelfAttention {
             t.reshape([batch, len, self.n_heads, head_dim])
                 .swap_dims(1, 2)
         };
-        let q = split(self.query.forward(x.clone()));
-        let k = split(self.key.forward(x.clone()));
-        let v = split(self.value.forward(x));
+        let q = split(self.query.forward_rows(x.clone()));
+        let k = split(self.key.forward_rows(x.clone()));
+        let v = split(self.value.forward_rows(x));
         let scores = q
             .matmul(k.swap_dims(2, 3))
             .div_scalar((head_dim as f64).sqrt())
             + bias;
         let context = probabilities(scores).matmul(v);
         self.output
-            .forward(context.swap_dims(1, 2).reshape([batch, len, width]))
+            .forward_rows(context.swap_dims(1, 2).reshape([batch, len, width]))
     }
 }
 

@@ -27,6 +27,7 @@ use super::caption::{read_utf8, TokenBatch};
 use super::learned_tokenizer::CaptionTokenizer;
 use super::pooling::masked_mean;
 use super::{EncodedText, TextEncoder, TextError};
+use crate::layers::ForwardRows;
 use crate::TextCondition;
 
 /// File names inside a checkpoint directory.
@@ -156,9 +157,12 @@ impl LearnedTextLayer {
         let x = x + self.dropout.forward(attended);
         let hidden = gelu(
             self.feed_forward_in
-                .forward(self.feed_forward_norm.forward(x.clone())),
+                .forward_rows(self.feed_forward_norm.forward(x.clone())),
         );
-        x.clone() + self.dropout.forward(self.feed_forward_out.forward(hidden))
+        x.clone()
+            + self
+                .dropout
+                .forward(self.feed_forward_out.forward_rows(hidden))
     }
 }
 
