@@ -404,6 +404,71 @@ fn one_op_rms_norm_matches_burn_in_values_and_gradients() {
     );
 }
 
+#[test]
+fn one_op_linear_matches_burn_in_values_and_gradients() {
+    use burn::module::Param;
+    use burn::nn::{Linear, LinearConfig};
+
+    let device = Device::flex().autodiff();
+    for bias in [true, false] {
+        let template = LinearConfig::new(D, 3 * D).with_bias(bias).init(&device);
+        let twin = || Linear {
+            weight: Param::from_tensor(Tensor::from_data(
+                template.weight.val().into_data(),
+                &device,
+            )),
+            bias: template
+                .bias
+                .as_ref()
+                .map(|b| Param::from_tensor(Tensor::from_data(b.val().into_data(), &device))),
+        };
+        let (ours_linear, reference_linear) = (twin(), twin());
+        let (x, x_ref) = twin_leaves_3([1, 2 * SEQ, D], &device);
+        let rows = |t: Tensor<3>| t.reshape([2 * SEQ, D]);
+        let ours = fused::linear(&ours_linear, rows(x.clone()));
+        let reference = reference_linear.forward(rows(x_ref.clone()));
+        let as_3 = |t: Tensor<2>| t.unsqueeze::<3>();
+        assert_close(as_3(ours.clone()), as_3(reference.clone()), "output");
+        let weights = random([1, 2 * SEQ, 3 * D], &device).reshape([2 * SEQ, 3 * D]);
+        let grads = (ours * weights.clone()).sum().backward();
+        let grads_ref = (reference * weights).sum().backward();
+        assert_close(
+            x.grad(&grads).unwrap(),
+            x_ref.grad(&grads_ref).unwrap(),
+            "dx",
+        );
+        let grad_of = |l: &Linear, g| as_3(l.weight.val().grad(g).expect("dW"));
+        assert_close(
+            grad_of(&ours_linear, &grads),
+            grad_of(&reference_linear, &grads_ref),
+            "dW",
+        );
+        let bias_grad = |l: &Linear, g| {
+            l.bias
+                .as_ref()
+                .map(|b| b.val().grad(g).expect("db").reshape([1, 1, 3 * D]))
+        };
+        match (
+            bias_grad(&ours_linear, &grads),
+            bias_grad(&reference_linear, &grads_ref),
+        ) {
+            (Some(ours), Some(theirs)) => assert_close(ours, theirs, "db"),
+            (None, None) => assert!(!bias),
+            _ => panic!("the bias gradient exists on one side only"),
+        }
+    }
+
+    // Off autodiff burn's module answers.
+    let inference = Device::flex();
+    let plain = LinearConfig::new(D, 2 * D).init(&inference);
+    let x = random([1, SEQ, D], &inference).reshape([SEQ, D]);
+    assert_close(
+        fused::linear(&plain, x.clone()).unsqueeze::<3>(),
+        plain.forward(x).unsqueeze::<3>(),
+        "inference",
+    );
+}
+
 /// burn's attention on the split heads, with the rotary positions of `layers/rope.rs`: the
 /// reference the one-op attention core must match.
 fn composed_attention(

@@ -21,8 +21,8 @@
 //!
 //! Training has fused ops of its own on burn-flex's autodiff backend (issue #21): multi-head
 //! attention's core (rotary positions, scores, softmax and values on strided head views, no
-//! head split or merge copies), attention's softmax, RMSNorm and SwiGLU's gate, each one autodiff
-//! op with a hand-written backward instead of burn's composition of 3–20 ops
+//! head split or merge copies), attention's softmax, RMSNorm, SwiGLU's gate and the linear
+//! layers, each one autodiff op with a hand-written backward instead of burn's composition of 3–20 ops
 //! (`flex_autodiff.rs` says why).
 //!
 //! [`RefinedLayer`]: crate::layers::RefinedLayer
@@ -34,6 +34,7 @@ mod flex_autodiff;
 mod host;
 mod kernels;
 mod layer;
+mod linear_autodiff;
 mod matmul;
 mod mdm_layer;
 mod packed;
@@ -50,6 +51,7 @@ use crate::batch_parallel::is_cpu_inference;
 pub use attention_autodiff::{multi_head_attention, RotaryAngles};
 pub use flex_autodiff::is_flex_autodiff;
 pub use layer::refined_layer;
+pub use linear_autodiff::linear;
 pub use mdm_layer::mdm_layer;
 pub use rms_norm_autodiff::rms_norm;
 pub use softmax_autodiff::masked_softmax;

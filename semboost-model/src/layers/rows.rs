@@ -23,15 +23,24 @@ pub trait ForwardRows {
 
 impl ForwardRows for Linear {
     fn forward_rows<const D: usize>(&self, x: Tensor<D>) -> Tensor<D> {
-        if D <= 2 {
+        if D == 1 {
             return self.forward(x);
         }
         let mut dims = x.dims();
         let rows = dims[..D - 1].iter().product();
-        let y = self.forward(x.reshape([rows, dims[D - 1]]));
+        let y = linear_rows(self, x.reshape([rows, dims[D - 1]]));
         dims[D - 1] = y.dims()[1];
         y.reshape(dims)
     }
+}
+
+/// The fused training op on burn-flex's autodiff backend ([`crate::fused::linear`]), burn's
+/// module elsewhere.
+fn linear_rows(linear: &Linear, x: Tensor<2>) -> Tensor<2> {
+    #[cfg(feature = "flex")]
+    return crate::fused::linear(linear, x);
+    #[cfg(not(feature = "flex"))]
+    linear.forward(x)
 }
 
 #[cfg(test)]
