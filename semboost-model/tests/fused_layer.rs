@@ -469,6 +469,62 @@ fn one_op_linear_matches_burn_in_values_and_gradients() {
     );
 }
 
+#[test]
+fn one_op_conv1d_matches_burn_in_values_and_gradients() {
+    use burn::tensor::module::conv1d;
+    use burn::tensor::ops::ConvOptions;
+
+    let device = Device::flex().autodiff();
+    // DEFE's shapes: kernel 3 stride 2 (the downsampling convs), kernel 3 stride 1 and kernel 1.
+    for (kernel, stride, bias) in [(3, 2, true), (3, 1, false), (1, 1, true), (3, 2, false)] {
+        let (c_in, c_out, len) = (D / 2, D, SEQ + kernel - 1);
+        let (x, x_ref) = twin_leaves_3([2, c_in, len], &device);
+        let (w, w_ref) = twin_leaves_3([c_out, c_in, kernel], &device);
+        let (b, b_ref) = twin_leaves_3([1, 1, c_out], &device);
+        let flat = |t: &Tensor<3>| t.clone().reshape([c_out]);
+        let ours = fused::conv1d(&x, &w, bias.then(|| flat(&b)).as_ref(), stride)
+            .expect("flex autodiff tensors take the fused op");
+        let options = ConvOptions::new([stride], [0], [1], 1);
+        let reference = conv1d(
+            x_ref.clone(),
+            w_ref.clone(),
+            bias.then(|| flat(&b_ref)),
+            options,
+        );
+        assert_eq!(ours.dims(), reference.dims());
+        assert_close(ours.clone(), reference.clone(), "output");
+        let weights = random(ours.dims(), &device);
+        let grads = (ours * weights.clone()).sum().backward();
+        let grads_ref = (reference * weights).sum().backward();
+        let what = format!("kernel {kernel} stride {stride}");
+        let grad = |t: &Tensor<3>, g| t.grad(g).expect("a gradient");
+        assert_close(
+            grad(&x, &grads),
+            grad(&x_ref, &grads_ref),
+            &format!("dx, {what}"),
+        );
+        assert_close(
+            grad(&w, &grads),
+            grad(&w_ref, &grads_ref),
+            &format!("dW, {what}"),
+        );
+        if bias {
+            assert_close(
+                grad(&b, &grads),
+                grad(&b_ref, &grads_ref),
+                &format!("db, {what}"),
+            );
+        }
+    }
+    // Off autodiff, or a sequence shorter than the kernel, burn's op answers.
+    let plain = random([1, 4, 5], &Device::flex());
+    let kernel = random([2, 4, 3], &Device::flex());
+    assert!(fused::conv1d(&plain, &kernel, None, 1).is_none());
+    let short = random([1, 4, 2], &device);
+    let kernel = random([2, 4, 3], &device);
+    assert!(fused::conv1d(&short, &kernel, None, 1).is_none());
+}
+
 /// burn's attention on the split heads, with the rotary positions of `layers/rope.rs`: the
 /// reference the one-op attention core must match.
 fn composed_attention(

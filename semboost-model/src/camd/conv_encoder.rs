@@ -87,7 +87,8 @@ pub struct ResConvBlock {
 ///
 /// Same numbers as the padded conv, but burn-flex runs an unpadded 1D conv as one GEMM per
 /// kernel tap straight on the strided input, while a padded one goes through im2col: the DEFE
-/// encoder's short sequences (98 → 2 steps) spent about 3× their GEMM time there.
+/// encoder's short sequences (98 → 2 steps) spent about 3× their GEMM time there. In training on
+/// burn-flex the unpadded conv is one op with GEMM backwards ([`crate::fused::conv1d`]).
 ///
 /// # Shapes
 /// - `x`: `(B, C_in, L)`
@@ -103,13 +104,15 @@ fn conv_prepadded(conv: &Conv1d, x: Tensor<3>) -> Tensor<3> {
     } else {
         x
     };
+    let (weight, bias) = (conv.weight.val(), conv.bias.as_ref().map(|bias| bias.val()));
+    #[cfg(feature = "flex")]
+    if conv.dilation == 1 && conv.groups == 1 {
+        if let Some(y) = crate::fused::conv1d(&x, &weight, bias.as_ref(), conv.stride) {
+            return y;
+        }
+    }
     let options = ConvOptions::new([conv.stride], [0], [conv.dilation], conv.groups);
-    conv1d(
-        x,
-        conv.weight.val(),
-        conv.bias.as_ref().map(|bias| bias.val()),
-        options,
-    )
+    conv1d(x, weight, bias, options)
 }
 
 /// Normalises a channels-first tensor over its channels at each time step.

@@ -7,6 +7,7 @@
 //! hand-written backward does each in one pass forward and one backward.
 
 use burn::backend::autodiff::Autodiff;
+use burn::backend::tensor::FloatTensor;
 use burn::tensor::{DType, Tensor, TensorData};
 use burn_flex::{Flex, FlexTensor};
 
@@ -16,6 +17,13 @@ pub type FlexAutodiff = Autodiff<Flex>;
 /// Whether `tensor` is an `f32` tensor of burn-flex's autodiff backend (the ops' domain).
 pub fn is_flex_autodiff<const D: usize>(tensor: &Tensor<D>) -> bool {
     tensor.dtype() == DType::F32 && tensor.clone().try_into_primitive::<FlexAutodiff>().is_ok()
+}
+
+/// The autodiff primitive of a tensor [`is_flex_autodiff`] accepted.
+pub fn primitive<const D: usize>(tensor: Tensor<D>) -> FloatTensor<FlexAutodiff> {
+    tensor
+        .try_into_primitive::<FlexAutodiff>()
+        .expect("checked by is_flex_autodiff")
 }
 
 /// A copy of the elements of `x` in row-major order.

@@ -19,7 +19,9 @@ use burn::nn::Linear;
 use burn::tensor::Tensor;
 use burn_flex::{Flex, FlexTensor};
 
-use super::flex_autodiff::{dims_of, flex_tensor, is_flex_autodiff, row_major, FlexAutodiff};
+use super::flex_autodiff::{
+    dims_of, flex_tensor, is_flex_autodiff, primitive, row_major, FlexAutodiff,
+};
 use super::matmul::{matmul, Mat, Strides};
 
 /// `linear.forward(x)` for a matrix of rows: the one-op version on `f32` burn-flex autodiff
@@ -42,13 +44,6 @@ pub fn linear(linear: &Linear, x: Tensor<2>) -> Tensor<2> {
         Some(bias) => record([primitive(x), primitive(weight), primitive(bias)]),
         None => record([primitive(x), primitive(weight)]),
     }
-}
-
-/// The autodiff primitive of a tensor [`is_flex_autodiff`] accepted.
-fn primitive<const D: usize>(tensor: Tensor<D>) -> FloatTensor<FlexAutodiff> {
-    tensor
-        .try_into_primitive::<FlexAutodiff>()
-        .expect("checked by is_flex_autodiff")
 }
 
 /// Runs the forward of `[x, weight]` or `[x, weight, bias]` and records it on the graph.

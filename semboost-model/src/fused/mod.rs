@@ -21,8 +21,8 @@
 //!
 //! Training has fused ops of its own on burn-flex's autodiff backend (issue #21): multi-head
 //! attention's core (rotary positions, scores, softmax and values on strided head views, no
-//! head split or merge copies), attention's softmax, RMSNorm, SwiGLU's gate and the linear
-//! layers, each one autodiff op with a hand-written backward instead of burn's composition of 3–20 ops
+//! head split or merge copies), attention's softmax, RMSNorm, SwiGLU's gate, the linear layers
+//! and DEFE's convs, each one autodiff op with a hand-written backward instead of burn's composition of 3–20 ops
 //! (`flex_autodiff.rs` says why).
 //!
 //! [`RefinedLayer`]: crate::layers::RefinedLayer
@@ -30,6 +30,7 @@
 
 mod attention;
 mod attention_autodiff;
+mod conv1d_autodiff;
 mod flex_autodiff;
 mod host;
 mod kernels;
@@ -49,6 +50,7 @@ use burn::tensor::Device;
 use crate::batch_parallel::is_cpu_inference;
 
 pub use attention_autodiff::{multi_head_attention, RotaryAngles};
+pub use conv1d_autodiff::conv1d;
 pub use flex_autodiff::is_flex_autodiff;
 pub use layer::refined_layer;
 pub use linear_autodiff::linear;
