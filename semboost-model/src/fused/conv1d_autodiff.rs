@@ -15,13 +15,14 @@
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
 use burn::backend::autodiff::grads::Gradients;
-use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::autodiff::ops::{Backward, Ops};
 use burn::backend::tensor::FloatTensor;
 use burn::tensor::Tensor;
 use burn_flex::{Flex, FlexTensor};
 
 use super::flex_autodiff::{
-    dims_of, flex_tensor, is_flex_autodiff, primitive, row_major, FlexAutodiff,
+    dims_of, finish_keeping_input_and_weight, flex_tensor, is_flex_autodiff, primitive, row_major,
+    FlexAutodiff,
 };
 use super::matmul::{matmul, Mat, Strides};
 
@@ -63,16 +64,7 @@ fn record<const N: usize>(parents: [FloatTensor<FlexAutodiff>; N], stride: usize
         .stateful();
     let bias = parents.get(2).map(|b| b.primitive());
     let output = forward(parents[0].primitive(), parents[1].primitive(), bias, stride);
-    let output = match prep {
-        OpsKind::Tracked(prep) => {
-            let mut parents = parents.into_iter();
-            let mut next = || parents.next().expect("x and the weight").into_primitive();
-            let state = (next(), next());
-            prep.finish(state, output)
-        }
-        OpsKind::UnTracked(prep) => prep.finish(output),
-    };
-    Tensor::from_primitive::<FlexAutodiff>(output)
+    finish_keeping_input_and_weight(prep, parents, output)
 }
 
 /// The sizes of one conv: `(B, C_in, L)` input, `(C_out, C_in, K)` weight, stride, output length.

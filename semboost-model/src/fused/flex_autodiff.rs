@@ -6,6 +6,8 @@
 //! backward is more passes (and a scalar `expf` per element for sigmoid and exp). One op with a
 //! hand-written backward does each in one pass forward and one backward.
 
+use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
+use burn::backend::autodiff::ops::{Backward, OpsKind};
 use burn::backend::autodiff::Autodiff;
 use burn::backend::tensor::FloatTensor;
 use burn::tensor::{DType, Tensor, TensorData};
@@ -24,6 +26,33 @@ pub fn primitive<const D: usize>(tensor: Tensor<D>) -> FloatTensor<FlexAutodiff>
     tensor
         .try_into_primitive::<FlexAutodiff>()
         .expect("checked by is_flex_autodiff")
+}
+
+/// Finishes a prepared op whose backward keeps its first two parents (the input and the weight
+/// of [`super::linear`] and [`super::conv1d`]); an untracked op keeps nothing.
+pub fn finish_keeping_input_and_weight<BO, const N: usize, const D: usize>(
+    prep: OpsKind<BO, Flex, (FlexTensor, FlexTensor), NoCheckpointing, N>,
+    parents: [FloatTensor<FlexAutodiff>; N],
+    output: FlexTensor,
+) -> Tensor<D>
+where
+    BO: Backward<Flex, N, State = (FlexTensor, FlexTensor)>,
+{
+    let output = match prep {
+        OpsKind::Tracked(prep) => {
+            let mut parents = parents.into_iter();
+            let mut next = || {
+                parents
+                    .next()
+                    .expect("the input and the weight")
+                    .into_primitive()
+            };
+            let state = (next(), next());
+            prep.finish(state, output)
+        }
+        OpsKind::UnTracked(prep) => prep.finish(output),
+    };
+    Tensor::from_primitive::<FlexAutodiff>(output)
 }
 
 /// A copy of the elements of `x` in row-major order.

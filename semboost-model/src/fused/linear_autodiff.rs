@@ -13,14 +13,15 @@
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
 use burn::backend::autodiff::grads::Gradients;
-use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::autodiff::ops::{Backward, Ops};
 use burn::backend::tensor::FloatTensor;
 use burn::nn::Linear;
 use burn::tensor::Tensor;
 use burn_flex::{Flex, FlexTensor};
 
 use super::flex_autodiff::{
-    dims_of, flex_tensor, is_flex_autodiff, primitive, row_major, FlexAutodiff,
+    dims_of, finish_keeping_input_and_weight, flex_tensor, is_flex_autodiff, primitive, row_major,
+    FlexAutodiff,
 };
 use super::matmul::{matmul, Mat, Strides};
 
@@ -54,16 +55,7 @@ fn record<const N: usize>(parents: [FloatTensor<FlexAutodiff>; N]) -> Tensor<2> 
         .stateful();
     let bias = parents.get(2).map(|b| b.primitive());
     let output = forward(parents[0].primitive(), parents[1].primitive(), bias);
-    let output = match prep {
-        OpsKind::Tracked(prep) => {
-            let mut parents = parents.into_iter();
-            let mut next = || parents.next().expect("x and the weight").into_primitive();
-            let state = (next(), next());
-            prep.finish(state, output)
-        }
-        OpsKind::UnTracked(prep) => prep.finish(output),
-    };
-    Tensor::from_primitive::<FlexAutodiff>(output)
+    finish_keeping_input_and_weight(prep, parents, output)
 }
 
 /// `x·W + b`: the bias is written into every row first and the product added to it.
