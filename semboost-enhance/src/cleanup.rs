@@ -637,6 +637,43 @@ mod tests {
     }
 
     #[test]
+    fn a_swing_clears_the_higher_hold_and_leaves_and_lands_vertically() {
+        // The left foot is held on the floor until frame 10 and 3 cm higher from frame 20; in
+        // between the model's foot moves 4 cm a frame forward and wanders 5 cm to the side.
+        let mut joints = sliding_stand(30, 0.0);
+        let start = joints[0];
+        for (t, frame) in joints.iter_mut().enumerate() {
+            for j in [7, 10] {
+                frame[j].x = start[j].x + 0.04 * (t.clamp(10, 20) - 10) as f32;
+                frame[j].z = start[j].z + if (11..20).contains(&t) { 0.05 } else { 0.0 };
+                frame[j].y = start[j].y + if t >= 20 { 0.03 } else { 0.0 };
+            }
+        }
+        let hold = |start: usize, end: usize| Hold {
+            start,
+            end,
+            ankle: joints[start][7],
+            toe: joints[start][10],
+        };
+        let targets = foot_targets(&joints, &[hold(0, 10), hold(20, 29)], 7, 10);
+        let ankle = |t: usize| targets[t].expect("every frame has a target").0;
+        for t in [11, 19] {
+            let sideways = (ankle(t).z - start[7].z).abs();
+            assert!(
+                sideways < 1e-6,
+                "frame {t}: {sideways} m sideways next to a hold"
+            );
+        }
+        for t in 12..=18 {
+            let clearance = ankle(t).y - (start[7].y + 0.03);
+            assert!(
+                clearance > STEP_LIFT_M - 1e-5,
+                "frame {t}: {clearance} m over the higher hold"
+            );
+        }
+    }
+
+    #[test]
     fn a_toe_hanging_below_its_target_turns_up_to_its_height() {
         let (ankle, length) = (Vec3::new(0.0, 0.17, 0.0), 0.14);
         // Steeper than the bone allows at that height: the toe would end 5 cm below its target.
