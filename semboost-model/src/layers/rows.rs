@@ -23,9 +23,6 @@ pub trait ForwardRows {
 
 impl ForwardRows for Linear {
     fn forward_rows<const D: usize>(&self, x: Tensor<D>) -> Tensor<D> {
-        if D == 1 {
-            return self.forward(x);
-        }
         let mut dims = x.dims();
         let rows = dims[..D - 1].iter().product();
         let y = linear_rows(self, x.reshape([rows, dims[D - 1]]));
