@@ -9,7 +9,7 @@ Usage:
 Every wording of WORDINGS (below; three per action) is generated in ONE `semboost generate` call
 (seed 0, 50 DDIM steps, the given guidance, the model's full window, --samples samples each) and
 every sample is measured on its joints as `semboost generate` writes them — after its foot-contact
-cleanup (semboost_enhance::cleanup), or as the model made them with --raw — (HumanML3D 22-joint skeleton, 20 fps, y up, floor y = 0,
+cleanup (semboost_motion::cleanup), or as the model made them with --raw — (HumanML3D 22-joint skeleton, 20 fps, y up, floor y = 0,
 metres). A wording passes when at least two thirds of its samples (2 of 3) pass its action's test.
 Markdown goes to stdout (progress to stderr); exit status 0 unless an error, or 1 with --strict
 when a wording or a physical check fails. A wording equal to a training caption is an error

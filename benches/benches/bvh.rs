@@ -5,13 +5,13 @@
 //! Run: `cargo bench -p semboost-benches --bench bvh`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use semboost_enhance::bvh::{
+use semboost_motion::bvh::{
     bvh_from_rotations, import_bvh, parse_bvh, write_bvh, ExportUnits, ImportOptions,
 };
-use semboost_enhance::skeleton::TARGET_OFFSETS;
-use semboost_enhance::synth::generate_clip;
+use semboost_motion::skeleton::TARGET_OFFSETS;
+use semboost_synth::generate_clip;
 
-fn longest_clip() -> semboost_enhance::synth::SynthClip {
+fn longest_clip() -> semboost_synth::SynthClip {
     (0..40)
         .map(|i| generate_clip(3, i))
         .max_by_key(|c| c.joints.len())

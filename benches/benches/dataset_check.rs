@@ -9,13 +9,13 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::{Quat, Vec3};
-use semboost_enhance::dataset::{
+use semboost_motion::dataset::{
     check_dataset, format_caption_line, Caption, DatasetLayout, FeatureSet, FeatureStats, Split,
 };
-use semboost_enhance::features::{features_263, recover_from_ric};
-use semboost_enhance::io::npy;
-use semboost_enhance::kinematics::forward_kinematics;
-use semboost_enhance::skeleton::{joint, JOINTS, TARGET_OFFSETS};
+use semboost_motion::features::{features_263, recover_from_ric};
+use semboost_motion::io::npy;
+use semboost_motion::kinematics::forward_kinematics;
+use semboost_motion::skeleton::{joint, JOINTS, TARGET_OFFSETS};
 
 /// Clips in the generated directory (issue #2's benchmark size).
 const CLIPS: usize = 10_000;

@@ -4,11 +4,11 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::{Quat, Vec3};
-use semboost_enhance::enhance::{
+use semboost_enhance::{
     classify_head, classify_left_forearm, classify_trajectory, describe, EnhanceConfig, Part,
 };
-use semboost_enhance::kinematics::forward_kinematics;
-use semboost_enhance::skeleton::{joint, JOINTS, TARGET_OFFSETS};
+use semboost_motion::kinematics::forward_kinematics;
+use semboost_motion::skeleton::{joint, JOINTS, TARGET_OFFSETS};
 
 const FRAMES: usize = 200;
 

@@ -5,9 +5,9 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use glam::{EulerRot, Quat, Vec3};
-use semboost_enhance::features::{features_263, features_269, recover_from_269, recover_from_ric};
-use semboost_enhance::kinematics::forward_kinematics;
-use semboost_enhance::skeleton::{joint, JOINTS, TARGET_OFFSETS};
+use semboost_motion::features::{features_263, features_269, recover_from_269, recover_from_ric};
+use semboost_motion::kinematics::forward_kinematics;
+use semboost_motion::skeleton::{joint, JOINTS, TARGET_OFFSETS};
 
 /// A walking, turning clip with joint rotations (FK on the target skeleton).
 fn synthetic_clip(frames: usize) -> (Vec<[Vec3; JOINTS]>, Vec<[Quat; JOINTS]>) {

@@ -9,7 +9,7 @@
 use std::sync::atomic::AtomicBool;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use semboost_enhance::synth::{generate_clip, write_dataset, SynthConfig};
+use semboost_synth::{generate_clip, write_dataset, SynthConfig};
 
 fn bench_synth(c: &mut Criterion) {
     let mut group = c.benchmark_group("synth");

@@ -18,7 +18,8 @@ use std::path::Path;
 
 use burn::tensor::{Bool, Device, Tensor, TensorData};
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
-use semboost_diffusion::checkpoint::{ExperimentConfig, LoadedModel, TextDenoiser, TokenCondition};
+use semboost_diffusion::checkpoint::{ExperimentConfig, TextDenoiser, TokenCondition};
+use semboost_diffusion::LoadedModel;
 use semboost_diffusion::{
     BatchSource, DiffusionBatch, Respacing, SamplerConfig, SamplerKind, SeededRng, Trainer,
 };

@@ -3,7 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use semboost_enhance::bvh::{import_bvh, parse_bvh, write_bvh, ImportOptions};
+use semboost_motion::bvh::{import_bvh, parse_bvh, write_bvh, ImportOptions};
 
 fuzz_target!(|data: &[u8]| {
     let text = String::from_utf8_lossy(data);

@@ -3,7 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use semboost_enhance::dataset::{format_caption_line, parse_caption_line, parse_captions};
+use semboost_motion::dataset::{format_caption_line, parse_caption_line, parse_captions};
 
 fuzz_target!(|data: &[u8]| {
     let text = String::from_utf8_lossy(data);

@@ -3,7 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use semboost_enhance::io::npy;
+use semboost_motion::io::npy;
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(array) = npy::read_array_from_bytes(data, "fuzz.npy") {

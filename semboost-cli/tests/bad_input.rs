@@ -11,7 +11,7 @@ use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use semboost_enhance::limits;
+use semboost_motion::limits;
 
 const BIN: &str = env!("CARGO_BIN_EXE_semboost");
 const DEMO_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/demo");
@@ -65,7 +65,7 @@ fn raw_npy(path: &Path, shape: &[usize], values: &[f32]) {
 
 /// A standing pose repeated: plausible joints (metres) for `frames` frames.
 fn joints_values(frames: usize) -> Vec<f32> {
-    use semboost_enhance::skeleton::{PARENTS, TARGET_OFFSETS};
+    use semboost_motion::skeleton::{PARENTS, TARGET_OFFSETS};
     let mut joints = [[0.0f32, 0.95, 0.0]; 22];
     for j in 1..22 {
         let parent = joints[PARENTS[j] as usize];
@@ -922,7 +922,7 @@ fn encode_reads_the_learned_encoder_of_a_checkpoint() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let sentence = semboost_enhance::io::npy::read_array(&dir.path().join("s.npy")).unwrap();
+    let sentence = semboost_motion::io::npy::read_array(&dir.path().join("s.npy")).unwrap();
     assert_eq!(sentence.shape[0], 2);
     let (a, b) = sentence.data.split_at(sentence.shape[1]);
     assert_ne!(a, b, "two captions, two embeddings");

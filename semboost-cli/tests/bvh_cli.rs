@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use semboost_enhance::io::npy;
+use semboost_motion::io::npy;
 
 const BIN: &str = env!("CARGO_BIN_EXE_semboost");
 const FIXTURE: &str = concat!(

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::tensor::{Device, Tensor};
-use semboost_diffusion::checkpoint::LoadedModel;
+use semboost_diffusion::LoadedModel;
 
 #[path = "common/dataset.rs"]
 mod dataset;

@@ -213,7 +213,7 @@ fn missing_and_mismatched_inputs_are_named() {
         let entry = entry.unwrap();
         std::fs::copy(entry.path(), broken.join(entry.file_name())).unwrap();
     }
-    semboost_enhance::io::npy::write_f32(&broken.join("mean.npy"), &[10], &[0.0; 10]).unwrap();
+    semboost_motion::io::npy::write_f32(&broken.join("mean.npy"), &[10], &[0.0; 10]).unwrap();
     fails_with(base(s(&broken), DEMO), "10 features, but 263 are expected");
     assert!(
         !stem.with_extension("md").exists(),

@@ -52,14 +52,14 @@ fn writes_joints_bvh_and_gif_with_the_default_checkpoint() {
         "--out",
         &gif,
     ]));
-    let joints = semboost_enhance::io::npy::read_joints(Path::new(&npy)).unwrap();
+    let joints = semboost_motion::io::npy::read_joints(Path::new(&npy)).unwrap();
     assert_eq!(joints.len(), 40);
-    let parsed = semboost_enhance::bvh::read_bvh(Path::new(&bvh)).unwrap();
+    let parsed = semboost_motion::bvh::read_bvh(Path::new(&bvh)).unwrap();
     assert_eq!(parsed.frames(), 40);
     // The BVH lands where the .npy's joints are. The root is written exactly (1e-4 cm digits);
     // the other joints carry what one bone length per bone forces on a generated motion, whose
     // bones change length from frame to frame (docs/bvh.md: ~1 cm on average).
-    let imported = semboost_enhance::bvh::import_bvh(&parsed, &Default::default())
+    let imported = semboost_motion::bvh::import_bvh(&parsed, &Default::default())
         .unwrap()
         .joints;
     assert_eq!(imported.len(), joints.len());
@@ -120,7 +120,7 @@ fn several_samples_and_prompts_get_numbered_files() {
         &out,
     ]));
     for k in 0..4 {
-        let f = semboost_enhance::io::npy::read_features(&tmp.path().join(format!("m_{k}.npy")))
+        let f = semboost_motion::io::npy::read_features(&tmp.path().join(format!("m_{k}.npy")))
             .unwrap();
         assert_eq!((f.frames(), f.dim), (40, 263));
     }

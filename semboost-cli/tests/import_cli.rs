@@ -130,10 +130,10 @@ fn generate_from(checkpoint: &Path, frames: usize) -> Vec<[glam::Vec3; 22]> {
         "--out",
         bvh.to_str().unwrap(),
     ]));
-    let joints = semboost_enhance::io::npy::read_joints(&npy).unwrap();
+    let joints = semboost_motion::io::npy::read_joints(&npy).unwrap();
     assert_eq!(joints.len(), frames);
     assert!(joints.iter().flatten().all(|p| p.is_finite()));
-    let parsed = semboost_enhance::bvh::read_bvh(&bvh).unwrap();
+    let parsed = semboost_motion::bvh::read_bvh(&bvh).unwrap();
     assert_eq!(parsed.frames(), frames);
     assert!(parsed.motion.iter().all(|v| v.is_finite()));
     joints
@@ -201,14 +201,14 @@ fn an_imported_269_model_makes_long_motions_and_edits() {
         "--out",
         &bvh,
     ]));
-    let features = semboost_enhance::io::npy::read_features(Path::new(&long)).unwrap();
+    let features = semboost_motion::io::npy::read_features(Path::new(&long)).unwrap();
     assert_eq!(
         (features.frames(), features.dim),
         (140, 269),
         "80 + 80 − a 20-frame handshake"
     );
     assert_eq!(
-        semboost_enhance::bvh::read_bvh(Path::new(&bvh))
+        semboost_motion::bvh::read_bvh(Path::new(&bvh))
             .unwrap()
             .frames(),
         140
@@ -229,8 +229,8 @@ fn an_imported_269_model_makes_long_motions_and_edits() {
         "--out",
         &edited,
     ]));
-    let after = semboost_enhance::io::npy::read_features(Path::new(&edited)).unwrap();
-    let kept = semboost_enhance::features::JointSet::lower_body()
+    let after = semboost_motion::io::npy::read_features(Path::new(&edited)).unwrap();
+    let kept = semboost_motion::features::JointSet::lower_body()
         .feature_columns(269)
         .unwrap();
     let mut changed = false;

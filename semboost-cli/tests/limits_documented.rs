@@ -1,12 +1,12 @@
-//! The README's "Errors and limits" table states exactly the limits `semboost_enhance::limits`
+//! The README's "Errors and limits" table states exactly the limits `semboost_motion::limits`
 //! enforces (issue #18): every constant of that module is a row, with the same value.
 
 use std::collections::BTreeMap;
 
-use semboost_enhance::limits;
+use semboost_motion::limits;
 
 const README: &str = include_str!("../../README.md");
-const LIMITS_SOURCE: &str = include_str!("../../semboost-enhance/src/limits.rs");
+const LIMITS_SOURCE: &str = include_str!("../../semboost-motion/src/limits.rs");
 
 /// `name → value` of the README table rows "| `NAME` | VALUE | … |" in the section.
 fn readme_limits() -> BTreeMap<String, f64> {
@@ -73,6 +73,6 @@ fn the_readme_table_states_every_limit_with_its_value() {
     assert_eq!(
         readme_limits(),
         code,
-        "README \"Errors and limits\" vs semboost_enhance::limits"
+        "README \"Errors and limits\" vs semboost_motion::limits"
     );
 }

@@ -420,11 +420,9 @@ fn init_from_fine_tunes_a_checkpoints_weights_in_a_new_run() {
         "{}",
         after["normalizer"]
     );
-    let loaded = semboost_diffusion::checkpoint::LoadedModel::load(
-        &ruled.join("best"),
-        &semboost_model::test_device(),
-    )
-    .expect("the fine-tuned checkpoint loads");
+    let loaded =
+        semboost_diffusion::LoadedModel::load(&ruled.join("best"), &semboost_model::test_device())
+            .expect("the fine-tuned checkpoint loads");
     assert!(loaded.tokenizer.canonicalizes_subjects());
     // ... and not off again.
     let out = train(

@@ -1,7 +1,7 @@
 //! Motion editing with a checkpoint (MDM §5, motion-diffusion-model's `sample/edit.py`):
 //! **in-betweening** keeps given frames and generates the rest, **body-part editing** keeps
 //! some joints' feature columns (e.g. MDM's `HML_LOWER_BODY_MASK`, built by
-//! [`semboost_enhance::features::JointSet`]) and regenerates the others from the text. Both
+//! [`semboost_motion::features::JointSet`]) and regenerates the others from the text. Both
 //! are one [`KeepMask`] imposed on x̂0 at every step ([`crate::inpaint`]); they combine freely.
 //!
 //! As in `edit.py` the sample spans the model's window with a frame mask, the known motion is
@@ -11,18 +11,14 @@
 
 use std::ops::{ControlFlow, Range};
 
-use semboost_enhance::io::npy::Features;
-use semboost_model::text::validate_captions;
 use semboost_model::{Denoiser, TextCondition};
 
-use crate::checkpoint::LoadedModel;
 use crate::error::{DiffusionError, Result};
-use crate::generate::GeneratedMotion;
 use crate::guidance::GuidedDenoiser;
 use crate::host::{frame_mask, read_back};
 use crate::inpaint::{Inpainting, KeepMask};
 use crate::noise::SeededRng;
-use crate::sampler::{SampleProgress, Sampler, SamplerConfig};
+use crate::sampler::{SampleProgress, Sampler};
 
 /// Most keep ranges one edit takes.
 pub const MAX_KEEP_RANGES: usize = 256;
@@ -61,67 +57,6 @@ fn parse_range(item: &str) -> Result<Range<usize>> {
         return Err(bad());
     }
     Ok(range)
-}
-
-impl LoadedModel {
-    /// Regenerates what `keep` leaves free of `known` (denormalised features of this
-    /// checkpoint's width, at most its window long) from `text`. Everything is validated first;
-    /// the same `sampler.seed` gives the same motion on the same backend.
-    ///
-    /// # Shapes
-    /// - `known`: `(T, F)` with F = the checkpoint's width, T ≤ its window; `keep`: `(T, F)`
-    /// - output: T rows
-    pub fn edit(
-        &self,
-        known: &Features,
-        keep: &KeepMask,
-        text: &str,
-        sampler: &SamplerConfig,
-        progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
-    ) -> Result<GeneratedMotion> {
-        validate_captions(&[text]).map_err(|e| DiffusionError::Data(Box::new(e)))?;
-        self.check_edit_input(known, keep)?;
-        keep.check_useful()?;
-        let schedule = self.config.diffusion.build()?;
-        let sampler = Sampler::new(&schedule, sampler.clone())?;
-        let condition = self.encode_texts(&[text])?;
-        let mut normalised = known.clone();
-        self.stats.normalize(&mut normalised);
-        let rows = edit_sample(
-            &self.model,
-            &sampler,
-            &condition,
-            &normalised.data,
-            keep,
-            progress,
-        )?;
-        self.to_motion(text, rows)
-    }
-
-    /// The input's width is the checkpoint's and its length fits the window.
-    pub fn check_edit_input(&self, known: &Features, keep: &KeepMask) -> Result<()> {
-        let dim = self.stats.mean.len();
-        if known.dim != dim {
-            return Err(DiffusionError::input(format!(
-                "the input has {}-wide features but this checkpoint's are {dim} wide",
-                known.dim
-            )));
-        }
-        let (frames, window) = (known.frames(), self.max_frames());
-        if frames == 0 || frames > window {
-            return Err(DiffusionError::input(format!(
-                "the input has {frames} frames; this checkpoint edits 1..={window} frames (its window)"
-            )));
-        }
-        if keep.frames() != frames || keep.dim() != dim {
-            return Err(DiffusionError::input(format!(
-                "keep mask is {}×{}, the input {frames}×{dim}",
-                keep.frames(),
-                keep.dim()
-            )));
-        }
-        Ok(())
-    }
 }
 
 /// Inpainted sampling on any denoiser: `known` holds the normalised `keep.frames() × F` input;
@@ -178,9 +113,9 @@ mod tests {
             vec![0..40, 100..120]
         );
         assert_eq!(parse_frame_ranges("7").unwrap(), vec![7..8]);
-        semboost_enhance::assert_err!(parse_frame_ranges(""), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("--keep-frames needs 1..=256 ranges like 0-40,100"));
-        semboost_enhance::assert_err!(parse_frame_ranges("40-10"), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"40-10\" is not START-END"));
-        semboost_enhance::assert_err!(parse_frame_ranges("a-b"), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"a-b\" is not START-END"));
-        semboost_enhance::assert_err!(parse_frame_ranges("-5-3"), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"-5-3\" is not START-END"));
+        semboost_motion::assert_err!(parse_frame_ranges(""), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("--keep-frames needs 1..=256 ranges like 0-40,100"));
+        semboost_motion::assert_err!(parse_frame_ranges("40-10"), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"40-10\" is not START-END"));
+        semboost_motion::assert_err!(parse_frame_ranges("a-b"), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"a-b\" is not START-END"));
+        semboost_motion::assert_err!(parse_frame_ranges("-5-3"), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("\"-5-3\" is not START-END"));
     }
 }

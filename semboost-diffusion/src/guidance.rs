@@ -8,6 +8,8 @@
 use burn::tensor::{Bool, Device, Int, Tensor};
 use semboost_model::{Denoiser, TextCondition};
 
+use semboost_motion::limits::MAX_GUIDANCE;
+
 use crate::error::{DiffusionError, Result};
 use crate::noise::{bool_tensor, int_tensor};
 
@@ -180,4 +182,18 @@ pub fn text_rows(text: &TextCondition, rows: std::ops::Range<usize>) -> TextCond
         words: text.words.clone().narrow(0, start, len),
         word_mask: text.word_mask.clone().narrow(0, start, len),
     }
+}
+
+/// The scale a sampler runs with: `None` (the conditional model alone, one forward a step) at
+/// exactly 1, where guidance `u + s·(c − u)` is `c`. The one place this rule is written.
+pub fn guidance_scale(guidance: f32) -> Option<f32> {
+    (guidance != 1.0).then_some(guidance)
+}
+
+/// What is wrong with a guidance scale a sampler is asked for, or `None`: it must lie within
+/// 0..=[`MAX_GUIDANCE`] (NaN does not). The one place this range is checked; a
+/// [`GuidedDenoiser`] built directly only needs a finite scale.
+pub fn guidance_problem(guidance: f32) -> Option<String> {
+    (!(0.0..=MAX_GUIDANCE).contains(&guidance))
+        .then(|| format!("must be between 0 and {MAX_GUIDANCE}, got {guidance}"))
 }

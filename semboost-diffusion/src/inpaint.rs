@@ -183,11 +183,11 @@ mod tests {
         assert!(mask.is_kept(0, 0) && mask.is_kept(2, 1) && !mask.is_kept(2, 2));
         assert_eq!(mask.counts(), (3 + 3, 6));
         assert!(mask.check_useful().is_ok());
-        semboost_enhance::assert_err!(KeepMask::none(4, 3).keep_frames(&[3..5]), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("keep range 3-5 is empty or outside the input's f"));
-        semboost_enhance::assert_err!(KeepMask::none(4, 3).keep_frames(&[2..2]), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("keep range 2-2 is empty or outside the input's f"));
+        semboost_motion::assert_err!(KeepMask::none(4, 3).keep_frames(&[3..5]), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("keep range 3-5 is empty or outside the input's f"));
+        semboost_motion::assert_err!(KeepMask::none(4, 3).keep_frames(&[2..2]), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("keep range 2-2 is empty or outside the input's f"));
         let all = KeepMask::none(4, 3).keep_frames(&[0..4]).unwrap();
-        semboost_enhance::assert_err!(all.check_useful(), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("nothing left to generate: the kept frames and jo"));
-        semboost_enhance::assert_err!(KeepMask::none(4, 3).check_useful(), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("nothing is kept: give --keep-frames and/or --kee"));
+        semboost_motion::assert_err!(all.check_useful(), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("nothing left to generate: the kept frames and jo"));
+        semboost_motion::assert_err!(KeepMask::none(4, 3).check_useful(), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("nothing is kept: give --keep-frames and/or --kee"));
         assert_eq!(mask.weights(5).len(), 15);
     }
 }

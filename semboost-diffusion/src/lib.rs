@@ -15,15 +15,16 @@ pub mod edit;
 pub mod ema;
 pub mod error;
 pub mod gaussian;
-pub mod generate;
 pub mod guidance;
 mod host;
 pub mod inpaint;
 pub mod long_motion;
 pub mod loss;
 pub mod noise;
+pub mod pipeline;
 pub mod respace;
 pub mod sampler;
+pub mod sampling;
 pub mod schedule;
 pub mod train;
 
@@ -37,8 +38,10 @@ pub use loss::{
     NoisedBatch,
 };
 pub use noise::{RngState, SeededRng};
+pub use pipeline::{frames_for_seconds, GeneratedMotion, LoadedModel};
 pub use respace::{Respacing, SpacedSchedule};
 pub use sampler::{SampleProgress, Sampler, SamplerConfig, SamplerKind};
+pub use sampling::{SamplingError, SamplingSettings};
 pub use schedule::{BetaSchedule, NoiseSchedule, ScheduleConfig};
 pub use train::{
     BatchSource, ConditionSource, LrScheduleConfig, OptimizerConfig, StepStats, TrainConfig,

@@ -52,20 +52,18 @@
 use std::ops::{ControlFlow, Range};
 
 use burn::tensor::{Device, Tensor, TensorData};
-use semboost_enhance::skeleton::FPS;
-use semboost_model::text::validate_captions;
 use semboost_model::{Denoiser, TextCondition};
+use semboost_motion::skeleton::FPS;
 use serde::Serialize;
 
-use crate::checkpoint::LoadedModel;
 use crate::error::{DiffusionError, Result};
 use crate::gaussian::q_sample;
-use crate::generate::GeneratedMotion;
 use crate::guidance::{text_rows, GuidedDenoiser};
 use crate::host::{frame_mask, read_back};
 use crate::inpaint::Inpainting;
 use crate::noise::SeededRng;
-use crate::sampler::{SampleProgress, Sampler, SamplerConfig};
+use crate::pipeline::GeneratedMotion;
+use crate::sampler::{SampleProgress, Sampler};
 
 /// `handshake_size` of SemanticBoost's `mdm/sample.py`.
 pub const DEFAULT_HANDSHAKE: usize = 20;
@@ -74,7 +72,7 @@ pub const DEFAULT_BLEND: usize = 10;
 /// Most captions in one long motion: the first take samples them all in one batch.
 pub const MAX_SEGMENTS: usize = 64;
 /// Longest long motion: 10 minutes at 20 fps.
-pub const MAX_TOTAL_FRAMES: usize = semboost_enhance::limits::MAX_GENERATED_FRAMES;
+pub const MAX_TOTAL_FRAMES: usize = semboost_motion::limits::MAX_GENERATED_FRAMES;
 /// The `+ 10` of the reference's `min_arb_len = 2h + 2b + 10`: frames of a segment that belong
 /// to no handshake and no blend.
 const MIN_OWN_FRAMES: usize = 10;
@@ -93,11 +91,11 @@ pub const SEAM_GUARD_RATIO: f32 = 1.5;
 
 /// The root-relative joint positions (`ric_data`), the same channels in the 263 and 269
 /// layouts: what the seam guard measures.
-const POSE_CHANNELS: Range<usize> = semboost_enhance::features::layout_263::RIC;
+const POSE_CHANNELS: Range<usize> = semboost_motion::features::layout_263::RIC;
 
 /// The root's features (rotation velocity, xz velocity, height): the first four of both the 263
 /// and the 269 layout. The second take keeps them from the first (deviation 3).
-const ROOT_CHANNELS: Range<usize> = 0..semboost_enhance::features::layout_263::ROOT_Y.end;
+const ROOT_CHANNELS: Range<usize> = 0..semboost_motion::features::layout_263::ROOT_Y.end;
 
 /// DoubleTake's two parameters (frames at 20 fps).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -279,49 +277,6 @@ pub struct DoubleTakeRows {
     pub rows: Vec<f32>,
     /// Per seam: whether its second take was kept; empty without a second take.
     pub second_take_kept: Vec<bool>,
-}
-
-impl LoadedModel {
-    /// One continuous motion through `segments` (caption, frames) in order, with DoubleTake.
-    /// Limits are checked before any work ([`LongPlan::new`]); the same `sampler.seed` gives
-    /// the same motion on the same backend.
-    ///
-    /// # Shapes
-    /// - `segments`: n captions → one motion of Σ frames − (n − 1)·handshake rows
-    pub fn generate_long(
-        &self,
-        segments: &[(&str, usize)],
-        double_take: DoubleTake,
-        sampler: &SamplerConfig,
-        progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
-    ) -> Result<LongMotion> {
-        let texts: Vec<&str> = segments.iter().map(|s| s.0).collect();
-        let lengths: Vec<usize> = segments.iter().map(|s| s.1).collect();
-        validate_captions(&texts).map_err(|e| DiffusionError::Data(Box::new(e)))?;
-        let plan = LongPlan::new(&lengths, double_take, self.max_frames())?;
-        let schedule = self.config.diffusion.build()?;
-        let sampler = Sampler::new(&schedule, sampler.clone())?;
-        let condition = self.encode_texts(&texts)?;
-        let sampled = double_take_sample(&self.model, &sampler, &condition, &plan, progress)?;
-        let motion = self.to_motion(&texts.join(" | "), sampled.rows)?;
-        let segments = plan
-            .segments()
-            .into_iter()
-            .zip(&texts)
-            .map(|(r, t)| SegmentSpan {
-                text: t.to_string(),
-                start: r.start,
-                end: r.end,
-            })
-            .collect();
-        Ok(LongMotion {
-            motion,
-            segments,
-            seams: plan.seams(),
-            double_take,
-            second_take_kept: sampled.second_take_kept,
-        })
-    }
 }
 
 /// DoubleTake on any denoiser: `text` holds one caption per segment of `plan`; returns the
@@ -695,12 +650,12 @@ mod tests {
     #[test]
     fn bad_layouts_are_refused() {
         let dt = DoubleTake::default();
-        semboost_enhance::assert_err!(LongPlan::new(&[], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("a long motion needs 1..=64 segments, got 0"));
-        semboost_enhance::assert_err!(LongPlan::new(&[120, 0], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 0 frames (0.00 s); each must have "));
-        semboost_enhance::assert_err!(LongPlan::new(&[120, 69], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 69 frames (3.45 s); each must have"));
-        semboost_enhance::assert_err!(LongPlan::new(&[120, 121], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 121 frames (6.05 s); each must hav"));
+        semboost_motion::assert_err!(LongPlan::new(&[], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("a long motion needs 1..=64 segments, got 0"));
+        semboost_motion::assert_err!(LongPlan::new(&[120, 0], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 0 frames (0.00 s); each must have "));
+        semboost_motion::assert_err!(LongPlan::new(&[120, 69], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 69 frames (3.45 s); each must have"));
+        semboost_motion::assert_err!(LongPlan::new(&[120, 121], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("segment 2 has 121 frames (6.05 s); each must hav"));
         assert!(LongPlan::new(&[50], dt, 120).is_ok());
-        semboost_enhance::assert_err!(LongPlan::new(&vec![120; 65], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("a long motion needs 1..=64 segments, got 65"));
+        semboost_motion::assert_err!(LongPlan::new(&vec![120; 65], dt, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("a long motion needs 1..=64 segments, got 65"));
         assert!(
             LongPlan::new(&vec![250; 63], dt, 250).is_err(),
             "over 12000 frames"
@@ -709,6 +664,6 @@ mod tests {
             handshake: 50,
             blend: 10,
         };
-        semboost_enhance::assert_err!(LongPlan::new(&[120, 120], wide, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("handshake 50 and blend 10 need segments of 130 f"));
+        semboost_motion::assert_err!(LongPlan::new(&[120, 120], wide, 120), Err(crate::DiffusionError::InvalidInput(m)) if m.contains("handshake 50 and blend 10 need segments of 130 f"));
     }
 }

@@ -213,9 +213,9 @@ mod tests {
 
     #[test]
     fn rejects_impossible_respacings() {
-        semboost_enhance::assert_err!(space_timesteps(10, &Respacing::Steps(11)), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("cannot divide a section of 10 steps into 11"));
-        semboost_enhance::assert_err!(space_timesteps(10, &Respacing::Steps(0)), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("respacing sections must be non-empty and positiv"));
-        semboost_enhance::assert_err!(space_timesteps(1000, &Respacing::DdimStride(3000)), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("cannot create exactly 3000 DDIM steps from 1000 "));
-        semboost_enhance::assert_err!(space_timesteps(10, &Respacing::Sections(vec![])), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("respacing sections must be non-empty and positiv"));
+        semboost_motion::assert_err!(space_timesteps(10, &Respacing::Steps(11)), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("cannot divide a section of 10 steps into 11"));
+        semboost_motion::assert_err!(space_timesteps(10, &Respacing::Steps(0)), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("respacing sections must be non-empty and positiv"));
+        semboost_motion::assert_err!(space_timesteps(1000, &Respacing::DdimStride(3000)), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("cannot create exactly 3000 DDIM steps from 1000 "));
+        semboost_motion::assert_err!(space_timesteps(10, &Respacing::Sections(vec![])), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("respacing sections must be non-empty and positiv"));
     }
 }

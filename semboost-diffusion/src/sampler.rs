@@ -5,7 +5,6 @@
 //!
 //! The model predicts x0 (SemanticBoost §3.2); the sampler turns it into x_{t−1}.
 
-use semboost_enhance::limits::MAX_GUIDANCE;
 use std::ops::ControlFlow;
 
 use burn::tensor::{Bool, Tensor};
@@ -14,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{DiffusionError, Result};
 use crate::gaussian::{eps_from_x0, posterior_mean};
-use crate::guidance::GuidedDenoiser;
+use crate::guidance::{guidance_problem, GuidedDenoiser};
 use crate::inpaint::Inpainting;
 use crate::noise::SeededRng;
 use crate::respace::{Respacing, SpacedSchedule};
@@ -97,10 +96,8 @@ impl Sampler {
             )));
         }
         if let Some(scale) = config.guidance_scale {
-            if !(scale.is_finite() && (0.0..=MAX_GUIDANCE).contains(&scale)) {
-                return Err(DiffusionError::config(format!(
-                    "guidance scale must be in 0..={MAX_GUIDANCE}, got {scale}"
-                )));
+            if let Some(problem) = guidance_problem(scale) {
+                return Err(DiffusionError::config(format!("guidance scale {problem}")));
             }
         }
         let spaced = match config.respacing {

@@ -319,10 +319,10 @@ mod tests {
 
     #[test]
     fn rejects_bad_schedules() {
-        semboost_enhance::assert_err!(NoiseSchedule::new(BetaSchedule::Cosine, 0), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("the number of diffusion steps must be ≥ 1"));
-        semboost_enhance::assert_err!(NoiseSchedule::from_betas(vec![0.1, 0.0]), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("every β must lie in (0, 1], found 0"));
-        semboost_enhance::assert_err!(NoiseSchedule::from_betas(vec![0.1, f64::NAN]), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("every β must lie in (0, 1], found NaN"));
-        semboost_enhance::assert_err!(NoiseSchedule::from_betas(vec![1.5]), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("every β must lie in (0, 1], found 1.5"));
+        semboost_motion::assert_err!(NoiseSchedule::new(BetaSchedule::Cosine, 0), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("the number of diffusion steps must be ≥ 1"));
+        semboost_motion::assert_err!(NoiseSchedule::from_betas(vec![0.1, 0.0]), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("every β must lie in (0, 1], found 0"));
+        semboost_motion::assert_err!(NoiseSchedule::from_betas(vec![0.1, f64::NAN]), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("every β must lie in (0, 1], found NaN"));
+        semboost_motion::assert_err!(NoiseSchedule::from_betas(vec![1.5]), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("every β must lie in (0, 1], found 1.5"));
     }
 
     #[test]

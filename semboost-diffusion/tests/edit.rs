@@ -6,11 +6,11 @@ use std::ops::ControlFlow;
 use std::path::Path;
 use std::sync::OnceLock;
 
-use semboost_diffusion::checkpoint::LoadedModel;
-use semboost_diffusion::generate::GeneratedMotion;
+use semboost_diffusion::pipeline::GeneratedMotion;
+use semboost_diffusion::LoadedModel;
 use semboost_diffusion::{KeepMask, Respacing, SamplerConfig, SamplerKind};
-use semboost_enhance::features::JointSet;
-use semboost_enhance::io::npy::Features;
+use semboost_motion::features::Features;
+use semboost_motion::features::JointSet;
 
 const DEMO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/demo");
 /// Kept features must come back to within this (issue #19): only the Mean/Std round trip in
@@ -146,5 +146,5 @@ fn bad_edits_are_refused_before_sampling() {
     let long = Features::zeros(121, 263);
     let keep = KeepMask::none(121, 263).keep_frames(&[0..10]).unwrap();
     assert!(try_edit(&long, &keep).contains("1..=120"));
-    semboost_enhance::assert_err!(KeepMask::none(FRAMES, 263).keep_frames(&[90..101]), Err(semboost_diffusion::DiffusionError::InvalidInput(m)) if m.contains("keep range 90-101 is empty or outside the input'"));
+    semboost_motion::assert_err!(KeepMask::none(FRAMES, 263).keep_frames(&[90..101]), Err(semboost_diffusion::DiffusionError::InvalidInput(m)) if m.contains("keep range 90-101 is empty or outside the input'"));
 }

@@ -17,9 +17,10 @@ use common::TINY_CAMD_MODEL;
 use safetensors::tensor::{Dtype, TensorView};
 use semboost_diffusion::checkpoint::{
     load_frozen_encoder, save_checkpoint, CheckpointMeta, ExperimentConfig, FrozenConditioner,
-    LoadedModel, TextConditioner, TextDenoiser, CONFIG_FILE, TOKENIZER_FILE,
+    TextConditioner, TextDenoiser, CONFIG_FILE, TOKENIZER_FILE,
 };
 use semboost_diffusion::data::{MotionData, MotionSource};
+use semboost_diffusion::LoadedModel;
 use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind, Trainer};
 use semboost_model::text::{ClipTextConfig, TextEncoder};
 
@@ -96,12 +97,12 @@ fn write_tiny_clip(dir: &Path) {
 
 /// A small procedural dataset (full mix, original captions only).
 fn write_dataset(dir: &Path) {
-    let config = semboost_enhance::synth::SynthConfig {
+    let config = semboost_synth::SynthConfig {
         clips: 12,
         seed: 5,
         threads: 2,
     };
-    semboost_enhance::synth::write_dataset(dir, &config, &|_| {}, &AtomicBool::new(false)).unwrap();
+    semboost_synth::write_dataset(dir, &config, &|_| {}, &AtomicBool::new(false)).unwrap();
 }
 
 /// A tiny CAMD conditioned by the frozen CLIP at `weights`.

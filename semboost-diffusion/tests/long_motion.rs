@@ -10,8 +10,8 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use measure::{max_joint_step, quantile, travel_and_yaw};
-use semboost_diffusion::checkpoint::LoadedModel;
 use semboost_diffusion::long_motion::LongMotion;
+use semboost_diffusion::LoadedModel;
 use semboost_diffusion::{DiffusionError, DoubleTake, Respacing, SamplerConfig, SamplerKind};
 
 const DEMO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/demo");

@@ -284,13 +284,13 @@ fn rejects_bad_inputs() {
     let model = ToyDenoiserConfig::new(4).with_max_frames(8).init(&device);
     let text = text_condition(2, &device);
     let s = sampler(SamplerKind::Ddpm, 0.0, Respacing::Steps(10), None, 0);
-    semboost_enhance::assert_err!(s.sample(&model, &text, 9, None, &mut keep_going()), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("9 frames requested but the model accepts at most"));
-    semboost_enhance::assert_err!(
+    semboost_motion::assert_err!(s.sample(&model, &text, 9, None, &mut keep_going()), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("9 frames requested but the model accepts at most"));
+    semboost_motion::assert_err!(
         s.sample(&model, &text, 0, None, &mut keep_going()),
         Err(semboost_diffusion::DiffusionError::Shape { .. })
     );
     let wrong_batch = SeededRng::new(0).normal([3, 4, 4], &device);
-    semboost_enhance::assert_err!(
+    semboost_motion::assert_err!(
         s.sample_from(
             &model,
             &text,
@@ -305,11 +305,11 @@ fn rejects_bad_inputs() {
         eta: -1.0,
         ..SamplerConfig::default()
     };
-    semboost_enhance::assert_err!(Sampler::new(&cosine(10), bad), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("DDIM η must be ≥ 0, got -1"));
+    semboost_motion::assert_err!(Sampler::new(&cosine(10), bad), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("DDIM η must be ≥ 0, got -1"));
     let too_many = SamplerConfig {
         respacing: Respacing::Steps(11),
         ..SamplerConfig::default()
     };
-    semboost_enhance::assert_err!(Sampler::new(&cosine(10), too_many), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("cannot divide a section of 10 steps into 11"));
-    semboost_enhance::assert_err!(GuidedDenoiser::new(&model, &text, Some(f32::NAN), None), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("guidance scale must be finite, got NaN"));
+    semboost_motion::assert_err!(Sampler::new(&cosine(10), too_many), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("cannot divide a section of 10 steps into 11"));
+    semboost_motion::assert_err!(GuidedDenoiser::new(&model, &text, Some(f32::NAN), None), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("guidance scale must be finite, got NaN"));
 }

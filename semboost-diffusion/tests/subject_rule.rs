@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use semboost_diffusion::checkpoint::LoadedModel;
+use semboost_diffusion::LoadedModel;
 use semboost_model::text::subject::caption_normalizer;
 
 const DEMO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/demo");

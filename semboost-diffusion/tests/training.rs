@@ -232,12 +232,12 @@ fn bad_configs_and_checkpoints_are_rejected() {
         },
         ..config(3, false)
     };
-    semboost_enhance::assert_err!(bad_lr.validate(), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("lr must be > 0, got -1"));
+    semboost_motion::assert_err!(bad_lr.validate(), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("lr must be > 0, got -1"));
     let bad_velocity = TrainConfig {
         lambda_vel: -0.5,
         ..config(3, false)
     };
-    semboost_enhance::assert_err!(bad_velocity.validate(), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("lambda_vel must be a finite weight ≥ 0, got -0.5"));
+    semboost_motion::assert_err!(bad_velocity.validate(), Err(semboost_diffusion::DiffusionError::InvalidConfig(m)) if m.contains("lambda_vel must be a finite weight ≥ 0, got -0.5"));
 
     let device = semboost_model::test_device().autodiff();
     let model = ToyDenoiserConfig::new(FEATURES).init(&device);

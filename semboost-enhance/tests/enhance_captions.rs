@@ -4,12 +4,12 @@ mod enhance_support;
 
 use enhance_support::*;
 use glam::{Quat, Vec3};
-use semboost_enhance::augment::{rotate_joints, rotate_rotations, QuarterTurn};
-use semboost_enhance::enhance::{
+use semboost_enhance::{
     classify_trajectory, describe, enhance_caption, Compass, EnhanceConfig, EnhanceError,
     EnhanceWarning, Part, TrajectoryStatus,
 };
-use semboost_enhance::skeleton::JOINTS;
+use semboost_motion::augment::{rotate_joints, rotate_rotations, QuarterTurn};
+use semboost_motion::skeleton::JOINTS;
 
 #[test]
 fn full_caption_follows_the_grammar() {

@@ -4,13 +4,13 @@ mod enhance_support;
 
 use enhance_support::*;
 use glam::Vec3;
-use semboost_enhance::dataset::check_dataset;
-use semboost_enhance::dataset::{
+use semboost_enhance::dataset::{enhance_dataset, DatasetEnhanceError, DatasetOptions};
+use semboost_motion::dataset::check_dataset;
+use semboost_motion::dataset::{
     parse_captions, Caption, ClipFiles, Dataset, DatasetWriter, FeatureSet, FeatureStats, Split,
 };
-use semboost_enhance::enhance::dataset::{enhance_dataset, DatasetEnhanceError, DatasetOptions};
-use semboost_enhance::features::{combine_263_and_rotations, features_263, layout_269};
-use semboost_enhance::io::npy;
+use semboost_motion::features::{combine_263_and_rotations, features_263, layout_269};
+use semboost_motion::io::npy;
 
 fn caption(text: &str, start: f64, end: f64) -> Caption {
     let tokens = text.split_whitespace().map(|w| format!("{w}/X")).collect();

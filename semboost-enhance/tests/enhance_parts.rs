@@ -4,7 +4,7 @@ mod enhance_support;
 
 use enhance_support::*;
 use glam::Vec3;
-use semboost_enhance::enhance::{
+use semboost_enhance::{
     classify_head, classify_left_forearm, describe, ArmStatus, Compass, Description, EnhanceConfig,
     HeadPitch, HeadYaw, Part, Status,
 };

@@ -14,7 +14,7 @@ use crate::status_similarity::StatusSimilarityError;
 pub enum EvalError {
     /// Reading the dataset failed.
     #[error(transparent)]
-    Dataset(#[from] semboost_enhance::dataset::DatasetError),
+    Dataset(#[from] semboost_motion::dataset::DatasetError),
     /// The evaluator could not be built, loaded, trained or run.
     #[error(transparent)]
     Evaluator(#[from] EvaluatorError),
@@ -33,7 +33,7 @@ pub enum EvalError {
         /// Which clip.
         what: String,
         /// The conversion error.
-        source: semboost_enhance::features::FeatureError,
+        source: semboost_motion::features::FeatureError,
     },
     /// Two parts that must agree on a width do not.
     #[error("{what}: {got} features, but {expected} are expected ({why})")]

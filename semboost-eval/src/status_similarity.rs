@@ -10,11 +10,11 @@
 //!   generated_i was generated from real_i's caption — rewards following *that* caption;
 //! - **pooled**: cos of the histograms of all frames of each set — the distribution match.
 
-use semboost_enhance::enhance::{
+use semboost_enhance::{
     classify_head, classify_left_forearm, classify_trajectory, status_histogram, EnhanceError,
     Status,
 };
-use semboost_enhance::skeleton::JOINTS;
+use semboost_motion::skeleton::JOINTS;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -165,7 +165,7 @@ pub fn ts_hos_lfs(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use semboost_enhance::enhance::TrajectoryStatus;
+    use semboost_enhance::TrajectoryStatus;
 
     #[test]
     fn cosine_edge_cases() {
@@ -206,7 +206,7 @@ mod tests {
         let set = vec![s.clone(), s[..1].to_vec()];
         let sim = status_similarity(&set, &set).unwrap();
         assert!((sim.paired - 1.0).abs() < 1e-9 && (sim.pooled - 1.0).abs() < 1e-9);
-        semboost_enhance::assert_err!(
+        semboost_motion::assert_err!(
             status_similarity(&set, &set[..1]),
             Err(StatusSimilarityError::CountMismatch { .. })
         );

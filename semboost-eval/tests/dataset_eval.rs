@@ -6,9 +6,6 @@ use std::ops::ControlFlow;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use semboost_enhance::dataset::Split;
-use semboost_enhance::io::npy::Features;
-use semboost_enhance::synth::{write_dataset, SynthConfig};
 use semboost_eval::data::{
     train_evaluator_on_dataset, DatasetEvaluator, DatasetTrainingOptions, EvalSet, EvalSetOptions,
     WordFeatureSpec,
@@ -18,6 +15,9 @@ use semboost_eval::report::{
     run_evaluation, EvalReport, EvalRunOptions, ModelUnderTest, MotionGenerator, ReportSettings,
 };
 use semboost_eval::EvalError;
+use semboost_motion::dataset::Split;
+use semboost_motion::features::Features;
+use semboost_synth::{write_dataset, SynthConfig};
 
 /// Clips for a test split of ≥ 32 samples.
 const CLIPS: usize = 300;

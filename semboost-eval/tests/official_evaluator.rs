@@ -8,11 +8,12 @@
 use std::path::{Path, PathBuf};
 
 use burn::tensor::{Tensor, TensorData};
-use semboost_enhance::io::npy::{read_array, Features};
 use semboost_eval::data::{DatasetEvaluator, EvaluatorSource};
 use semboost_eval::evaluator::{
     OfficialEvaluator, OfficialEvaluatorFiles, T2mEvaluator, MAX_TEXT_LEN, POS_TAGS,
 };
+use semboost_motion::features::Features;
+use semboost_motion::io::npy::read_array;
 use serde_json::Value;
 
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../testdata/t2m_evaluator");

@@ -24,7 +24,7 @@ pub const WGPU_TOLERANCE: f32 = 5e-4;
 /// A burn device the user can ask for by name (`--device`, `SEMBOOST_TEST_DEVICE`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum DeviceKind {
-    /// burn's `flex` CPU backend: the fastest CPU backend burn 0.22 offers (DESIGN.md §burn).
+    /// burn's `flex` CPU backend: the fastest CPU backend burn 0.22 offers (docs/design.md §burn).
     #[default]
     Cpu,
     /// burn's (deprecated) `ndarray` CPU backend.
@@ -151,7 +151,7 @@ pub fn device(kind: DeviceKind) -> Result<Device, BackendError> {
         #[cfg(feature = "flex")]
         DeviceKind::Cpu => Ok(Device::flex()),
         #[cfg(feature = "ndarray")]
-        #[allow(deprecated)] // still a supported comparison backend (DESIGN.md §burn)
+        #[allow(deprecated)] // still a supported comparison backend (docs/design.md §burn)
         DeviceKind::Ndarray => Ok(Device::ndarray()),
         #[cfg(feature = "wgpu")]
         DeviceKind::Wgpu => Ok(Device::wgpu(burn::tensor::DeviceKind::DefaultDevice)),
@@ -254,6 +254,29 @@ pub fn skip_on_wgpu(test: &str, reason: &str) -> bool {
         eprintln!("skipped on {kind}: {test}: {reason}");
     }
     skip
+}
+
+/// Whether tensors on `device` run on a CPU backend without autodiff (the case worth
+/// splitting).
+pub fn is_cpu_inference(device: &Device) -> bool {
+    !device.is_autodiff() && is_cpu(device)
+}
+
+/// Whether tensors on `device` run on a CPU backend, with or without autodiff (the batch-parallel
+/// training step splits only there: GPU backends parallelise inside each kernel).
+pub fn is_cpu(device: &Device) -> bool {
+    let device = device.clone().without_autodiff();
+    #[cfg(feature = "flex")]
+    if device == Device::flex() {
+        return true;
+    }
+    #[cfg(feature = "ndarray")]
+    #[allow(deprecated)] // still a supported comparison backend (docs/design.md §burn)
+    if device == Device::ndarray() {
+        return true;
+    }
+    let _ = device;
+    false
 }
 
 #[cfg(test)]

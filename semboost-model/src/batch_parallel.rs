@@ -18,9 +18,10 @@
 
 use std::ops::Range;
 
-use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
+use burn::tensor::{Bool, Int, Tensor, TensorData};
 use rayon::prelude::*;
 
+use crate::backend::is_cpu_inference;
 use crate::camd::Camd;
 use crate::denoiser::TextCondition;
 
@@ -51,29 +52,6 @@ impl DenoiseInputs {
             frame_mask: self.frame_mask.clone().map(|m| m.narrow(0, start, len)),
         }
     }
-}
-
-/// Whether tensors on `device` run on a CPU backend without autodiff (the case worth
-/// splitting).
-pub fn is_cpu_inference(device: &Device) -> bool {
-    !device.is_autodiff() && is_cpu(device)
-}
-
-/// Whether tensors on `device` run on a CPU backend, with or without autodiff (the batch-parallel
-/// training step splits only there: GPU backends parallelise inside each kernel).
-pub fn is_cpu(device: &Device) -> bool {
-    let device = device.clone().without_autodiff();
-    #[cfg(feature = "flex")]
-    if device == Device::flex() {
-        return true;
-    }
-    #[cfg(feature = "ndarray")]
-    #[allow(deprecated)] // still a supported comparison backend (DESIGN.md §burn)
-    if device == Device::ndarray() {
-        return true;
-    }
-    let _ = device;
-    false
 }
 
 /// Contiguous clip ranges, one per worker thread (at most one range per clip), or `None` when

@@ -1,22 +1,18 @@
 //! Config-driven choice of denoiser: a TOML-friendly [`DenoiserSpec`] (an architecture preset
 //! `mdm | defe_only | sad_only | camd | ncamd` plus optional overrides) resolves to a
-//! [`DenoiserConfig`], which builds an [`AnyDenoiser`] — one `Module` type the CLI and the
-//! training loop hold whatever the architecture.
+//! [`DenoiserConfig`], which builds an [`AnyDenoiser`] (`crate::any_denoiser`).
 
 use std::path::Path;
 
-use burn::module::Module;
-use burn::tensor::{Bool, Device, Int, Tensor};
-use semboost_enhance::limits::MAX_MODEL_PARAMS;
+use burn::tensor::Device;
+use semboost_motion::limits::MAX_MODEL_PARAMS;
 use serde::{Deserialize, Serialize};
 
-use crate::batch_parallel::{camd_sharing_frames, chunk_ranges, denoise_in_chunks, DenoiseInputs};
-use crate::camd::{Camd, CamdConfig, FrameEncoder, PositionalEncoding, TimeTextFusion};
-use crate::denoiser::{Denoiser, TextCondition};
+use crate::any_denoiser::AnyDenoiser;
+use crate::camd::{CamdConfig, FrameEncoder, PositionalEncoding, TimeTextFusion};
 use crate::error::{ModelError, Result};
-use crate::layers::sinusoid::SINUSOID_ROWS;
 use crate::layers::{Activation, FeedForwardKind, NormKind};
-use crate::mdm::{Mdm, MdmConfig};
+use crate::mdm::MdmConfig;
 
 /// Architecture presets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -243,13 +239,13 @@ pub enum DenoiserConfig {
 
 impl DenoiserConfig {
     /// Checks the sizes, and the model's size against
-    /// [`semboost_enhance::limits::MAX_MODEL_PARAMS`] before anything is allocated.
+    /// [`semboost_motion::limits::MAX_MODEL_PARAMS`] before anything is allocated.
     pub fn validate(&self) -> Result<()> {
         match self {
             DenoiserConfig::Mdm(c) => c.validate()?,
             DenoiserConfig::Camd(c) => c.validate()?,
         }
-        let estimate = crate::params::estimated_params(self);
+        let estimate = self.estimated_params();
         if estimate > MAX_MODEL_PARAMS as f64 {
             return Err(ModelError::InvalidConfig(format!(
                 "the model would have about {:.3e} parameters ({:.1} GB of f32 weights); at most {:.0e} are accepted (check latent_dim, num_layers, ff_size, input_feats, text_dim, num_frames)",
@@ -259,6 +255,36 @@ impl DenoiserConfig {
             )));
         }
         Ok(())
+    }
+
+    /// An upper bound on the parameter count of `config`, from its sizes alone (nothing is
+    /// allocated), so a config asking for an absurd model is refused before `init` tries to allocate
+    /// it (issue #18: a tiny TOML asked for 20 GB). Every layer is counted at the widest width the
+    /// architecture uses (CAMD's fused 2D), so the bound is loose (≤ 8× for the presets) but safe.
+    pub fn estimated_params(&self) -> f64 {
+        match self {
+            DenoiserConfig::Mdm(c) => {
+                let (d, ff) = (c.latent_dim as f64, c.ff_size as f64);
+                let layer = 4.0 * d * d + 2.0 * d * ff + 10.0 * d + ff;
+                c.num_layers as f64 * layer
+                    + 2.0 * (c.input_feats as f64 + 1.0) * d
+                    + (c.text_dim as f64 + 1.0) * d
+                    + 2.0 * d * d
+                    + 4.0 * d
+            }
+            DenoiserConfig::Camd(c) => {
+                let w = 2.0 * c.latent_dim as f64;
+                let ff = (c.ff_size as f64).max(w);
+                let layer = 8.0 * w * w + 3.0 * w * ff + 12.0 * w;
+                let conv = (c.conv_down_blocks as f64 + 1.0) * 12.0 * w * w;
+                c.num_layers as f64 * layer
+                    + conv
+                    + 3.0 * (c.input_feats as f64 + 1.0) * w
+                    + 2.0 * (c.text_dim as f64 + 1.0) * w
+                    + 2.0 * c.num_frames as f64 * w
+                    + 4.0 * w * w
+            }
+        }
     }
 
     /// Builds a randomly initialised model.
@@ -273,7 +299,7 @@ impl DenoiserConfig {
     /// Builds the model and loads a reference checkpoint (safetensors or `.pth/.pt`).
     pub fn load_reference(&self, path: &Path, device: &Device) -> Result<AnyDenoiser> {
         let model = self.load_reference_map(crate::import::WeightMap::open(path)?, device)?;
-        match crate::params::non_finite_param(&model) {
+        match crate::finite_weights::non_finite_param(&model) {
             Some(name) => Err(ModelError::Format {
                 path: path.to_path_buf(),
                 message: format!("a weight of `{name}` holds NaN or infinite values"),
@@ -295,220 +321,9 @@ impl DenoiserConfig {
     }
 }
 
-/// Any denoiser, as one burn module.
-// One model per process: the size difference does not matter, and boxing would hide the
-// variants from burn's Module derive.
-#[allow(clippy::large_enum_variant)]
-#[derive(Module, Debug)]
-pub enum AnyDenoiser {
-    /// MDM.
-    Mdm(Mdm),
-    /// CAMD family.
-    Camd(Camd),
-}
-
-impl AnyDenoiser {
-    /// One call of the wrapped model on the whole batch.
-    fn denoise_whole(&self, c: DenoiseInputs) -> Tensor<3> {
-        let DenoiseInputs {
-            x_t,
-            timesteps,
-            text,
-            drop_condition,
-            frame_mask,
-        } = c;
-        match self {
-            AnyDenoiser::Mdm(m) => m.denoise(x_t, timesteps, &text, drop_condition, frame_mask),
-            AnyDenoiser::Camd(m) => m.denoise(x_t, timesteps, &text, drop_condition, frame_mask),
-        }
-    }
-}
-
-/// On CPU backends a batch of B ≥ 2 clips is split across the worker threads
-/// ([`crate::batch_parallel`]); elsewhere the wrapped model sees the whole batch.
-impl Denoiser for AnyDenoiser {
-    fn denoise(
-        &self,
-        x_t: Tensor<3>,
-        timesteps: Tensor<1, Int>,
-        text: &TextCondition,
-        drop_condition: Tensor<1, Bool>,
-        frame_mask: Option<Tensor<2, Bool>>,
-    ) -> Tensor<3> {
-        let inputs = DenoiseInputs {
-            x_t,
-            timesteps,
-            text: text.clone(),
-            drop_condition,
-            frame_mask,
-        };
-        let Some(ranges) = chunk_ranges(&inputs.x_t, rayon::current_num_threads()) else {
-            return self.denoise_whole(inputs);
-        };
-        if let AnyDenoiser::Camd(m) = self {
-            if let Some(out) = camd_sharing_frames(m, &inputs, &ranges) {
-                return out;
-            }
-        }
-        denoise_in_chunks(&inputs, &ranges, |c, _| self.denoise_whole(c))
-    }
-
-    fn feature_dim(&self) -> usize {
-        match self {
-            AnyDenoiser::Mdm(m) => m.feature_dim(),
-            AnyDenoiser::Camd(m) => m.feature_dim(),
-        }
-    }
-
-    fn max_frames(&self) -> usize {
-        match self {
-            AnyDenoiser::Mdm(m) => m.max_frames(),
-            AnyDenoiser::Camd(m) => m.max_frames(),
-        }
-    }
-}
-
-impl AnyDenoiser {
-    /// Width of the sentence and word embeddings the model reads (its `embed_text` input).
-    pub fn text_dim(&self) -> usize {
-        match self {
-            AnyDenoiser::Mdm(m) => m.embed_text.weight.val().dims()[0],
-            AnyDenoiser::Camd(m) => m.embed_text.weight.val().dims()[0],
-        }
-    }
-
-    /// Checks the shapes and ranges of one [`Denoiser::denoise`] call before it is made, so a
-    /// bad input is an error naming it instead of a tensor-op panic deep in the forward
-    /// (issue #18): `x_t (B, N, F)` with 1 ≤ N ≤ max_frames and F = feature_dim, B timesteps in
-    /// `0..`[`SINUSOID_ROWS`], a text condition of batch B and width `text_dim`, and an
-    /// optional `(B, N)` frame mask.
-    pub fn check_inputs(
-        &self,
-        x_t: [usize; 3],
-        timesteps: &[i64],
-        text: &TextCondition,
-        frame_mask: Option<[usize; 2]>,
-    ) -> Result<()> {
-        let bad = |name: &str, message: String| {
-            Err(ModelError::InvalidInput {
-                name: name.into(),
-                message,
-            })
-        };
-        let [b, n, f] = x_t;
-        if b == 0 || n == 0 || n > self.max_frames() || f != self.feature_dim() {
-            return bad(
-                "x_t",
-                format!(
-                    "shape {x_t:?}; expected (B ≥ 1, 1..={} frames, {} features)",
-                    self.max_frames(),
-                    self.feature_dim()
-                ),
-            );
-        }
-        if timesteps.len() != b {
-            return bad(
-                "timesteps",
-                format!("{} values for a batch of {b}", timesteps.len()),
-            );
-        }
-        if let Some(t) = timesteps
-            .iter()
-            .find(|t| !(0..SINUSOID_ROWS as i64).contains(t))
-        {
-            return bad("timesteps", format!("{t} is outside 0..{SINUSOID_ROWS}"));
-        }
-        let (sentence, words, word_mask) = (
-            text.sentence.dims(),
-            text.words.dims(),
-            text.word_mask.dims(),
-        );
-        let d = self.text_dim();
-        if sentence != [b, d] {
-            return bad(
-                "text_sentence",
-                format!("shape {sentence:?}; expected [{b}, {d}]"),
-            );
-        }
-        if words[0] != b || words[2] != d || words[1] == 0 || word_mask != [b, words[1]] {
-            return bad(
-                "text_words",
-                format!("shape {words:?} with mask {word_mask:?}; expected [{b}, K ≥ 1, {d}] and [{b}, K]"),
-            );
-        }
-        match frame_mask {
-            Some(mask) if mask != [b, n] => {
-                bad("frame_mask", format!("shape {mask:?}; expected [{b}, {n}]"))
-            }
-            _ => Ok(()),
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn bad_inputs_are_errors_before_the_forward() {
-        let device = Default::default();
-        let mut spec = DenoiserSpec::preset(Arch::Camd);
-        spec.latent_dim = Some(32);
-        spec.num_layers = Some(1);
-        spec.ff_size = Some(64);
-        spec.text_dim = Some(16);
-        spec.num_frames = Some(40);
-        let model = spec.resolve().unwrap().init(&device).unwrap();
-        let text = |b: usize, k: usize, d: usize| TextCondition {
-            sentence: Tensor::zeros([b, d], &device),
-            words: Tensor::zeros([b, k, d], &device),
-            word_mask: Tensor::<2, Int>::ones([b, k], &device).bool(),
-        };
-        let f = model.feature_dim();
-        model
-            .check_inputs([2, 40, f], &[0, 999], &text(2, 3, 16), None)
-            .unwrap();
-        let name_of = |r: Result<()>| match r {
-            Err(ModelError::InvalidInput { name, .. }) => name,
-            other => panic!("expected InvalidInput, got {other:?}"),
-        };
-        assert_eq!(
-            name_of(model.check_inputs([2, 41, f], &[0, 1], &text(2, 3, 16), None)),
-            "x_t"
-        );
-        assert_eq!(
-            name_of(model.check_inputs([2, 0, f], &[0, 1], &text(2, 3, 16), None)),
-            "x_t"
-        );
-        assert_eq!(
-            name_of(model.check_inputs([2, 40, f + 1], &[0, 1], &text(2, 3, 16), None)),
-            "x_t"
-        );
-        assert_eq!(
-            name_of(model.check_inputs([2, 40, f], &[0], &text(2, 3, 16), None)),
-            "timesteps"
-        );
-        assert_eq!(
-            name_of(model.check_inputs([2, 40, f], &[0, -1], &text(2, 3, 16), None)),
-            "timesteps"
-        );
-        assert_eq!(
-            name_of(model.check_inputs([2, 40, f], &[0, 5000], &text(2, 3, 16), None)),
-            "timesteps"
-        );
-        assert_eq!(
-            name_of(model.check_inputs([2, 40, f], &[0, 1], &text(3, 3, 16), None)),
-            "text_sentence"
-        );
-        assert_eq!(
-            name_of(model.check_inputs([2, 40, f], &[0, 1], &text(2, 3, 8), None)),
-            "text_sentence"
-        );
-        assert_eq!(
-            name_of(model.check_inputs([2, 40, f], &[0, 1], &text(2, 3, 16), Some([2, 39]))),
-            "frame_mask"
-        );
-    }
 
     #[test]
     fn toml_preset_with_overrides_resolves() {
@@ -527,8 +342,8 @@ mod tests {
     #[test]
     fn mdm_rejects_camd_fields_and_unknown_keys() {
         let spec = DenoiserSpec::from_toml_str("arch = \"mdm\"\nfusion = \"add\"\n").unwrap();
-        semboost_enhance::assert_err!(spec.resolve(), Err(crate::ModelError::InvalidConfig(m)) if m.contains("does not take fusion"));
-        semboost_enhance::assert_err!(DenoiserSpec::from_toml_str("arch = \"mdm\"\nlatnt_dim = 3\n"), Err(m) if m.contains("invalid [model] table: unknown field `latnt_dim`"));
+        semboost_motion::assert_err!(spec.resolve(), Err(crate::ModelError::InvalidConfig(m)) if m.contains("does not take fusion"));
+        semboost_motion::assert_err!(DenoiserSpec::from_toml_str("arch = \"mdm\"\nlatnt_dim = 3\n"), Err(m) if m.contains("invalid [model] table: unknown field `latnt_dim`"));
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! The `Denoiser` plugin point (DESIGN.md §Denoiser contract).
+//! The `Denoiser` plugin point (docs/design.md §Denoiser contract).
 //!
 //! The diffusion crate samples and trains through this trait only, so MDM, DEFE-only, SAD-only
 //! and full CAMD are interchangeable by configuration.

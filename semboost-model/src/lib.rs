@@ -5,12 +5,14 @@
 //! from the Dynamic-Enrich Feature Encoder and the Semantically Aligned Decoder, text encoders,
 //! and import of the reference checkpoints.
 
+pub mod any_denoiser;
 pub mod backend;
 pub mod batch_parallel;
 pub mod camd;
 pub mod config;
 pub mod denoiser;
 pub mod error;
+pub mod finite_weights;
 #[cfg(feature = "flex")]
 pub mod fused;
 pub mod import;
@@ -20,8 +22,9 @@ pub mod params;
 pub mod reference;
 pub mod text;
 
+pub use any_denoiser::AnyDenoiser;
 pub use backend::{device, test_device, BackendError, DeviceKind};
-pub use config::{AnyDenoiser, Arch, DenoiserConfig, DenoiserSpec};
+pub use config::{Arch, DenoiserConfig, DenoiserSpec};
 pub use denoiser::{
     check_denoise_inputs, denoise_guided, Denoiser, GuidedPrediction, TextCondition,
 };

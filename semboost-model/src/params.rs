@@ -4,8 +4,9 @@
 use burn::module::Module;
 use serde::Serialize;
 
+use crate::any_denoiser::AnyDenoiser;
 use crate::camd::{Camd, CamdConfig, FrameEncoder, TimeTextFusion};
-use crate::config::{AnyDenoiser, DenoiserConfig};
+use crate::config::DenoiserConfig;
 use crate::layers::feed_forward::FeedForwardConfig;
 use crate::layers::RefinedLayer;
 use crate::mdm::{Mdm, MdmConfig};
@@ -219,40 +220,11 @@ mod tests {
     }
 }
 
-/// An upper bound on the parameter count of `config`, from its sizes alone (nothing is
-/// allocated), so a config asking for an absurd model is refused before `init` tries to allocate
-/// it (issue #18: a tiny TOML asked for 20 GB). Every layer is counted at the widest width the
-/// architecture uses (CAMD's fused 2D), so the bound is loose (≤ 8× for the presets) but safe.
-pub fn estimated_params(config: &DenoiserConfig) -> f64 {
-    match config {
-        DenoiserConfig::Mdm(c) => {
-            let (d, ff) = (c.latent_dim as f64, c.ff_size as f64);
-            let layer = 4.0 * d * d + 2.0 * d * ff + 10.0 * d + ff;
-            c.num_layers as f64 * layer
-                + 2.0 * (c.input_feats as f64 + 1.0) * d
-                + (c.text_dim as f64 + 1.0) * d
-                + 2.0 * d * d
-                + 4.0 * d
-        }
-        DenoiserConfig::Camd(c) => {
-            let w = 2.0 * c.latent_dim as f64;
-            let ff = (c.ff_size as f64).max(w);
-            let layer = 8.0 * w * w + 3.0 * w * ff + 12.0 * w;
-            let conv = (c.conv_down_blocks as f64 + 1.0) * 12.0 * w * w;
-            c.num_layers as f64 * layer
-                + conv
-                + 3.0 * (c.input_feats as f64 + 1.0) * w
-                + 2.0 * (c.text_dim as f64 + 1.0) * w
-                + 2.0 * c.num_frames as f64 * w
-                + 4.0 * w * w
-        }
-    }
-}
-
 #[cfg(test)]
 mod estimate_tests {
     use super::*;
     use crate::config::{Arch, DenoiserSpec};
+    use crate::finite_weights::non_finite_param;
 
     /// The bound holds (and is not absurdly loose) for every preset and a small custom model.
     #[test]
@@ -301,7 +273,7 @@ mod estimate_tests {
         for spec in specs {
             let config = spec.resolve().unwrap();
             let real = param_report(&config.init(&device).unwrap()).total as f64;
-            let estimate = estimated_params(&config);
+            let estimate = config.estimated_params();
             assert!(
                 estimate >= real && estimate <= 8.0 * real,
                 "{:?}: estimate {estimate} vs real {real}",
@@ -309,53 +281,4 @@ mod estimate_tests {
             );
         }
     }
-}
-
-/// Collects the first float parameter holding a NaN or ±inf.
-#[derive(Default)]
-struct NonFiniteFinder {
-    path: Vec<String>,
-    found: Option<String>,
-}
-
-impl burn::module::ModuleVisitor for NonFiniteFinder {
-    fn enter_module(&mut self, name: &str, _container_type: &str) {
-        self.path.push(name.to_string());
-    }
-
-    fn exit_module(&mut self, _name: &str, _container_type: &str) {
-        self.path.pop();
-    }
-
-    fn visit_float<const D: usize>(
-        &mut self,
-        param: &burn::module::Param<burn::tensor::Tensor<D>>,
-    ) {
-        if self.found.is_some() {
-            return;
-        }
-        let values = param.val().into_data().convert::<f32>();
-        let bad = match values.as_slice::<f32>() {
-            Ok(v) => v.iter().any(|x| !x.is_finite()),
-            Err(_) => false,
-        };
-        if bad {
-            let module = self.path.join(".");
-            self.found = Some(if module.is_empty() {
-                "(top level)".into()
-            } else {
-                module
-            });
-        }
-    }
-}
-
-/// The module path of the first parameter of `module` that holds a non-finite value (the
-/// module it belongs to, e.g. `Camd.decoder.layers.0`), if any:
-/// a checkpoint with NaN weights would otherwise generate NaN motions without a word (issue
-/// #18). Reads every weight once (≈ 50 ms for the paper's 45.8 M parameters).
-pub fn non_finite_param<M: Module>(module: &M) -> Option<String> {
-    let mut finder = NonFiniteFinder::default();
-    module.visit(&mut finder);
-    finder.found
 }

@@ -10,8 +10,9 @@ use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use safetensors::{Dtype, SafeTensors};
 use serde_json::Value;
 
+use crate::any_denoiser::AnyDenoiser;
 use crate::camd::CamdConfig;
-use crate::config::{AnyDenoiser, DenoiserConfig};
+use crate::config::DenoiserConfig;
 use crate::denoiser::{denoise_guided, TextCondition};
 use crate::error::{ModelError, Result};
 use crate::mdm::MdmConfig;

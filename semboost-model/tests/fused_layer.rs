@@ -47,7 +47,7 @@ fn check(ffn: FeedForwardKind, cross: bool, rope: bool, masked: bool) {
     let z = random([2, SEQ, D], &device);
     let memory = cross.then(|| random([2, WORDS, D], &device));
     let mask = (cross && masked).then(|| word_mask(&device));
-    let fused = fused::refined_layer(&layer, &z, memory.as_ref(), mask.as_ref())
+    let fused = fused::refined_layer(layer.parts(), &z, memory.as_ref(), mask.as_ref())
         .expect("the fused path covers RMSNorm layers on flex");
     let reference = layer.forward_tensor_ops(z, memory.as_ref(), mask);
     let gap = max_relative_gap(fused, reference);
@@ -99,7 +99,7 @@ fn memory_of_one_repeated_row_matches_tensor_ops() {
             let z = random([2, SEQ, D], &device);
             let row = random([1, 1, D], &device).expand([1, WORDS, D]);
             let memory = Tensor::cat(vec![random([1, WORDS, D], &device), row], 0);
-            let fused = fused::refined_layer(&layer, &z, Some(&memory), mask.as_ref())
+            let fused = fused::refined_layer(layer.parts(), &z, Some(&memory), mask.as_ref())
                 .expect("the fused path covers RMSNorm layers on flex");
             let reference = layer.forward_tensor_ops(z, Some(&memory), mask.clone());
             let gap = max_relative_gap(fused, reference);
@@ -122,7 +122,7 @@ fn rows_sharing_their_last_columns_match_tensor_ops() {
         let frames = random([2, SEQ, D / 2], &device);
         let global = random([2, 1, D / 2], &device).expand([2, SEQ, D / 2]);
         let z = Tensor::cat(vec![frames, global], 2);
-        let fused = fused::refined_layer(&layer, &z, None, None)
+        let fused = fused::refined_layer(layer.parts(), &z, None, None)
             .expect("the fused path covers RMSNorm layers on flex");
         let reference = layer.forward_tensor_ops(z, None, None);
         let gap = max_relative_gap(fused, reference);
@@ -136,7 +136,7 @@ fn uncovered_layers_and_devices_fall_back_to_tensor_ops() {
     let z = random([1, SEQ, D], &device);
     let gelu = layer_config(FeedForwardKind::Mlp(Activation::Gelu), false, false).init(&device);
     assert!(
-        fused::refined_layer(&gelu, &z, None, None).is_none(),
+        fused::refined_layer(gelu.parts(), &z, None, None).is_none(),
         "exact GELU"
     );
     let layer_norm = RefinedLayerConfig::new(
@@ -150,14 +150,14 @@ fn uncovered_layers_and_devices_fall_back_to_tensor_ops() {
     )
     .init(&device);
     assert!(
-        fused::refined_layer(&layer_norm, &z, None, None).is_none(),
+        fused::refined_layer(layer_norm.parts(), &z, None, None).is_none(),
         "LayerNorm"
     );
     let autodiff = device.autodiff();
     let layer = layer_config(FeedForwardKind::Swiglu, false, false).init(&autodiff);
     let z = random([1, SEQ, D], &autodiff);
     assert!(
-        fused::refined_layer(&layer, &z, None, None).is_none(),
+        fused::refined_layer(layer.parts(), &z, None, None).is_none(),
         "autodiff"
     );
     // `forward` still works for all of them (the tensor-op version).
@@ -172,27 +172,27 @@ fn mismatched_shapes_are_left_to_the_tensor_op_version() {
     let words = random([2, WORDS, D], &device);
     let narrow = random([2, SEQ, D - 16], &device);
     assert!(
-        fused::refined_layer(&layer, &narrow, Some(&words), None).is_none(),
+        fused::refined_layer(layer.parts(), &narrow, Some(&words), None).is_none(),
         "width"
     );
     let other_batch = random([1, WORDS, D], &device);
     assert!(
-        fused::refined_layer(&layer, &z, Some(&other_batch), None).is_none(),
+        fused::refined_layer(layer.parts(), &z, Some(&other_batch), None).is_none(),
         "batch"
     );
     let long = random([2, 2 * SEQ + 1, D], &device);
     assert!(
-        fused::refined_layer(&layer, &long, Some(&words), None).is_none(),
+        fused::refined_layer(layer.parts(), &long, Some(&words), None).is_none(),
         "rope rows"
     );
     let bad_mask: Tensor<2, Bool> = Tensor::from_data(
         TensorData::new(vec![false; 2 * (WORDS + 1)], [2, WORDS + 1]),
         &device,
     );
-    let fused_out = fused::refined_layer(&layer, &z, Some(&words), Some(&bad_mask));
+    let fused_out = fused::refined_layer(layer.parts(), &z, Some(&words), Some(&bad_mask));
     assert!(fused_out.is_none(), "mask length");
     assert!(
-        fused::refined_layer(&layer, &z, Some(&words), None).is_some(),
+        fused::refined_layer(layer.parts(), &z, Some(&words), None).is_some(),
         "fitting shapes"
     );
 }
@@ -206,7 +206,7 @@ fn fused_mdm_layer_matches_tensor_ops_with_and_without_a_frame_mask() {
     let padded: Vec<bool> = (0..2 * SEQ).map(|i| (9..SEQ).contains(&i)).collect();
     let mask: Tensor<2, Bool> = Tensor::from_data(TensorData::new(padded, [2, SEQ]), &device);
     for mask in [None, Some(mask)] {
-        let fused = fused::mdm_layer(&layer, &z, mask.as_ref()).expect("covered on flex");
+        let fused = fused::mdm_layer(layer.parts(), &z, mask.as_ref()).expect("covered on flex");
         let reference = layer.forward_tensor_ops(z.clone(), mask.clone());
         let gap = max_relative_gap(fused, reference);
         assert!(
@@ -216,11 +216,17 @@ fn fused_mdm_layer_matches_tensor_ops_with_and_without_a_frame_mask() {
         );
     }
     let narrow = random([2, SEQ, D - 16], &device);
-    assert!(fused::mdm_layer(&layer, &narrow, None).is_none(), "width");
+    assert!(
+        fused::mdm_layer(layer.parts(), &narrow, None).is_none(),
+        "width"
+    );
     let autodiff = device.autodiff();
     let layer = MdmEncoderLayerConfig::new(D, HEADS, 96).init(&autodiff);
     let z = random([1, SEQ, D], &autodiff);
-    assert!(fused::mdm_layer(&layer, &z, None).is_none(), "autodiff");
+    assert!(
+        fused::mdm_layer(layer.parts(), &z, None).is_none(),
+        "autodiff"
+    );
 }
 
 /// Leaves of `Device::flex().autodiff()` holding the same values, one per path compared.

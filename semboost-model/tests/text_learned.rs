@@ -78,10 +78,10 @@ fn outputs_follow_the_shape_contract_and_long_captions_truncate() {
     let encoder = LearnedEncoder::new(tokenizer(), tiny_config(), &device).unwrap();
     // Just under the caption limit (MAX_CAPTION_CHARS): long but accepted, then truncated.
     let long = "a person walks forward ".repeat(434);
-    assert!(long.len() > 9_900 && long.len() <= semboost_enhance::limits::MAX_CAPTION_CHARS);
+    assert!(long.len() > 9_900 && long.len() <= semboost_motion::limits::MAX_CAPTION_CHARS);
     let out = encoder.encode(&["a person walks", long.as_str()]).unwrap();
     let too_long = format!("{long}{long}");
-    semboost_enhance::assert_err!(
+    semboost_motion::assert_err!(
         encoder.encode(&[too_long.as_str()]),
         Err(semboost_model::text::TextError::CaptionTooLong { index: 0, .. })
     );

@@ -21,7 +21,7 @@ use axum::http::{header, StatusCode};
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
-use semboost_diffusion::generate::GeneratedMotion;
+use semboost_diffusion::pipeline::GeneratedMotion;
 use serde::Deserialize;
 use serde_json::{json, Value};
 
@@ -57,12 +57,9 @@ async fn models(State(state): State<AppState>) -> Json<Value> {
             })
         })
         .collect();
-    let own = ["joints.json", "joints.npy", "motion.bvh"].map(String::from);
-    let exported = state
-        .exporters
-        .iter()
-        .map(|e| format!("motion.{}", e.extension()));
-    let formats: Vec<String> = own.into_iter().chain(exported).collect();
+    let formats: Vec<&str> = std::iter::once("joints.json")
+        .chain(formats::DOWNLOADS.iter().map(|(name, _)| *name))
+        .collect();
     Json(json!({
         "models": models,
         "formats": formats,
@@ -97,7 +94,7 @@ async fn generate(
     let request = crate::request::parse(&body)?;
     let valid = state.jobs.validate(&request)?;
     let status = state.jobs.submit(valid)?;
-    Ok((StatusCode::ACCEPTED, Json(view(&state, &status))).into_response())
+    Ok((StatusCode::ACCEPTED, Json(view(&status))).into_response())
 }
 
 #[derive(Deserialize)]
@@ -137,25 +134,22 @@ async fn job(
         .wait(id, poll.since, only_finished, Duration::from_secs_f64(wait))
         .await
         .ok_or_else(|| unknown_job(id))?;
-    Ok(Json(view(&state, &status)))
+    Ok(Json(view(&status)))
 }
 
 /// A status with the links of its results once it is done.
-fn view(state: &AppState, status: &JobStatus) -> Value {
+fn view(status: &JobStatus) -> Value {
     let mut value = serde_json::to_value(status).unwrap_or(Value::Null);
     if status.state == JobState::Done {
         let results: Vec<Value> = (0..status.samples)
             .map(|k| {
                 let base = format!("/api/jobs/{}/{k}", status.id);
-                let mut files = serde_json::Map::new();
-                files.insert("npy".into(), json!(format!("{base}/joints.npy")));
-                files.insert("bvh".into(), json!(format!("{base}/motion.bvh")));
-                for e in state.exporters.iter() {
-                    files.insert(
-                        e.extension().into(),
-                        json!(format!("{base}/motion.{}", e.extension())),
-                    );
-                }
+                let files: serde_json::Map<String, Value> = formats::DOWNLOADS
+                    .iter()
+                    .map(|(name, format)| {
+                        (format.extension().into(), json!(format!("{base}/{name}")))
+                    })
+                    .collect();
                 json!({ "sample": k, "joints": format!("{base}/joints.json"), "files": files })
             })
             .collect();
@@ -177,27 +171,11 @@ async fn download(
         return Ok(Json(formats::joints_json(&motion)).into_response());
     }
     let name = format!("semboost-{id}-{sample}-{file}");
-    let (content_type, bytes) = match file.as_str() {
-        "joints.npy" => (
-            "application/octet-stream",
-            blocking(motion, formats::joints_npy).await?,
-        ),
-        "motion.bvh" => (
-            "text/plain; charset=utf-8",
-            blocking(motion, formats::bvh).await?,
-        ),
-        _ => {
-            let exporter = file
-                .strip_prefix("motion.")
-                .and_then(|ext| state.exporters.iter().find(|e| e.extension() == ext))
-                .cloned()
-                .ok_or_else(|| {
-                    ApiError::not_found(format!("no format {file:?} (GET /api/models lists them)"))
-                })?;
-            let kind = exporter.content_type();
-            (kind, blocking(motion, move |m| exporter.export(m)).await?)
-        }
-    };
+    let format = formats::download_format(&file).ok_or_else(|| {
+        ApiError::not_found(format!("no format {file:?} (GET /api/models lists them)"))
+    })?;
+    let content_type = format.content_type();
+    let bytes = blocking(motion, move |m| formats::export(m, format)).await?;
     let disposition = format!("attachment; filename=\"{name}\"");
     Ok((
         [

@@ -1,15 +1,10 @@
-//! The downloads this crate makes itself: joints as JSON (what the page's viewer draws), joints
-//! as `.npy` `(T, 22, 3)` float32 and BVH (from the features: 269-wide models carry their own
-//! joint rotations, 263 gets a fit to the joints, as `semboost generate` does).
+//! The downloads of a finished job: joints as JSON (what the page's viewer draws), and the
+//! `.npy` / `.bvh` / `.gif` files of `semboost-render`'s exporter — the same one
+//! `semboost generate` writes with.
 
-use std::io::Cursor;
-
-use npyz::WriterBuilder;
-
-use semboost_diffusion::generate::GeneratedMotion;
-use semboost_enhance::bvh::{bvh_from_features, write_bvh, ExportUnits};
-use semboost_enhance::io::npy::joints_to_flat;
-use semboost_enhance::skeleton::{FPS, JOINTS, KINEMATIC_CHAIN};
+use semboost_diffusion::pipeline::GeneratedMotion;
+use semboost_motion::skeleton::{FPS, KINEMATIC_CHAIN};
+use semboost_render::{MotionFile, MotionFormat};
 use serde_json::{json, Value};
 
 /// `{fps, frames, text, chain, joints: [T][22][3]}`, metres rounded to 0.1 mm (the page needs
@@ -35,39 +30,35 @@ pub fn joints_json(motion: &GeneratedMotion) -> Value {
     })
 }
 
-/// Joints `(T, 22, 3)` as a little-endian float32 `.npy` file.
-pub fn joints_npy(motion: &GeneratedMotion) -> Result<Vec<u8>, String> {
-    let shape = [motion.joints.len() as u64, JOINTS as u64, 3];
-    let mut out = Cursor::new(Vec::new());
-    let mut writer = npyz::WriteOptions::<f32>::new()
-        .dtype(npyz::DType::Plain(
-            "<f4".parse().map_err(|e| format!("{e:?}"))?,
-        ))
-        .shape(&shape)
-        .writer(&mut out)
-        .begin_nd()
-        .map_err(|e| e.to_string())?;
-    writer
-        .extend(joints_to_flat(&motion.joints))
-        .map_err(|e| e.to_string())?;
-    writer.finish().map_err(|e| e.to_string())?;
-    Ok(out.into_inner())
+/// The files of a finished sample, by the name the API serves them under, and their format.
+pub const DOWNLOADS: [(&str, MotionFormat); 3] = [
+    ("joints.npy", MotionFormat::Npy),
+    ("motion.bvh", MotionFormat::Bvh),
+    ("motion.gif", MotionFormat::Gif),
+];
+
+/// The format a download name asks for.
+pub fn download_format(file: &str) -> Option<MotionFormat> {
+    DOWNLOADS
+        .iter()
+        .find(|(name, _)| *name == file)
+        .map(|(_, format)| *format)
 }
 
-/// The motion as BVH text (centimetres, the unit Blender and most viewers expect).
-pub fn bvh(motion: &GeneratedMotion) -> Result<Vec<u8>, String> {
-    let bvh = bvh_from_features(&motion.features, FPS, ExportUnits::Centimetres)
-        .map_err(|e| e.to_string())?;
-    let mut out = Vec::new();
-    write_bvh(&mut out, &bvh).map_err(|e| e.to_string())?;
-    Ok(out)
+/// The bytes of `motion` as a `format` file: `semboost-render`'s one exporter, so a download is
+/// byte for byte what `semboost generate --out` writes for the same motion.
+pub fn export(motion: &GeneratedMotion, format: MotionFormat) -> Result<Vec<u8>, String> {
+    let file = MotionFile::new(&motion.joints, &motion.features, &motion.text);
+    semboost_render::encode(format, &file).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use glam::Vec3;
-    use semboost_enhance::io::npy::{read_array_from_bytes, Features};
+    use semboost_motion::features::Features;
+    use semboost_motion::io::npy::read_array_from_bytes;
+    use semboost_motion::skeleton::JOINTS;
 
     fn still(frames: usize) -> GeneratedMotion {
         let pose: [Vec3; JOINTS] = std::array::from_fn(|j| Vec3::new(j as f32 * 0.01, 1.0, 0.0));
@@ -80,7 +71,7 @@ mod tests {
 
     #[test]
     fn npy_reads_back_with_its_shape() {
-        let bytes = joints_npy(&still(3)).unwrap();
+        let bytes = export(&still(3), MotionFormat::Npy).unwrap();
         assert!(bytes.starts_with(b"\x93NUMPY"));
         let array = read_array_from_bytes(&bytes, "joints.npy").unwrap();
         assert_eq!(array.shape, [3, JOINTS, 3]);

@@ -10,8 +10,8 @@
 //! - [`queue`]: one worker thread per model runs one sampling job at a time; the others wait in
 //!   FIFO order and can see their place. Jobs live in the server, not in a connection, so a client
 //!   that disconnects loses nothing for anyone else.
-//! - [`formats`]: the downloads the library makes itself (joints JSON, `.npy`, BVH); other formats
-//!   (GIF, rendered by the CLI) come in through [`Exporter`].
+//! - [`formats`]: the downloads: joints JSON for the viewer, and `.npy`, BVH and GIF from
+//!   `semboost-render`'s exporter, the one `semboost generate` writes with.
 //! - [`api`]: the axum routes; [`page`]: the embedded HTML+JS page (no network at run time).
 
 pub mod api;
@@ -28,7 +28,7 @@ use std::sync::Arc;
 
 pub use api::router;
 pub use error::{ApiError, ServeError};
-pub use model::{Exporter, MotionModel, NamedModel};
+pub use model::{MotionModel, NamedModel};
 pub use queue::Jobs;
 
 /// Everything the routes share: the job table and the export formats.
@@ -36,19 +36,13 @@ pub use queue::Jobs;
 pub struct AppState {
     /// Jobs of every model, and the workers that run them.
     pub jobs: Arc<Jobs>,
-    /// Formats made outside this crate (e.g. GIF), by file extension.
-    pub exporters: Arc<Vec<Arc<dyn Exporter>>>,
 }
 
 impl AppState {
     /// Starts one worker thread per model. Names must be unique and URL-safe.
-    pub fn new(
-        models: Vec<NamedModel>,
-        exporters: Vec<Arc<dyn Exporter>>,
-    ) -> Result<Self, ServeError> {
+    pub fn new(models: Vec<NamedModel>) -> Result<Self, ServeError> {
         Ok(Self {
             jobs: Arc::new(Jobs::start(models)?),
-            exporters: Arc::new(exporters),
         })
     }
 }

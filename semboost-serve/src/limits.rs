@@ -11,10 +11,6 @@ pub const MAX_SEGMENTS: usize = 8;
 pub const MAX_LONG_FRAMES: usize = 1200;
 /// Most samples of one request.
 pub const MAX_SAMPLES: usize = 4;
-/// Most denoising steps (also at most the model's diffusion steps T).
-pub const MAX_STEPS: usize = 1000;
-/// Largest classifier-free guidance scale accepted.
-pub const MAX_GUIDANCE: f32 = 20.0;
 /// Requests waiting or running per model; one more is refused with 503.
 pub const MAX_QUEUE: usize = 32;
 /// Finished jobs kept for download; the oldest finished one is forgotten beyond this.
@@ -24,7 +20,7 @@ pub const MAX_BODY_BYTES: usize = 16 * 1024;
 /// Longest `?wait=` of a status poll, in seconds.
 pub const MAX_WAIT_S: f64 = 30.0;
 
-/// Defaults of the optional request fields.
-pub const DEFAULT_SECONDS: f64 = 6.0;
-pub const DEFAULT_STEPS: usize = 50;
-pub const DEFAULT_GUIDANCE: f32 = 2.5;
+/// The sampling bounds and defaults are every door's ([`semboost_motion::limits`],
+/// [`semboost_diffusion::sampling`]): a request samples as `semboost generate` does.
+pub use semboost_diffusion::sampling::{DEFAULT_GUIDANCE, DEFAULT_SECONDS, DEFAULT_STEPS};
+pub use semboost_motion::limits::{MAX_GUIDANCE, MAX_STEPS};

@@ -1,13 +1,13 @@
-//! What the server needs from a model ([`MotionModel`], implemented for a loaded checkpoint) and
-//! from formats it cannot make itself ([`Exporter`]). Traits rather than concrete types so the
-//! CLI can hand in its GIF renderer and tests can hand in a model they control.
+//! What the server needs from a model ([`MotionModel`], implemented for a loaded checkpoint by
+//! calling its own methods, so a download is what `semboost generate` makes). A trait rather
+//! than the concrete type so tests can hand in a model they control.
 
 use std::ops::ControlFlow;
 
-use semboost_diffusion::checkpoint::LoadedModel;
-use semboost_diffusion::generate::GeneratedMotion;
+use semboost_diffusion::pipeline::GeneratedMotion;
+use semboost_diffusion::LoadedModel;
 use semboost_diffusion::{DiffusionError, DoubleTake, SampleProgress, SamplerConfig};
-use semboost_enhance::skeleton::FPS;
+use semboost_motion::skeleton::FPS;
 
 /// A text-to-motion model a worker thread samples from.
 pub trait MotionModel: Send + 'static {
@@ -95,14 +95,4 @@ impl NamedModel {
             model: Box::new(model),
         }
     }
-}
-
-/// A download format made outside this crate, served as `motion.<extension>`.
-pub trait Exporter: Send + Sync + 'static {
-    /// File extension, also the format's name in the API (`"gif"`).
-    fn extension(&self) -> &'static str;
-    /// The `Content-Type` of the bytes.
-    fn content_type(&self) -> &'static str;
-    /// The file; an `Err` is reported as a 500 with its message.
-    fn export(&self, motion: &GeneratedMotion) -> Result<Vec<u8>, String>;
 }

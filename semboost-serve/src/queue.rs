@@ -17,7 +17,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use axum::http::StatusCode;
-use semboost_diffusion::generate::GeneratedMotion;
+use semboost_diffusion::pipeline::GeneratedMotion;
 use semboost_diffusion::SampleProgress;
 use serde::Serialize;
 use tokio::sync::watch;
@@ -455,7 +455,7 @@ fn run_job(
 mod tests {
     use super::*;
     use semboost_diffusion::{DiffusionError, SampleProgress, SamplerConfig};
-    use semboost_enhance::io::npy::Features;
+    use semboost_motion::features::Features;
 
     /// Answers at once with an empty motion per caption.
     struct Instant0;

@@ -1,8 +1,9 @@
 //! `POST /api/generate`: the JSON body, its defaults and its validation. Everything a request
 //! can get wrong is found here, before it is queued, and named by field.
 
-use semboost_diffusion::{DoubleTake, LongPlan, Respacing, SamplerConfig, SamplerKind};
-use semboost_enhance::skeleton::FPS;
+use semboost_diffusion::sampling::{check_guidance, default_frames, seconds_to_frames};
+use semboost_diffusion::{DoubleTake, LongPlan, SamplerConfig, SamplingSettings};
+use semboost_motion::skeleton::FPS;
 use serde::Deserialize;
 
 use crate::error::ApiError;
@@ -58,13 +59,17 @@ pub struct ValidRequest {
 impl ValidRequest {
     /// The sampler settings: DDIM with η = 0, as `semboost generate` samples by default.
     pub fn sampler(&self, diffusion_steps: usize) -> SamplerConfig {
-        SamplerConfig {
-            kind: SamplerKind::Ddim,
-            eta: 0.0,
-            respacing: Respacing::for_steps(self.steps, diffusion_steps),
-            guidance_scale: (self.guidance != 1.0).then_some(self.guidance),
-            clip_denoised: false,
+        self.settings().sampler_config(diffusion_steps)
+    }
+
+    /// The sampling settings: `semboost generate`'s defaults with this request's steps,
+    /// guidance and seed.
+    pub fn settings(&self) -> SamplingSettings {
+        SamplingSettings {
+            steps: self.steps,
+            guidance: self.guidance,
             seed: self.seed,
+            ..SamplingSettings::default()
         }
     }
 
@@ -207,14 +212,10 @@ fn frames(request: &GenerateRequest, window: usize) -> Result<usize, ApiError> {
             ))
         }
         (Some(n), None) => n,
-        (None, Some(s)) if s.is_finite() && s > 0.0 => (s * FPS as f64).round() as usize,
-        (None, Some(s)) => {
-            return Err(ApiError::field(
-                "seconds",
-                format!("seconds must be a number > 0, got {s}"),
-            ))
-        }
-        (None, None) => ((DEFAULT_SECONDS * FPS as f64) as usize).min(cap),
+        (None, Some(s)) => seconds_to_frames(s).ok_or_else(|| {
+            ApiError::field("seconds", format!("seconds must be a number > 0, got {s}"))
+        })?,
+        (None, None) => default_frames(cap),
     };
     if frames == 0 || frames > cap {
         let field = if request.frames.is_some() {
@@ -235,25 +236,19 @@ fn frames(request: &GenerateRequest, window: usize) -> Result<usize, ApiError> {
 }
 
 fn steps(steps: Option<usize>, diffusion_steps: usize) -> Result<usize, ApiError> {
-    let cap = diffusion_steps.min(MAX_STEPS);
-    let steps = steps.unwrap_or(DEFAULT_STEPS.min(cap));
-    if steps == 0 || steps > cap {
-        return Err(ApiError::field(
-            "steps",
-            format!("steps is {steps}; expected 1..={cap}"),
-        ));
-    }
-    Ok(steps)
+    let settings = SamplingSettings {
+        steps: steps.unwrap_or(DEFAULT_STEPS.min(diffusion_steps)),
+        ..SamplingSettings::default()
+    };
+    settings
+        .check_for_model(diffusion_steps)
+        .map_err(|e| ApiError::field(e.field, e.named(e.field)))?;
+    Ok(settings.steps)
 }
 
 fn guidance(guidance: Option<f32>) -> Result<f32, ApiError> {
     let g = guidance.unwrap_or(DEFAULT_GUIDANCE);
-    if !(g.is_finite() && (0.0..=MAX_GUIDANCE).contains(&g)) {
-        return Err(ApiError::field(
-            "guidance",
-            format!("guidance is {g}; expected a number in 0..={MAX_GUIDANCE}"),
-        ));
-    }
+    check_guidance(g).map_err(|e| ApiError::field(e.field, e.named(e.field)))?;
     Ok(g)
 }
 
@@ -362,7 +357,10 @@ mod tests {
     fn full_steps_sample_the_unrespaced_schedule() {
         let ok = check(r#"{"text": "w", "steps": 1000, "guidance": 1}"#).unwrap();
         let sampler = ok.sampler(MODEL.diffusion_steps);
-        assert!(matches!(sampler.respacing, Respacing::Full));
+        assert!(matches!(
+            sampler.respacing,
+            semboost_diffusion::Respacing::Full
+        ));
         assert_eq!(sampler.guidance_scale, None);
     }
 }

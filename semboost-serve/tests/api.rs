@@ -5,8 +5,8 @@ mod common;
 use std::path::Path;
 
 use common::{call, start, submit, wait_finished};
-use semboost_diffusion::checkpoint::LoadedModel;
-use semboost_enhance::io::npy::read_array_from_bytes;
+use semboost_diffusion::LoadedModel;
+use semboost_motion::io::npy::read_array_from_bytes;
 use semboost_serve::NamedModel;
 
 fn demo() -> NamedModel {

@@ -6,13 +6,13 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand, ValueEnum};
 use glam::Vec3;
-use semboost_enhance::bvh::{
+use semboost_motion::bvh::{
     bvh_from_features, bvh_from_joints_with, bvh_from_rotations, import_bvh, read_bvh,
     write_bvh_file, ExportUnits, Girdles, ImportOptions, NameMap,
 };
-use semboost_enhance::features::recover_joints;
-use semboost_enhance::io::{check_output_path, check_output_paths, npy, OutputGroup};
-use semboost_enhance::skeleton::{FPS, TARGET_OFFSETS};
+use semboost_motion::features::recover_joints;
+use semboost_motion::io::{check_output_path, check_output_paths, npy, OutputGroup};
+use semboost_motion::skeleton::{FPS, TARGET_OFFSETS};
 
 #[derive(Args, Debug)]
 pub struct BvhArgs {

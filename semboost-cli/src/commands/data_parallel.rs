@@ -260,6 +260,13 @@ mod tests {
     }
 }
 
+/// The `train` flags a local rank is started with, besides the group's.
+pub struct RankArgs<'a> {
+    pub config: &'a std::path::Path,
+    pub resume: bool,
+    pub init_from: Option<&'a std::path::Path>,
+}
+
 /// `[train] devices = [...]` with two or more devices: this process trains as rank 0 on the
 /// first and starts one `semboost train` child per other device as ranks 1.., all through a
 /// coordinator on 127.0.0.1 (the processes of one machine, as `torchrun` starts them). The
@@ -320,19 +327,19 @@ impl DeviceRanks {
     /// is generated there).
     pub fn spawn(
         &mut self,
-        train: &super::train::TrainArgs,
+        rank_args: &RankArgs<'_>,
+        dp: &DataParallelArgs,
         run_dir: &std::path::Path,
     ) -> anyhow::Result<()> {
         let exe = std::env::current_exe()
             .context("[train] devices: cannot find this program to start its ranks")?;
-        let dp = &train.data_parallel;
         let coordinator = dp.coordinator.clone().unwrap_or_default();
         for (rank, kind) in self.devices.iter().enumerate().skip(1) {
             let mut command = std::process::Command::new(&exe);
             command
                 .args(["--device", &kind.to_string(), "train", "--quiet"])
                 .arg("--config")
-                .arg(&train.config)
+                .arg(rank_args.config)
                 .arg("--out")
                 .arg(run_dir.join(format!(".rank-{rank}")))
                 .args(["--nodes", &self.devices.len().to_string()])
@@ -340,10 +347,10 @@ impl DeviceRanks {
                 .args(["--coordinator", &coordinator, "--node-host", "127.0.0.1"])
                 .args(["--collective-timeout", &dp.collective_timeout.to_string()])
                 .stdout(std::process::Stdio::null());
-            if train.resume {
+            if rank_args.resume {
                 command.arg("--resume");
             }
-            if let Some(dir) = &train.init_from {
+            if let Some(dir) = rank_args.init_from {
                 command.arg("--init-from").arg(dir);
             }
             let child = command

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use semboost_enhance::dataset::{check_dataset_with_progress, CheckReport};
+use semboost_motion::dataset::{check_dataset_with_progress, CheckReport};
 
 #[derive(Args, Debug)]
 pub struct DatasetArgs {

@@ -8,16 +8,17 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
-use semboost_diffusion::checkpoint::LoadedModel;
 use semboost_diffusion::edit::parse_frame_ranges;
 use semboost_diffusion::KeepMask;
-use semboost_enhance::bvh::{import_bvh, read_bvh, ImportOptions};
-use semboost_enhance::features::{features_263, features_269, JointSet, FEATURE_DIM_263};
-use semboost_enhance::io::npy::{self, Features};
-use semboost_enhance::skeleton::JOINTS;
+use semboost_diffusion::LoadedModel;
+use semboost_motion::bvh::{import_bvh, read_bvh, ImportOptions};
+use semboost_motion::features::Features;
+use semboost_motion::features::{features_263, features_269, JointSet, FEATURE_DIM_263};
+use semboost_motion::io::npy;
+use semboost_motion::skeleton::JOINTS;
+use semboost_render::{write_motion_files, MotionFile, MotionFormat};
 
-use super::motion_output::{output_kind, write_all, MotionOutput};
+use super::progress::steps_bar;
 use super::sampling_args::SamplingArgs;
 
 /// Edit a motion from text.
@@ -53,7 +54,7 @@ pub struct EditArgs {
 
 pub fn run(args: EditArgs) -> anyhow::Result<()> {
     for out in &args.out {
-        output_kind(out)?;
+        MotionFormat::of_output(out)?;
     }
     if args.text.trim().is_empty() {
         bail!("--text is empty; describe the motion, e.g. --text \"a person waves\"");
@@ -72,7 +73,7 @@ pub fn run(args: EditArgs) -> anyhow::Result<()> {
         .map(JointSet::parse)
         .transpose()?;
     args.sampling.check()?;
-    let dir = crate::shipped_model::checkpoint_or_default(args.checkpoint.as_deref())?;
+    let dir = semboost_diffusion::pipeline::checkpoint_or_default(args.checkpoint.as_deref())?;
     let model = LoadedModel::load(&dir, &crate::backend::device()?)?;
     let width = model.stats.mean.len();
     let known = load_features(&args.input, width)?;
@@ -90,11 +91,7 @@ pub fn run(args: EditArgs) -> anyhow::Result<()> {
         .context(args.input.display().to_string())?;
     keep.check_useful()?;
     let sampler = args.sampling.config(&model);
-    let bar = ProgressBar::new(args.sampling.steps as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} denoising steps  {elapsed_precise}")
-            .expect("static progress template"),
-    );
+    let bar = steps_bar(args.sampling.steps, "denoising steps");
     let motion = model.edit(&known, &keep, &args.text, &sampler, &mut |p| {
         bar.set_length(p.total as u64);
         bar.set_position(p.done as u64);
@@ -102,13 +99,12 @@ pub fn run(args: EditArgs) -> anyhow::Result<()> {
     });
     bar.finish_and_clear();
     let motion = motion?;
-    let output = MotionOutput {
-        joints: &motion.joints,
-        features: &motion.features,
-        caption: caption(&args),
-        write_features: args.features,
-    };
-    write_all(&args.out, &output, None)?;
+    let title = caption(&args);
+    let file =
+        MotionFile::new(&motion.joints, &motion.features, &title).npy_features(args.features);
+    let files: Vec<(PathBuf, MotionFile<'_>)> =
+        args.out.iter().map(|out| (out.clone(), file)).collect();
+    write_motion_files(&files, None)?;
     let (kept, free) = keep.counts();
     for out in &args.out {
         println!(

@@ -6,13 +6,14 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use burn::tensor::Device;
 use clap::{Args, ValueEnum};
-use semboost_diffusion::checkpoint::{LoadedModel, CONFIG_FILE};
-use semboost_enhance::io::npy::write_f32;
-use semboost_enhance::io::{check_output_paths, OutputGroup};
+use semboost_diffusion::checkpoint::CONFIG_FILE;
+use semboost_diffusion::LoadedModel;
 use semboost_model::text::{
     read_caption_file, validate_captions, ClipEncoder, EncodedText, LearnedEncoder, MiniLmEncoder,
     TextEncoder, MINILM_DEFAULT_TOKENS,
 };
+use semboost_motion::io::npy::write_f32;
+use semboost_motion::io::{check_output_paths, OutputGroup};
 
 /// Which text encoder to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

@@ -7,11 +7,11 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use semboost_enhance::enhance::dataset::{enhance_dataset, DatasetOptions, DatasetSummary};
-use semboost_enhance::enhance::{
+use semboost_enhance::dataset::{enhance_dataset, DatasetOptions, DatasetSummary};
+use semboost_enhance::{
     enhance_caption, EnhanceConfig, Part, DEFAULT_MIN_RUN_FRAMES, DEFAULT_STEP,
 };
-use semboost_enhance::io::npy;
+use semboost_motion::io::npy;
 
 /// Append what the motion shows (trajectory, head, left forearm, …) to its caption.
 #[derive(Args, Debug)]

@@ -10,10 +10,9 @@ use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use semboost_diffusion::checkpoint::retention::newest_checkpoint;
-use semboost_diffusion::checkpoint::LoadedModel;
 use semboost_diffusion::data::CaptionChoice;
-use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind};
-use semboost_enhance::dataset::Split;
+use semboost_diffusion::LoadedModel;
+use semboost_diffusion::{Respacing, SamplerConfig};
 use semboost_eval::data::{EvalSet, EvalSetOptions, EvaluatorSource};
 use semboost_eval::metrics::DIVERSITY_TIMES;
 use semboost_eval::report::{
@@ -21,8 +20,9 @@ use semboost_eval::report::{
     MultiModalityOptions, ReportSettings, DEFAULT_MAX_EVAL_LENGTH, DEFAULT_MM_REPEATS,
     DEFAULT_MM_TEXTS, DEFAULT_REPLICATIONS,
 };
+use semboost_motion::dataset::Split;
 
-use super::generate::SamplerArg;
+use super::sampling_args::SamplerArg;
 
 /// A dataset split.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -86,13 +86,13 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = DEFAULT_REPLICATIONS)]
     pub replications: usize,
     /// Denoising steps (respaced).
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = semboost_diffusion::sampling::DEFAULT_STEPS)]
     pub steps: usize,
     /// Reverse process.
     #[arg(long, value_enum, default_value_t = SamplerArg::Ddim)]
     pub sampler: SamplerArg,
     /// Classifier-free guidance scale (1 = conditional model alone).
-    #[arg(long, default_value_t = 2.5)]
+    #[arg(long, default_value_t = semboost_diffusion::sampling::DEFAULT_GUIDANCE)]
     pub guidance: f32,
     /// Prompt captions.
     #[arg(long, value_enum, default_value_t = PromptArg::Auto)]
@@ -197,13 +197,10 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         );
     }
     let sampler = SamplerConfig {
-        kind: match args.sampler {
-            SamplerArg::Ddim => SamplerKind::Ddim,
-            SamplerArg::Ddpm => SamplerKind::Ddpm,
-        },
+        kind: args.sampler.into(),
         eta: 0.0,
         respacing: Respacing::Steps(args.steps),
-        guidance_scale: (args.guidance != 1.0).then_some(args.guidance),
+        guidance_scale: semboost_diffusion::guidance::guidance_scale(args.guidance),
         clip_denoised: false,
         seed: args.seed,
     };
@@ -296,7 +293,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         println!("{}", report.to_json());
     } else {
         print!("{}", report.markdown_table());
-        for check in paper_effects(&report) {
+        for check in paper_effects(&report.models) {
             println!(
                 "{}: {} {} {:.3} → {} {:.3} ({}{})",
                 check.claim,

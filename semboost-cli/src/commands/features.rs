@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use semboost_enhance::features::Representation;
-use semboost_enhance::io::convert::joints_file_to_features;
+use semboost_motion::features::Representation;
+use semboost_motion::io::convert::joints_file_to_features;
 
 #[derive(Args, Debug)]
 pub struct FeaturesArgs {

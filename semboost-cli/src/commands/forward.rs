@@ -73,7 +73,7 @@ pub fn run(args: ForwardArgs) -> anyhow::Result<()> {
     }
     let bytes = safetensors::serialize(tensors.iter().map(|(n, t)| (n.as_str(), t)), None)
         .context("serialising outputs")?;
-    semboost_enhance::io::atomic_write_bytes(&args.out, &bytes)
+    semboost_motion::io::atomic_write_bytes(&args.out, &bytes)
         .with_context(|| format!("writing {}", args.out.display()))?;
     let names: Vec<&str> = tensors.iter().map(|(n, _)| n.as_str()).collect();
     if args.json {

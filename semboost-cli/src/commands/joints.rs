@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use semboost_enhance::io::convert::features_file_to_joints;
+use semboost_motion::io::convert::features_file_to_joints;
 
 #[derive(Args, Debug)]
 pub struct JointsArgs {

@@ -6,126 +6,18 @@
 
 use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::str::FromStr;
 
 use anyhow::{bail, Context};
-use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
-use semboost_diffusion::checkpoint::LoadedModel;
-use semboost_diffusion::generate::frames_for_seconds;
 use semboost_diffusion::long_motion::{LongMotion, DEFAULT_BLEND, DEFAULT_HANDSHAKE};
+use semboost_diffusion::pipeline::frames_for_seconds;
+use semboost_diffusion::sampling::default_frames;
 use semboost_diffusion::{DoubleTake, LongPlan};
-use semboost_enhance::skeleton::FPS;
+use semboost_motion::skeleton::FPS;
+use semboost_render::{write_motion_files, MotionFile, MotionFormat};
 use serde_json::json;
 
-use super::generate::GenerateArgs;
-use super::motion_output::{output_kind, write_all, MotionOutput};
-
-/// Default segment length when neither --length nor --seconds is given (as `generate`: 6 s,
-/// capped by the window).
-const DEFAULT_SECONDS: f64 = 6.0;
-
-/// The long-motion flags of `generate`.
-#[derive(Args, Debug, Clone)]
-pub struct LongMotionArgs {
-    /// Long motions: frames neighbouring segments share (DoubleTake handshake) [default: 20].
-    #[arg(long)]
-    pub handshake: Option<usize>,
-    /// Long motions: frames refined on each side of a handshake in the second take [default: 10].
-    #[arg(long)]
-    pub blend: Option<usize>,
-    /// Long motions: a JSON report (segments, seams, parameters) to PATH, or to stdout.
-    #[arg(long, num_args = 0..=1, value_name = "PATH")]
-    pub json: Option<Option<PathBuf>>,
-}
-
-impl LongMotionArgs {
-    fn any(&self) -> bool {
-        self.handshake.is_some() || self.blend.is_some() || self.json.is_some()
-    }
-}
-
-/// The `|`-separated values of `s`; `what` names a value in the error.
-fn split_values<T: FromStr>(s: &str, what: &str) -> Result<Vec<T>, String> {
-    s.split('|')
-        .map(|v| v.trim().parse().map_err(|_| format!("{v:?} is not {what}")))
-        .collect()
-}
-
-/// `--length 120` or `--length "120|100|120"` (frames; checked once the captions are known).
-#[derive(Clone, Debug, PartialEq)]
-pub struct FrameList(pub Vec<i64>);
-
-impl FromStr for FrameList {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        split_values(s, "a whole number of frames").map(Self)
-    }
-}
-
-/// `--seconds 6` or `--seconds "6|5|6"`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SecondsList(pub Vec<f64>);
-
-impl FromStr for SecondsList {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        split_values(s, "a number of seconds").map(Self)
-    }
-}
-
-impl FrameList {
-    /// The one length of a single-caption run (0 is left to the caller's range check).
-    pub fn single(&self) -> anyhow::Result<usize> {
-        match self.0.as_slice() {
-            [n] if *n >= 0 => Ok(*n as usize),
-            [n] => bail!("--length {n} is negative; give a number of frames ≥ 1"),
-            many => bail!("--length has {} values for 1 caption", many.len()),
-        }
-    }
-}
-
-impl SecondsList {
-    /// The one duration of a single-caption run.
-    pub fn single(&self) -> anyhow::Result<f64> {
-        match self.0.as_slice() {
-            [s] => Ok(*s),
-            many => bail!("--seconds has {} values for 1 caption", many.len()),
-        }
-    }
-}
-
-/// The captions of a long motion, or `None` for the single-caption path: a `--text` with `|`,
-/// or `--text` given more than once (each without `|`).
-pub fn long_captions(args: &GenerateArgs) -> anyhow::Result<Option<Vec<String>>> {
-    let split: Vec<String> = match args.text.as_slice() {
-        [] => return Ok(None),
-        [one] if !one.contains('|') => return Ok(None),
-        [one] => one.split('|').map(|s| s.trim().to_string()).collect(),
-        many => {
-            if many.iter().any(|t| t.contains('|')) {
-                bail!("give the captions either as one --text \"A.|B.\" or as repeated --text without '|', not both");
-            }
-            many.iter().map(|s| s.trim().to_string()).collect()
-        }
-    };
-    if let Some(i) = split.iter().position(|t| t.is_empty()) {
-        bail!(
-            "caption {} of {} is empty; describe each segment, e.g. --text \"a person walks forward.|a person turns left.\"",
-            i + 1,
-            split.len()
-        );
-    }
-    Ok(Some(split))
-}
-
-/// Errors if a long-motion flag is given to a single-caption run.
-pub fn check_single(args: &GenerateArgs) -> anyhow::Result<()> {
-    if args.long.any() {
-        bail!("--handshake, --blend and --json apply to long motions (several captions, e.g. --text \"A.|B.\")");
-    }
-    Ok(())
-}
+use super::generate_args::{warn_features_without_npy, GenerateArgs};
+use super::progress::steps_bar;
 
 /// Frames of each segment from --length / --seconds (validated against the captions).
 fn segment_frames(
@@ -136,10 +28,7 @@ fn segment_frames(
     let values: Vec<f64> = match (&args.length, &args.seconds) {
         (Some(l), _) => l.0.iter().map(|v| *v as f64).collect(),
         (None, Some(s)) => s.0.clone(),
-        (None, None) => {
-            let frames = frames_for_seconds(DEFAULT_SECONDS)?.min(window);
-            return Ok(vec![frames; captions]);
-        }
+        (None, None) => return Ok(vec![default_frames(window); captions]),
     };
     let flag = if args.length.is_some() {
         "--length"
@@ -175,19 +64,19 @@ fn segment_frames(
 /// Runs a long-motion `generate`.
 pub fn run(args: &GenerateArgs, captions: Vec<String>) -> anyhow::Result<()> {
     for out in &args.out {
-        output_kind(out)?;
+        MotionFormat::of_output(out)?;
     }
     let report_path = args.long.json.clone().flatten();
     if let Some(path) = &report_path {
-        semboost_enhance::io::check_output_path(path)?;
+        semboost_motion::io::check_output_path(path)?;
     }
     if args.num_samples != 1 {
         bail!("--num-samples applies to single captions; run a long motion again with another --seed for another sample");
     }
     args.sampling.check()?;
-    super::generate::warn_features_without_npy(args);
-    let dir = crate::shipped_model::checkpoint_or_default(args.checkpoint.as_deref())?;
-    let model = LoadedModel::load(&dir, &crate::backend::device()?)?;
+    warn_features_without_npy(args);
+    let model = args.load_model()?;
+    let dir = model.dir.clone();
     let lengths = segment_frames(args, captions.len(), model.max_frames())?;
     let double_take = DoubleTake {
         handshake: args.long.handshake.unwrap_or(DEFAULT_HANDSHAKE),
@@ -203,33 +92,21 @@ pub fn run(args: &GenerateArgs, captions: Vec<String>) -> anyhow::Result<()> {
     })?;
     let sampler = args.sampling.config(&model);
     let segments: Vec<(&str, usize)> = captions.iter().map(String::as_str).zip(lengths).collect();
-    let bar = ProgressBar::new(args.sampling.steps as u64);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:30} {pos}/{len} denoising steps (both takes)  {elapsed_precise}",
-        )
-        .expect("static progress template"),
-    );
+    let bar = steps_bar(args.sampling.steps, "denoising steps (both takes)");
     let long = model.generate_long(&segments, double_take, &sampler, &mut |p| {
         bar.set_length(p.total as u64);
         bar.set_position(p.done as u64);
         ControlFlow::Continue(())
     });
     bar.finish_and_clear();
-    let mut long = long?;
-    super::generate::clean_up_joints(args, &mut long.motion.joints);
+    let long = long?;
     let report = report_json(&long, &plan, args, &dir)?;
-    let output = MotionOutput {
-        joints: &long.motion.joints,
-        features: &long.motion.features,
-        caption: caption(&long),
-        write_features: args.features,
-    };
-    write_all(
-        &args.out,
-        &output,
-        report_path.as_deref().map(|p| (p, report.as_str())),
-    )?;
+    let title = caption(&long);
+    let file = MotionFile::new(&long.motion.joints, &long.motion.features, &title)
+        .npy_features(args.features);
+    let files: Vec<(PathBuf, MotionFile<'_>)> =
+        args.out.iter().map(|out| (out.clone(), file)).collect();
+    write_motion_files(&files, report_path.as_deref().map(|p| (p, report.as_str())))?;
     if args.long.json == Some(None) {
         println!("{report}");
         return Ok(());

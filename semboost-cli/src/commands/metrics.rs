@@ -3,11 +3,11 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use semboost_enhance::io::npy::read_array;
 use semboost_eval::metrics::{
     evaluate_t2m, Embeddings, RepeatedEmbeddings, T2mInputs, T2mMetrics, T2mOptions,
     DIVERSITY_TIMES, MM_TIMES, T2M_BATCH_SIZE,
 };
+use semboost_motion::io::npy::read_array;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `semboost metrics`.

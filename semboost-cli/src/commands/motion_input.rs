@@ -5,11 +5,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use glam::Vec3;
-use semboost_enhance::bvh::{import_bvh, read_bvh, ImportOptions};
-use semboost_enhance::dataset::parse_captions;
-use semboost_enhance::features::recover_joints;
-use semboost_enhance::io::npy::{self, Features};
-use semboost_enhance::skeleton::JOINTS;
+use semboost_motion::bvh::{import_bvh, read_bvh, ImportOptions};
+use semboost_motion::dataset::parse_captions;
+use semboost_motion::features::recover_joints;
+use semboost_motion::features::Features;
+use semboost_motion::io::npy;
+use semboost_motion::skeleton::JOINTS;
 
 /// A loaded motion.
 pub struct Motion {

@@ -5,11 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 use clap::Args;
-use semboost_enhance::bvh::ImportOptions;
-use semboost_enhance::io::{check_output_paths, OutputGroup};
+use semboost_motion::bvh::ImportOptions;
+use semboost_motion::io::{check_output_paths, OutputGroup};
 
 use super::motion_input::{dataset_caption, load_motion};
-use crate::render::{check_panels, render_gif, render_strip, RenderOptions};
+use semboost_render::{check_panels, render_gif, render_strip, RenderOptions};
 
 /// Keyframes of a strip unless `--panels` says otherwise.
 const DEFAULT_PANELS: usize = 5;

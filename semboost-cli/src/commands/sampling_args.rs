@@ -1,19 +1,33 @@
 //! The sampler flags `generate` and `edit` share (one definition, so the same flags sample the
-//! same way in both commands), and the [`SamplerConfig`] they describe for a checkpoint.
+//! same way in both commands). Defaults, ranges and the [`SamplerConfig`] they make are the
+//! library's ([`semboost_diffusion::sampling`]).
 
-use anyhow::bail;
-use clap::Args;
-use semboost_diffusion::checkpoint::LoadedModel;
-use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind};
-use semboost_enhance::limits::{MAX_GUIDANCE, MAX_STEPS};
+use anyhow::anyhow;
+use clap::{Args, ValueEnum};
+use semboost_diffusion::sampling::{DEFAULT_GUIDANCE, DEFAULT_STEPS};
+use semboost_diffusion::{LoadedModel, SamplerConfig, SamplerKind, SamplingSettings};
 
-use super::generate::SamplerArg;
+/// The reverse process, as a flag value.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum SamplerArg {
+    Ddim,
+    Ddpm,
+}
+
+impl From<SamplerArg> for SamplerKind {
+    fn from(arg: SamplerArg) -> Self {
+        match arg {
+            SamplerArg::Ddim => SamplerKind::Ddim,
+            SamplerArg::Ddpm => SamplerKind::Ddpm,
+        }
+    }
+}
 
 /// Denoising settings.
 #[derive(Args, Debug, Clone)]
 pub struct SamplingArgs {
     /// Denoising steps (respaced from the model's T).
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = DEFAULT_STEPS)]
     pub steps: usize,
     /// Reverse process.
     #[arg(long, value_enum, default_value_t = SamplerArg::Ddim)]
@@ -22,7 +36,7 @@ pub struct SamplingArgs {
     #[arg(long, default_value_t = 0.0)]
     pub eta: f64,
     /// Classifier-free guidance scale (1 = conditional model alone).
-    #[arg(long, default_value_t = 2.5)]
+    #[arg(long, default_value_t = DEFAULT_GUIDANCE)]
     pub guidance: f32,
     /// Seed of the initial noise and of every sampling step.
     #[arg(long, default_value_t = 0)]
@@ -30,43 +44,31 @@ pub struct SamplingArgs {
 }
 
 impl SamplingArgs {
+    /// The settings the flags give.
+    pub fn settings(&self) -> SamplingSettings {
+        SamplingSettings {
+            steps: self.steps,
+            kind: self.sampler.into(),
+            eta: self.eta,
+            guidance: self.guidance,
+            seed: self.seed,
+        }
+    }
+
     /// The flags' ranges before any model is loaded (the sampler checks them again against the
     /// model's own T); options that do nothing with the chosen sampler are warned about.
     pub fn check(&self) -> anyhow::Result<()> {
-        if !(1..=MAX_STEPS).contains(&self.steps) {
-            bail!(
-                "--steps must be between 1 and {MAX_STEPS}, got {}",
-                self.steps
-            );
-        }
-        if !(self.guidance.is_finite() && (0.0..=MAX_GUIDANCE).contains(&self.guidance)) {
-            bail!(
-                "--guidance must be between 0 and {MAX_GUIDANCE}, got {}",
-                self.guidance
-            );
-        }
-        if !(self.eta.is_finite() && (0.0..=1.0).contains(&self.eta)) {
-            bail!("--eta must be between 0 and 1, got {}", self.eta);
-        }
+        self.settings()
+            .check()
+            .map_err(|e| anyhow!(e.named(&format!("--{}", e.field))))?;
         if matches!(self.sampler, SamplerArg::Ddpm) && self.eta != 0.0 {
             eprintln!("warning: --eta applies to --sampler ddim; ignored by ddpm");
         }
         Ok(())
     }
 
-    /// The sampler for `model`: `--steps` respaced from the model's T (all of them when
-    /// equal), guidance off at scale 1.
+    /// The sampler for `model`.
     pub fn config(&self, model: &LoadedModel) -> SamplerConfig {
-        SamplerConfig {
-            kind: match self.sampler {
-                SamplerArg::Ddim => SamplerKind::Ddim,
-                SamplerArg::Ddpm => SamplerKind::Ddpm,
-            },
-            eta: self.eta,
-            respacing: Respacing::for_steps(self.steps, model.config.diffusion.steps),
-            guidance_scale: (self.guidance != 1.0).then_some(self.guidance),
-            clip_denoised: false,
-            seed: self.seed,
-        }
+        self.settings().sampler_config(model.config.diffusion.steps)
     }
 }

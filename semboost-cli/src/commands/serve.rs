@@ -1,26 +1,18 @@
 //! `semboost serve [--port 7860] [--host 127.0.0.1] [--checkpoint NAME=DIR]...`: the web page
 //! and JSON API of `semboost-serve` (issue #20), with the shipped model by default. This module
-//! only parses flags, loads checkpoints as `generate` does and supplies the GIF renderer, which
-//! lives in the CLI.
+//! only parses flags and loads checkpoints as `generate` does.
 
 use std::io::Write;
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use anyhow::{bail, Context};
 use clap::Args;
-use semboost_diffusion::checkpoint::LoadedModel;
-use semboost_diffusion::generate::GeneratedMotion;
-use semboost_enhance::skeleton::FPS;
-use semboost_serve::{AppState, Exporter, NamedModel};
-
-use crate::render::{gif_bytes, RenderOptions};
+use semboost_diffusion::LoadedModel;
+use semboost_serve::{AppState, NamedModel};
 
 /// Name of the shipped model on the page and in the API.
 const SHIPPED: &str = "shipped";
-/// Side of a downloaded GIF frame, as `generate` renders them.
-const GIF_SIZE: u32 = 320;
 
 /// Serve a web page (and JSON API) to type a prompt, watch the motion in 3D and download it.
 #[derive(Args, Debug)]
@@ -46,7 +38,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         eprintln!("loaded {name} from {}", dir.display());
         models.push(NamedModel::new(name, model));
     }
-    let state = AppState::new(models, vec![Arc::new(Gif)])?;
+    let state = AppState::new(models)?;
     let addr = SocketAddr::new(args.host, args.port);
     semboost_serve::run(addr, state, |bound| {
         if !bound.ip().is_loopback() {
@@ -67,7 +59,7 @@ fn checkpoints(flags: &[String]) -> anyhow::Result<Vec<(String, PathBuf)>> {
     if flags.is_empty() {
         return Ok(vec![(
             SHIPPED.into(),
-            crate::shipped_model::default_checkpoint()?,
+            semboost_diffusion::pipeline::default_checkpoint()?,
         )]);
     }
     flags
@@ -76,34 +68,13 @@ fn checkpoints(flags: &[String]) -> anyhow::Result<Vec<(String, PathBuf)>> {
             Some((name, dir)) if !name.is_empty() && !dir.is_empty() => {
                 Ok((name.to_string(), PathBuf::from(dir)))
             }
-            None if flag == SHIPPED => {
-                Ok((SHIPPED.into(), crate::shipped_model::default_checkpoint()?))
-            }
+            None if flag == SHIPPED => Ok((
+                SHIPPED.into(),
+                semboost_diffusion::pipeline::default_checkpoint()?,
+            )),
             _ => bail!("--checkpoint {flag:?}: expected NAME=DIR (or `{SHIPPED}`)"),
         })
         .collect()
-}
-
-/// The animated stick figure of `semboost generate --out x.gif`.
-struct Gif;
-
-impl Exporter for Gif {
-    fn extension(&self) -> &'static str {
-        "gif"
-    }
-
-    fn content_type(&self) -> &'static str {
-        "image/gif"
-    }
-
-    fn export(&self, motion: &GeneratedMotion) -> Result<Vec<u8>, String> {
-        let options = RenderOptions {
-            size: GIF_SIZE,
-            fps: FPS,
-            caption: Some(motion.text.clone()),
-        };
-        gif_bytes(&motion.joints, &options).map_err(|e| format!("{e:#}"))
-    }
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use semboost_enhance::synth::{write_dataset_mix, Mix, SynthConfig};
+use semboost_synth::{write_dataset_mix, Mix, SynthConfig};
 
 #[derive(Args, Debug)]
 pub struct SynthArgs {

@@ -180,7 +180,7 @@ pub struct ExperimentConfig {
     pub run: RunConfig,
     /// Where an imported checkpoint came from (`semboost import`); absent for trained ones.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub source: Option<crate::checkpoint::import::SourceSpec>,
+    pub source: Option<crate::checkpoint::source::SourceSpec>,
 }
 
 impl ExperimentConfig {

@@ -1,4 +1,4 @@
-//! Checkpoints (DESIGN.md §Checkpoints): one directory per checkpoint holding
+//! Checkpoints (docs/design.md §Checkpoints): one directory per checkpoint holding
 //!
 //! | file | what |
 //! |---|---|
@@ -20,14 +20,17 @@ mod files;
 pub mod import;
 mod model;
 pub mod retention;
-mod text;
+mod source;
+pub(crate) mod text;
 
 pub use config::{ExperimentConfig, RunConfig, TextEncoderKind, TextSpec};
+pub(crate) use files::ckpt_err;
 pub use files::{
-    read_meta, save_checkpoint, CheckpointMeta, LoadedModel, CONFIG_FILE, MEAN_FILE, META_FILE,
-    STD_FILE, TOKENIZER_FILE,
+    read_meta, save_checkpoint, CheckpointMeta, CONFIG_FILE, MEAN_FILE, META_FILE, STD_FILE,
+    TOKENIZER_FILE,
 };
 pub use model::{LearnedConditioner, TextDenoiser, TokenCondition};
+pub use source::SourceSpec;
 pub use text::{
     encode_frozen, load_frozen_encoder, resolve_weights, CachedFrozenEncoder, FrozenConditioner,
     FrozenTextEncoder, TextConditioner, TextInput,

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use semboost_enhance::enhance::caption::SENTENCE_OPENING;
+use semboost_enhance::caption::SENTENCE_OPENING;
 
 /// The caption pool of every training sample.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]

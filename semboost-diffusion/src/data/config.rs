@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use semboost_enhance::dataset::{Split, TrainFilter};
+use semboost_motion::dataset::{Split, TrainFilter};
 
 use crate::data::captions::CaptionChoice;
 use crate::error::{DiffusionError, Result};
@@ -70,22 +70,22 @@ pub struct SynthSource {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum SynthMix {
-    /// [`semboost_enhance::synth::Mix::Full`].
+    /// [`semboost_synth::Mix::Full`].
     #[default]
     Full,
-    /// [`semboost_enhance::synth::Mix::Demo`] with the window `max_frames`.
+    /// [`semboost_synth::Mix::Demo`] with the window `max_frames`.
     Demo,
-    /// [`semboost_enhance::synth::Mix::Everyday`] with the window `max_frames`.
+    /// [`semboost_synth::Mix::Everyday`] with the window `max_frames`.
     Everyday,
 }
 
 impl SynthMix {
     /// The generator's mix for clips of at most `max_frames` frames.
-    pub fn for_window(self, max_frames: usize) -> semboost_enhance::synth::Mix {
+    pub fn for_window(self, max_frames: usize) -> semboost_synth::Mix {
         match self {
-            SynthMix::Full => semboost_enhance::synth::Mix::Full,
-            SynthMix::Demo => semboost_enhance::synth::Mix::Demo { max_frames },
-            SynthMix::Everyday => semboost_enhance::synth::Mix::Everyday { max_frames },
+            SynthMix::Full => semboost_synth::Mix::Full,
+            SynthMix::Demo => semboost_synth::Mix::Demo { max_frames },
+            SynthMix::Everyday => semboost_synth::Mix::Everyday { max_frames },
         }
     }
 }
@@ -139,7 +139,7 @@ pub struct DataConfig {
 }
 
 fn default_features() -> usize {
-    semboost_enhance::features::FEATURE_DIM_263
+    semboost_motion::features::FEATURE_DIM_263
 }
 fn default_min_frames() -> usize {
     DEFAULT_MIN_FRAMES

@@ -6,8 +6,8 @@ use std::path::Path;
 use burn::tensor::{Bool, Device, Tensor, TensorData};
 use rand::Rng;
 
-use semboost_enhance::dataset::{Dataset, FeatureSet, FeatureStats};
-use semboost_enhance::io::npy::Features;
+use semboost_motion::dataset::{Dataset, FeatureSet, FeatureStats};
+use semboost_motion::features::Features;
 
 use crate::data::captions::select_captions;
 use crate::data::config::DataConfig;
@@ -51,7 +51,7 @@ fn data_error(e: impl std::error::Error + Send + Sync + 'static) -> DiffusionErr
 }
 
 fn feature_set(dim: usize) -> FeatureSet {
-    if dim == semboost_enhance::features::FEATURE_DIM_269 {
+    if dim == semboost_motion::features::FEATURE_DIM_269 {
         FeatureSet::Rot269
     } else {
         FeatureSet::Hml263

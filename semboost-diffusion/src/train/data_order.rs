@@ -89,7 +89,7 @@ mod tests {
 
     #[test]
     fn rejects_impossible_batches() {
-        semboost_enhance::assert_err!(DataOrder::new(3, 0).next_batch(4), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("batch size 4 must lie in 1..=3 (the number of tr"));
-        semboost_enhance::assert_err!(DataOrder::new(3, 0).next_batch(0), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("batch size 0 must lie in 1..=3 (the number of tr"));
+        semboost_motion::assert_err!(DataOrder::new(3, 0).next_batch(4), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("batch size 4 must lie in 1..=3 (the number of tr"));
+        semboost_motion::assert_err!(DataOrder::new(3, 0).next_batch(0), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("batch size 0 must lie in 1..=3 (the number of tr"));
     }
 }

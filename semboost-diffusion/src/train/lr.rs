@@ -87,17 +87,17 @@ mod tests {
             warmup_steps: 0,
             cycle_steps: 10,
         };
-        semboost_enhance::assert_err!(LrScheduleConfig {
+        semboost_motion::assert_err!(LrScheduleConfig {
                 lr: 0.0,
                 ..ok.clone()
             }
             .validate(), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("lr must be > 0, got 0"));
-        semboost_enhance::assert_err!(LrScheduleConfig {
+        semboost_motion::assert_err!(LrScheduleConfig {
                 min_lr: 1.0,
                 ..ok.clone()
             }
             .validate(), Err(crate::DiffusionError::InvalidConfig(m)) if m.contains("min_lr must lie in [0, lr], got 1"));
-        semboost_enhance::assert_err!(LrScheduleConfig {
+        semboost_motion::assert_err!(LrScheduleConfig {
                 cycle_steps: 0,
                 ..ok
             }

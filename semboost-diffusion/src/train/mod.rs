@@ -5,6 +5,7 @@
 
 pub mod adamw;
 pub mod clip;
+pub mod condition;
 pub mod config;
 pub mod data_order;
 pub mod data_parallel;
@@ -13,13 +14,16 @@ mod flex_tensors;
 pub mod grad_sum;
 pub mod lr;
 pub mod parallel;
+pub mod run;
 pub mod step;
 pub mod trainer;
 
 pub use adamw::{AdamWParams, FusedAdamW};
+pub use condition::ConditionSource;
 pub use config::{OptimizerConfig, TrainConfig};
 pub use data_order::DataOrder;
 pub use data_parallel::{AllReduce, AllReduceError};
 pub use lr::LrScheduleConfig;
-pub use step::{train_step, train_step_in_group, ConditionSource, StepStats};
+pub use run::{start_trainer, RunSummary, StartFrom, StartedRun, TrainingRun, LOG_FILE};
+pub use step::{train_step, train_step_in_group, StepStats};
 pub use trainer::{write_dir_atomically, BatchSource, Trainer, TrainerState};

@@ -26,16 +26,16 @@ use burn::module::{Module, ModuleMapper, Param};
 use burn::optim::GradientsParams;
 use burn::tensor::Tensor;
 use rayon::prelude::*;
-use semboost_model::batch_parallel::is_cpu;
+use semboost_model::backend::is_cpu;
 use semboost_model::Denoiser;
 
 use crate::error::Result;
 use crate::loss::{noise_batch, per_sample_loss, DiffusionBatch, NoisedBatch};
 use crate::noise::SeededRng;
 use crate::schedule::NoiseSchedule;
+use crate::train::condition::ConditionSource;
 use crate::train::config::TrainConfig;
 use crate::train::grad_sum::sum_gradients;
-use crate::train::step::ConditionSource;
 
 /// The batch loss and its gradients.
 pub struct LossAndGradients {

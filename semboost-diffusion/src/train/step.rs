@@ -1,62 +1,19 @@
 //! One optimiser step: loss, backward (batch-parallel on CPU, [`crate::train::parallel`]),
 //! global-norm clipping, AdamW.
 
-use std::ops::Range;
-
 use burn::module::Module;
 use burn::optim::ModuleOptimizer;
-use semboost_model::{Denoiser, TextCondition};
+use semboost_model::Denoiser;
 
 use crate::error::{DiffusionError, Result};
 use crate::loss::DiffusionBatch;
 use crate::noise::SeededRng;
 use crate::schedule::NoiseSchedule;
 use crate::train::clip::{clip_to_max_norm, global_grad_norm};
+use crate::train::condition::ConditionSource;
 use crate::train::config::TrainConfig;
 use crate::train::data_parallel::{shard_rows, sum_over_ranks, AllReduce};
 use crate::train::parallel::{loss_and_gradients_of_rows, LossAndGradients};
-
-/// Produces the text condition of a batch from the model being trained. Precomputed embeddings
-/// (frozen CLIP) implement it by ignoring the model; a learned encoder that is part of `M`
-/// encodes its tokens inside the step, so its gradients flow.
-pub trait ConditionSource<M> {
-    /// The condition for the batch, batch B.
-    fn condition(&self, model: &M) -> TextCondition;
-
-    /// The condition of the batch's samples `rows` only (one chunk of the batch-parallel step,
-    /// [`crate::train::parallel`]); by default [`Self::condition`] cut to those rows.
-    fn condition_rows(&self, model: &M, rows: Range<usize>) -> TextCondition {
-        rows_of(self.condition(model), rows)
-    }
-
-    /// Whether chunks of the batch may be conditioned on separate threads with the same result:
-    /// not when encoding draws from the backend's RNG (text dropout), whose draws would then
-    /// interleave in whatever order the threads run.
-    fn splits(&self, _model: &M) -> bool {
-        true
-    }
-}
-
-impl<M> ConditionSource<M> for TextCondition {
-    fn condition(&self, _model: &M) -> TextCondition {
-        self.clone()
-    }
-
-    fn condition_rows(&self, _model: &M, rows: Range<usize>) -> TextCondition {
-        rows_of(self.clone(), rows)
-    }
-}
-
-/// `rows` of `condition`; a condition with fewer samples than that is returned whole, so that
-/// the loss reports the batch mismatch as an error ([`crate::loss::per_sample_loss`]) instead of
-/// the cut panicking.
-pub(crate) fn rows_of(condition: TextCondition, rows: Range<usize>) -> TextCondition {
-    if rows.end <= condition.batch() {
-        condition.rows(rows)
-    } else {
-        condition
-    }
-}
 
 /// What one step did.
 #[derive(Clone, Copy, Debug, PartialEq)]

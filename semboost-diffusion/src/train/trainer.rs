@@ -1,4 +1,4 @@
-//! A resumable training loop over any `Denoiser + Module` (DESIGN.md §Checkpoints).
+//! A resumable training loop over any `Denoiser + Module` (docs/design.md §Checkpoints).
 //!
 //! All randomness (data order, crops, timesteps, noise, condition dropout) comes from the
 //! trainer's seeded stream and epoch permutations, and a checkpoint stores the weights, the AdamW
@@ -21,10 +21,11 @@ use crate::error::{DiffusionError, Result};
 use crate::loss::DiffusionBatch;
 use crate::noise::{RngState, SeededRng};
 use crate::schedule::NoiseSchedule;
+use crate::train::condition::ConditionSource;
 use crate::train::config::TrainConfig;
 use crate::train::data_order::DataOrder;
 use crate::train::data_parallel::{check_group, AllReduce};
-use crate::train::step::{train_step_in_group, ConditionSource, StepStats};
+use crate::train::step::{train_step_in_group, StepStats};
 
 /// Weights of the trained model (burnpack).
 pub const MODEL_FILE: &str = "model.bpk";
@@ -356,7 +357,7 @@ pub(crate) fn write_record(path: &Path, record: ModuleRecord) -> Result<()> {
 }
 
 fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
-    semboost_enhance::io::atomic_write_bytes(path, bytes)
+    semboost_motion::io::atomic_write_bytes(path, bytes)
         .map_err(|e| DiffusionError::checkpoint(path, e))
 }
 

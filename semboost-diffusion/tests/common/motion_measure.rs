@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use glam::Vec3;
-use semboost_enhance::skeleton::{joint, JOINTS};
+use semboost_motion::skeleton::{joint, JOINTS};
 
 /// Frames averaged for a start / end heading (`EDGE` of check_motion.py).
 const EDGE: usize = 5;

@@ -4,8 +4,8 @@
 #![allow(dead_code)]
 
 use glam::{Quat, Vec3};
-use semboost_enhance::kinematics::forward_kinematics;
-use semboost_enhance::skeleton::{joint, JOINTS, TARGET_OFFSETS};
+use semboost_motion::kinematics::forward_kinematics;
+use semboost_motion::skeleton::{joint, JOINTS, TARGET_OFFSETS};
 
 pub const FPS: f32 = 20.0;
 /// A brisk walk (m/s).

@@ -6,9 +6,9 @@
 
 use std::path::Path;
 
-use semboost_enhance::dataset::{Caption, Dataset, FeatureSet, Split, TrainFilter};
-use semboost_enhance::enhance::caption::SENTENCE_OPENING;
-use semboost_enhance::io::npy::Features;
+use semboost_enhance::caption::SENTENCE_OPENING;
+use semboost_motion::dataset::{Caption, Dataset, FeatureSet, Split, TrainFilter};
+use semboost_motion::features::Features;
 
 use crate::error::EvalError;
 

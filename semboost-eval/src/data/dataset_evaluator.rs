@@ -11,8 +11,9 @@ use std::path::{Path, PathBuf};
 
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
-use semboost_enhance::dataset::FeatureStats;
-use semboost_enhance::io::npy::{self, Features};
+use semboost_motion::dataset::FeatureStats;
+use semboost_motion::features::Features;
+use semboost_motion::io::npy;
 
 use super::evaluator_words::EvaluatorWords;
 use super::word_features::WordFeatureSpec;

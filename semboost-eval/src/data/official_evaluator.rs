@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use burn::tensor::Device;
-use semboost_enhance::dataset::FeatureStats;
+use semboost_motion::dataset::FeatureStats;
 
 use super::dataset_evaluator::{check_stats, DatasetEvaluator};
 use super::evaluator_words::EvaluatorWords;

@@ -15,7 +15,7 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use semboost_diffusion::data::crop_window;
-use semboost_enhance::dataset::{Dataset, FeatureSet, Split};
+use semboost_motion::dataset::{Dataset, FeatureSet, Split};
 
 use super::clips::{EvalSet, EvalSetOptions};
 use super::dataset_evaluator::{check_stats, normalized, DatasetEvaluator};
@@ -148,7 +148,7 @@ pub fn train_evaluator_on_dataset(
             let frames = clip.features.frames();
             let plan = crop_window(frames, UNIT_LENGTH, options.max_motion_length, &mut rng);
             let dim = clip.features.dim;
-            let crop = semboost_enhance::io::npy::Features {
+            let crop = semboost_motion::features::Features {
                 dim,
                 data: clip.features.data[plan.start * dim..(plan.start + plan.len) * dim].to_vec(),
             };

@@ -81,7 +81,7 @@ impl WordFeatureSpec {
     pub fn save(&self, dir: &Path) -> Result<(), EvaluatorError> {
         let path = dir.join(WORD_FEATURES_FILE);
         let json = serde_json::to_vec_pretty(self).expect("spec serialises");
-        semboost_enhance::io::atomic_write_bytes(&path, &json)
+        semboost_motion::io::atomic_write_bytes(&path, &json)
             .map_err(|source| EvaluatorError::Io { path, source })
     }
 }

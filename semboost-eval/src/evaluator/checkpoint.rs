@@ -6,7 +6,7 @@ use super::{EvaluatorError, EvaluatorTrainingConfig, T2mEvaluator};
 use burn::module::Module;
 use burn::store::ModuleRecord;
 use burn::tensor::{Bytes, Device};
-use semboost_enhance::io::atomic_write_bytes;
+use semboost_motion::io::atomic_write_bytes;
 use std::path::Path;
 
 /// Configuration file of a saved evaluator.

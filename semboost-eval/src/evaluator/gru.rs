@@ -241,8 +241,8 @@ mod tests {
         let gru = PackedBiGruConfig::new(2, 2).init(&device);
         let x = Tensor::<3>::zeros([2, 3, 2], &device);
         let h0 = Tensor::<3>::zeros([2, 2, 2], &device);
-        semboost_enhance::assert_err!(gru.forward(x.clone(), &[3, 0], h0.clone()), Err(crate::evaluator::EvaluatorError::BadInput(m)) if m.contains("sequence length 0 outside 1..=3"));
-        semboost_enhance::assert_err!(gru.forward(x.clone(), &[4, 1], h0.clone()), Err(crate::evaluator::EvaluatorError::BadInput(m)) if m.contains("sequence length 4 outside 1..=3"));
-        semboost_enhance::assert_err!(gru.forward(x, &[3], h0), Err(crate::evaluator::EvaluatorError::BadInput(m)) if m.contains("1 lengths for a batch of 2"));
+        semboost_motion::assert_err!(gru.forward(x.clone(), &[3, 0], h0.clone()), Err(crate::evaluator::EvaluatorError::BadInput(m)) if m.contains("sequence length 0 outside 1..=3"));
+        semboost_motion::assert_err!(gru.forward(x.clone(), &[4, 1], h0.clone()), Err(crate::evaluator::EvaluatorError::BadInput(m)) if m.contains("sequence length 4 outside 1..=3"));
+        semboost_motion::assert_err!(gru.forward(x, &[3], h0), Err(crate::evaluator::EvaluatorError::BadInput(m)) if m.contains("1 lengths for a batch of 2"));
     }
 }

@@ -1,8 +1,8 @@
 //! `.npy` reading for the evaluator's files (GloVe vectors, mean/std) through
-//! `semboost_enhance::io::npy`, with absent files reported as [`EvaluatorError::Missing`].
+//! `semboost_motion::io::npy`, with absent files reported as [`EvaluatorError::Missing`].
 
 use super::EvaluatorError;
-use semboost_enhance::io::npy::read_array;
+use semboost_motion::io::npy::read_array;
 use std::path::Path;
 
 /// Reads a float32/float64 C-order `.npy` file: `(shape, values)`.

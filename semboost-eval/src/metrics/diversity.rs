@@ -136,7 +136,7 @@ mod tests {
         f.sort_unstable();
         f.dedup();
         assert_eq!(f.len(), 30);
-        semboost_enhance::assert_err!(
+        semboost_motion::assert_err!(
             PairIndices::sample(30, 30, 7, "x"),
             Err(crate::metrics::MetricsError::TooFewSamples { .. })
         );
@@ -154,7 +154,7 @@ mod tests {
             first: vec![5],
             second: vec![0],
         };
-        semboost_enhance::assert_err!(
+        semboost_motion::assert_err!(
             diversity(&e, &bad),
             Err(crate::metrics::MetricsError::IndexOutOfRange { .. })
         );

@@ -200,11 +200,11 @@ mod tests {
 
     #[test]
     fn rejects_bad_length() {
-        semboost_enhance::assert_err!(
+        semboost_motion::assert_err!(
             Embeddings::new("x", 2, 3, vec![0.0; 5]),
             Err(crate::metrics::MetricsError::ShapeMismatch { .. })
         );
-        semboost_enhance::assert_err!(
+        semboost_motion::assert_err!(
             Embeddings::new("x", 0, 0, vec![]),
             Err(crate::metrics::MetricsError::ShapeMismatch { .. })
         );

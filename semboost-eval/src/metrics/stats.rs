@@ -75,7 +75,7 @@ mod tests {
         let s = ReplicationStats::from_values(&[2.0; 5]).unwrap();
         assert_eq!(s.mean, 2.0);
         assert_eq!(s.conf_interval, 0.0);
-        semboost_enhance::assert_err!(
+        semboost_motion::assert_err!(
             ReplicationStats::from_values(&[]),
             Err(crate::metrics::MetricsError::NoReplications)
         );

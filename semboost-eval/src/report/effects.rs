@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::table::{EvalReport, MetricRow};
+use super::rows::MetricRow;
 use crate::metrics::ReplicationStats;
 
 /// One comparison of one metric between two rows.
@@ -55,26 +55,21 @@ fn check(
     }
 }
 
-fn find<'a>(report: &'a EvalReport, arch: &str, captions: &str) -> Option<&'a MetricRow> {
-    report
-        .models
+fn find<'a>(models: &'a [MetricRow], arch: &str, captions: &str) -> Option<&'a MetricRow> {
+    models
         .iter()
         .find(|r| r.arch.as_deref() == Some(arch) && r.captions.as_deref() == Some(captions))
 }
 
-/// Every comparison the report's rows allow (rows need `arch` and `captions`).
-pub fn paper_effects(report: &EvalReport) -> Vec<EffectCheck> {
+/// Every comparison the report's model rows allow (rows need `arch` and `captions`).
+pub fn paper_effects(models: &[MetricRow]) -> Vec<EffectCheck> {
     let mut out = Vec::new();
-    let mut archs: Vec<&str> = report
-        .models
-        .iter()
-        .filter_map(|r| r.arch.as_deref())
-        .collect();
+    let mut archs: Vec<&str> = models.iter().filter_map(|r| r.arch.as_deref()).collect();
     archs.dedup();
     for arch in archs {
         if let (Some(o), Some(e)) = (
-            find(report, arch, "original"),
-            find(report, arch, "enhanced"),
+            find(models, arch, "original"),
+            find(models, arch, "enhanced"),
         ) {
             for (metric, f) in [
                 (
@@ -96,8 +91,8 @@ pub fn paper_effects(report: &EvalReport) -> Vec<EffectCheck> {
     }
     for captions in ["original", "enhanced"] {
         if let (Some(m), Some(c)) = (
-            find(report, "mdm", captions),
-            find(report, "camd", captions),
+            find(models, "mdm", captions),
+            find(models, "camd", captions),
         ) {
             out.push(check("CAMD vs MDM", "FID", false, (m, &m.fid), (c, &c.fid)));
             out.push(check(
@@ -168,7 +163,6 @@ pub fn effects_markdown(checks: &[EffectCheck]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::report::table::ReportSettings;
 
     fn s(mean: f64) -> ReplicationStats {
         ReplicationStats {
@@ -199,16 +193,12 @@ mod tests {
 
     #[test]
     fn compares_caption_pools_and_architectures() {
-        let report = EvalReport {
-            settings: ReportSettings::default(),
-            real: row("real", "-", 1.0, 0.0),
-            models: vec![
-                row("mdm", "original", 0.6, 2.0),
-                row("mdm", "enhanced", 0.7, 2.0),
-                row("camd", "original", 0.6, 1.0),
-            ],
-        };
-        let checks = paper_effects(&report);
+        let models = vec![
+            row("mdm", "original", 0.6, 2.0),
+            row("mdm", "enhanced", 0.7, 2.0),
+            row("camd", "original", 0.6, 1.0),
+        ];
+        let checks = paper_effects(&models);
         // mdm: TS/HOS/LFS; original captions: FID/R-prec/MM-Dist.
         assert_eq!(checks.len(), 6);
         let ts = &checks[0];

@@ -4,13 +4,17 @@
 
 pub mod effects;
 pub mod generator;
+pub mod rows;
 pub mod run;
+pub mod settings;
 pub mod table;
 
 pub use effects::{effects_markdown, paper_effects, EffectCheck};
 pub use generator::{CheckpointGenerator, MotionGenerator};
+pub use rows::{format_stat, MetricRow, TABLE_HEADER};
 pub use run::{
-    run_evaluation, EvalProgress, EvalRunOptions, ModelUnderTest, MultiModalityOptions,
-    DEFAULT_MAX_EVAL_LENGTH, DEFAULT_MM_REPEATS, DEFAULT_MM_TEXTS, DEFAULT_REPLICATIONS,
+    run_evaluation, EvalProgress, EvalRunOptions, ModelUnderTest, DEFAULT_MAX_EVAL_LENGTH,
+    DEFAULT_MM_REPEATS, DEFAULT_MM_TEXTS, DEFAULT_REPLICATIONS,
 };
-pub use table::{format_stat, EvalReport, MetricRow, ReportSettings, TABLE_HEADER};
+pub use settings::{MultiModalityOptions, ReportSettings};
+pub use table::EvalReport;

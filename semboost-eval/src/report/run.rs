@@ -17,13 +17,14 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use semboost_diffusion::data::crop_window;
-use semboost_enhance::features::{features_263, recover_joints};
-use semboost_enhance::io::npy::Features;
-use semboost_enhance::skeleton::JOINTS;
-use serde::{Deserialize, Serialize};
+use semboost_motion::features::Features;
+use semboost_motion::features::{features_263, recover_joints};
+use semboost_motion::skeleton::JOINTS;
 
 use super::generator::MotionGenerator;
-use super::table::{EvalReport, MetricRow, ReportSettings};
+use super::rows::MetricRow;
+use super::settings::{MultiModalityOptions, ReportSettings};
+use super::table::EvalReport;
 use crate::data::{DatasetEvaluator, EvalSet};
 use crate::error::EvalError;
 use crate::evaluator::UNIT_LENGTH;
@@ -41,15 +42,6 @@ pub const DEFAULT_MAX_EVAL_LENGTH: usize = 196;
 pub const DEFAULT_MM_TEXTS: usize = 100;
 /// Generations per MultiModality text (`mm_num_repeats = 30`).
 pub const DEFAULT_MM_REPEATS: usize = 30;
-
-/// MultiModality settings (expensive: texts × repeats extra generations per replication).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct MultiModalityOptions {
-    /// Texts (clamped to the test samples).
-    pub texts: usize,
-    /// Generations per text.
-    pub repeats: usize,
-}
 
 /// How a run draws and measures.
 #[derive(Clone, Debug)]

@@ -5,74 +5,13 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use semboost_enhance::io::atomic_write_bytes;
+use semboost_motion::io::atomic_write_bytes;
 use serde::{Deserialize, Serialize};
 
-use super::run::MultiModalityOptions;
+use super::effects::{effects_markdown, paper_effects};
+use super::rows::{MetricRow, TABLE_HEADER};
+use super::settings::ReportSettings;
 use crate::error::EvalError;
-use crate::metrics::ReplicationStats;
-
-/// How the numbers were produced (printed under the table).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ReportSettings {
-    /// Dataset directory.
-    pub dataset: String,
-    /// Split evaluated.
-    pub split: String,
-    /// Samples in the split (after the length filter).
-    pub clips: usize,
-    /// Replications.
-    pub replications: usize,
-    /// Seed.
-    pub seed: u64,
-    /// Longest evaluated crop in frames.
-    pub window: usize,
-    /// R-precision batch.
-    pub r_precision_batch: usize,
-    /// Diversity pairs.
-    pub diversity_times: usize,
-    /// MultiModality settings, when computed.
-    pub multimodality: Option<MultiModalityOptions>,
-    /// Evaluator directory and word features.
-    pub evaluator: String,
-    /// Sampler description (kind, steps, guidance).
-    pub generation: String,
-}
-
-/// One row: a model (or the real motions) with every metric.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct MetricRow {
-    /// Row label.
-    pub name: String,
-    /// Architecture, when known.
-    pub arch: Option<String>,
-    /// Training captions, when known.
-    pub captions: Option<String>,
-    /// R-precision top-1/2/3.
-    pub r_precision: [ReplicationStats; 3],
-    /// FID.
-    pub fid: ReplicationStats,
-    /// MM-Dist.
-    pub mm_dist: ReplicationStats,
-    /// Diversity.
-    pub diversity: ReplicationStats,
-    /// MultiModality (models only, when asked for).
-    pub multimodality: Option<ReplicationStats>,
-    /// Trajectory similarity (paired).
-    pub ts: ReplicationStats,
-    /// Head orientation similarity (paired).
-    pub hos: ReplicationStats,
-    /// Left forearm similarity (paired).
-    pub lfs: ReplicationStats,
-    /// TS of the pooled histograms.
-    pub ts_pooled: ReplicationStats,
-    /// HOS of the pooled histograms.
-    pub hos_pooled: ReplicationStats,
-    /// LFS of the pooled histograms.
-    pub lfs_pooled: ReplicationStats,
-    /// Replications whose FID needed the singular-covariance ε retry.
-    pub fid_eps_retries: usize,
-}
 
 /// A whole run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -85,43 +24,6 @@ pub struct EvalReport {
     pub models: Vec<MetricRow>,
 }
 
-/// `0.512 ± 0.004` with `digits` decimals.
-pub fn format_stat(s: &ReplicationStats, digits: usize) -> String {
-    format!("{:.*} ± {:.*}", digits, s.mean, digits, s.conf_interval)
-}
-
-/// Column headers of the combined Table 1 + Table 2 layout.
-pub const TABLE_HEADER: [&str; 11] = [
-    "Method",
-    "R-Precision Top-1 ↑",
-    "Top-2 ↑",
-    "Top-3 ↑",
-    "FID ↓",
-    "MM-Dist ↓",
-    "Diversity →",
-    "MultiModality ↑",
-    "TS ↑",
-    "HOS ↑",
-    "LFS ↑",
-];
-
-fn row_cells(row: &MetricRow) -> Vec<String> {
-    let mut cells = vec![row.name.clone()];
-    cells.extend(row.r_precision.iter().map(|s| format_stat(s, 3)));
-    cells.push(format_stat(&row.fid, 3));
-    cells.push(format_stat(&row.mm_dist, 3));
-    cells.push(format_stat(&row.diversity, 3));
-    cells.push(
-        row.multimodality
-            .as_ref()
-            .map_or_else(|| "–".to_string(), |s| format_stat(s, 3)),
-    );
-    for s in [&row.ts, &row.hos, &row.lfs] {
-        cells.push(format_stat(s, 3));
-    }
-    cells
-}
-
 impl EvalReport {
     /// The Markdown table (real row first, then the models) without the settings.
     pub fn markdown_table(&self) -> String {
@@ -131,7 +33,7 @@ impl EvalReport {
         out.push_str(&line(&header));
         out.push_str(&line(&vec!["---".to_string(); TABLE_HEADER.len()]));
         for row in std::iter::once(&self.real).chain(&self.models) {
-            out.push_str(&line(&row_cells(row)));
+            out.push_str(&line(&row.cells()));
         }
         out
     }
@@ -186,10 +88,10 @@ impl EvalReport {
                 retries.join(", ")
             );
         }
-        let checks = super::effects::paper_effects(self);
+        let checks = paper_effects(&self.models);
         if !checks.is_empty() {
             out.push_str("\n## The paper's claims in these numbers\n\n");
-            out.push_str(&super::effects::effects_markdown(&checks));
+            out.push_str(&effects_markdown(&checks));
         }
         out
     }
@@ -225,6 +127,7 @@ impl EvalReport {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::metrics::ReplicationStats;
 
     fn stat(mean: f64) -> ReplicationStats {
         ReplicationStats {
@@ -293,7 +196,7 @@ mod tests {
         assert_eq!(EvalReport::read_json(&json).unwrap(), report());
         let text = std::fs::read_to_string(md).unwrap();
         assert!(text.contains("over 3 replication(s)"), "{text}");
-        semboost_enhance::assert_err!(
+        semboost_motion::assert_err!(
             EvalReport::read_json(&dir.path().join("missing.json")),
             Err(EvalError::Io { .. })
         );

@@ -1,4 +1,4 @@
-//! [`RefinedLayer`] in one pass per clip on host slices: pre-norm self-attention (with rotary
+//! [`crate::layers::RefinedLayer`] in one pass per clip on host slices: pre-norm self-attention (with rotary
 //! positions when the layer has a `freqs_cis` table), optional pre-norm cross-attention to the
 //! word tokens, pre-norm SwiGLU / MLP, each residual added by the GEMM that produces it.
 //!
@@ -15,7 +15,7 @@ use super::attention::attend_heads;
 use super::host::{clip, map_clips, mask_values, HostLinear, HostTensor};
 use super::kernels::{relu, rms, rms_norm_rows, rotate_pairs, silu, silu_times};
 use super::matmul::Mat;
-use crate::layers::{Activation, Attention, FeedForward, Norm, RefinedLayer};
+use crate::layers::{Activation, Attention, FeedForward, Norm, RopeTable};
 
 /// An RMSNorm's scale `(D)` and epsilon, borrowed.
 struct HostNorm {
@@ -276,19 +276,31 @@ struct HostLayer {
     rope: Option<HostTensor>,
 }
 
+/// The parameters of one refined layer, lent by the layer itself (it dispatches here, so this
+/// file names its parts rather than its type, and the two files do not import each other).
+pub struct RefinedParts<'a> {
+    pub self_attn: &'a Attention,
+    /// Cross-attention and the norm before it, when the layer has them.
+    pub cross: Option<(&'a Attention, &'a Norm)>,
+    pub norm1: &'a Norm,
+    pub norm2: &'a Norm,
+    pub ffn: &'a FeedForward,
+    pub freqs_cis: Option<&'a RopeTable>,
+}
+
 impl HostLayer {
-    fn borrow(layer: &RefinedLayer) -> Option<Self> {
-        let cross = match (&layer.cross_attn, &layer.norm3) {
-            (Some(a), Some(n)) => Some((HostAttention::borrow(a)?, HostNorm::borrow(n)?)),
-            _ => None,
+    fn borrow(layer: &RefinedParts<'_>) -> Option<Self> {
+        let cross = match layer.cross {
+            Some((a, n)) => Some((HostAttention::borrow(a)?, HostNorm::borrow(n)?)),
+            None => None,
         };
-        let rope = HostTensor::borrow_optional(layer.freqs_cis.as_ref())?;
+        let rope = HostTensor::borrow_optional(layer.freqs_cis)?;
         Some(Self {
-            self_attn: HostAttention::borrow(&layer.self_attn)?,
+            self_attn: HostAttention::borrow(layer.self_attn)?,
             cross,
-            norm1: HostNorm::borrow(&layer.norm1)?,
-            norm2: HostNorm::borrow(&layer.norm2)?,
-            ffn: HostFeedForward::borrow(&layer.ffn)?,
+            norm1: HostNorm::borrow(layer.norm1)?,
+            norm2: HostNorm::borrow(layer.norm2)?,
+            ffn: HostFeedForward::borrow(layer.ffn)?,
             rope,
         })
     }
@@ -342,7 +354,7 @@ fn shapes_fit(
     width == d_model && memory_fits && mask_fits && rope_fits
 }
 
-/// [`RefinedLayer::forward`] on burn-flex inference tensors, or `None` when this layer or
+/// [`crate::layers::RefinedLayer::forward`] on burn-flex inference tensors, or `None` when this layer or
 /// these tensors are not covered (another backend, autodiff, non-`f32`, LayerNorm, exact-GELU
 /// MLP): the
 /// caller then runs the tensor-op version.
@@ -351,7 +363,7 @@ fn shapes_fit(
 /// - `z`: `(B, S, D)`, `memory`: `(B, K, D)`, `memory_mask`: `(B, K)` (`true` = excluded)
 /// - output: `(B, S, D)`
 pub fn refined_layer(
-    layer: &RefinedLayer,
+    layer: RefinedParts<'_>,
     z: &Tensor<3>,
     memory: Option<&Tensor<3>>,
     memory_mask: Option<&Tensor<2, Bool>>,
@@ -359,7 +371,7 @@ pub fn refined_layer(
     if !super::applies_to(&z.device()) {
         return None;
     }
-    let host = HostLayer::borrow(layer)?;
+    let host = HostLayer::borrow(&layer)?;
     let dims = z.dims();
     if !shapes_fit(&host, dims, memory, memory_mask) {
         return None; // the tensor-op version reports the mismatch

@@ -1,35 +1,36 @@
-//! MDM's post-norm encoder layer ([`MdmEncoderLayer`], PyTorch `nn.TransformerEncoderLayer`
+//! MDM's post-norm encoder layer ([`crate::mdm::MdmEncoderLayer`], PyTorch `nn.TransformerEncoderLayer`
 //! with GELU) in one pass per clip on host slices: packed q/k/v projection, attention on
 //! strided views of it, `LN(z + attn)`, `LN(z + W2 gelu(W1 z))`, each residual added by the
 //! GEMM that produces it.
 
-use burn::nn::LayerNorm;
+use burn::nn::{LayerNorm, Linear};
 use burn::tensor::{Bool, Tensor};
 
 use super::attention::attend_heads;
 use super::host::{clip, map_clips, mask_values, HostLinear, HostTensor};
 use super::kernels::{gelu, layer_norm_in_place};
 use super::matmul::Mat;
-use crate::mdm::{MdmEncoderLayer, MDM_LAYER_NORM_EPS};
 
-/// A LayerNorm's scale and shift, borrowed. The epsilon is MDM's fixed [`MDM_LAYER_NORM_EPS`]
-/// (every `MdmEncoderLayer` is built with it; burn keeps the module's own copy private).
+/// A LayerNorm's scale and shift, borrowed, with its epsilon (MDM's fixed
+/// `MDM_LAYER_NORM_EPS`, which every `MdmEncoderLayer` is built with).
 struct HostLayerNorm {
     gamma: HostTensor,
     beta: Option<HostTensor>,
+    eps: f32,
 }
 
 impl HostLayerNorm {
-    fn borrow(norm: &LayerNorm) -> Option<Self> {
+    fn borrow(norm: &LayerNorm, eps: f64) -> Option<Self> {
         Some(Self {
             gamma: HostTensor::borrow(norm.gamma.val())?,
             beta: HostTensor::borrow_optional(norm.beta.as_ref())?,
+            eps: eps as f32,
         })
     }
 
     fn apply(&self, x: &mut [f32]) {
         let beta = self.beta.as_ref().map(|b| b.values());
-        layer_norm_in_place(x, self.gamma.values(), beta, MDM_LAYER_NORM_EPS as f32);
+        layer_norm_in_place(x, self.gamma.values(), beta, self.eps);
     }
 }
 
@@ -44,16 +45,30 @@ struct HostMdmLayer {
     norm2: HostLayerNorm,
 }
 
+/// The parameters of one MDM encoder layer, lent by the layer itself (it dispatches here, so
+/// this file names its parts rather than its type, and the two files do not import each other).
+pub struct MdmLayerParts<'a> {
+    pub in_proj: &'a Linear,
+    pub out_proj: &'a Linear,
+    pub heads: usize,
+    pub linear1: &'a Linear,
+    pub linear2: &'a Linear,
+    pub norm1: &'a LayerNorm,
+    pub norm2: &'a LayerNorm,
+    /// The LayerNorms' epsilon (burn keeps the module's own copy private).
+    pub eps: f64,
+}
+
 impl HostMdmLayer {
-    fn borrow(layer: &MdmEncoderLayer) -> Option<Self> {
+    fn borrow(layer: &MdmLayerParts<'_>) -> Option<Self> {
         Some(Self {
-            in_proj: HostLinear::borrow(&layer.self_attn.in_proj)?,
-            out_proj: HostLinear::borrow(&layer.self_attn.out_proj)?,
-            heads: layer.self_attn.n_heads,
-            linear1: HostLinear::borrow(&layer.linear1)?,
-            linear2: HostLinear::borrow(&layer.linear2)?,
-            norm1: HostLayerNorm::borrow(&layer.norm1)?,
-            norm2: HostLayerNorm::borrow(&layer.norm2)?,
+            in_proj: HostLinear::borrow(layer.in_proj)?,
+            out_proj: HostLinear::borrow(layer.out_proj)?,
+            heads: layer.heads,
+            linear1: HostLinear::borrow(layer.linear1)?,
+            linear2: HostLinear::borrow(layer.linear2)?,
+            norm1: HostLayerNorm::borrow(layer.norm1, layer.eps)?,
+            norm2: HostLayerNorm::borrow(layer.norm2, layer.eps)?,
         })
     }
 
@@ -83,7 +98,7 @@ impl HostMdmLayer {
     }
 }
 
-/// [`MdmEncoderLayer::forward`] on burn-flex inference tensors, or `None` when these tensors
+/// [`crate::mdm::MdmEncoderLayer::forward`] on burn-flex inference tensors, or `None` when these tensors
 /// are not covered (another backend, autodiff, non-`f32`, mismatched shapes): the caller then
 /// runs the tensor-op version.
 ///
@@ -91,14 +106,14 @@ impl HostMdmLayer {
 /// - `z`: `(B, S, D)`, `key_mask`: `(B, S)` (`true` = excluded)
 /// - output: `(B, S, D)`
 pub fn mdm_layer(
-    layer: &MdmEncoderLayer,
+    layer: MdmLayerParts<'_>,
     z: &Tensor<3>,
     key_mask: Option<&Tensor<2, Bool>>,
 ) -> Option<Tensor<3>> {
     if !super::applies_to(&z.device()) {
         return None;
     }
-    let host = HostMdmLayer::borrow(layer)?;
+    let host = HostMdmLayer::borrow(&layer)?;
     let dims = z.dims();
     let [batch, seq, width] = dims;
     let mask_fits = key_mask.is_none_or(|m| m.dims() == [batch, seq]);

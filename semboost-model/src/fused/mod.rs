@@ -47,14 +47,14 @@ use std::sync::OnceLock;
 
 use burn::tensor::Device;
 
-use crate::batch_parallel::is_cpu_inference;
+use crate::backend::is_cpu_inference;
 
 pub use attention_autodiff::{multi_head_attention, RotaryAngles};
 pub use conv1d_autodiff::conv1d;
 pub use flex_autodiff::is_flex_autodiff;
-pub use layer::refined_layer;
+pub use layer::{refined_layer, RefinedParts};
 pub use linear_autodiff::linear;
-pub use mdm_layer::mdm_layer;
+pub use mdm_layer::{mdm_layer, MdmLayerParts};
 pub use rms_norm_autodiff::rms_norm;
 pub use softmax_autodiff::masked_softmax;
 pub use swiglu_autodiff::swiglu_gate;

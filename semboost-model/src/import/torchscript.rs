@@ -21,7 +21,7 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
-use semboost_enhance::limits::MAX_FILE_BYTES;
+use semboost_motion::limits::MAX_FILE_BYTES;
 
 /// Deepest attribute nesting walked (module trees are a few tens deep).
 pub const MAX_DEPTH: usize = 256;

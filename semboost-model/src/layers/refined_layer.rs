@@ -92,10 +92,25 @@ impl RefinedLayer {
         memory_mask: Option<Tensor<2, Bool>>,
     ) -> Tensor<3> {
         #[cfg(feature = "flex")]
-        if let Some(out) = crate::fused::refined_layer(self, &z, memory, memory_mask.as_ref()) {
+        if let Some(out) =
+            crate::fused::refined_layer(self.parts(), &z, memory, memory_mask.as_ref())
+        {
             return out;
         }
         self.forward_tensor_ops(z, memory, memory_mask)
+    }
+
+    /// The parameters the fused CPU path reads.
+    #[cfg(feature = "flex")]
+    pub fn parts(&self) -> crate::fused::RefinedParts<'_> {
+        crate::fused::RefinedParts {
+            self_attn: &self.self_attn,
+            cross: self.cross_attn.as_ref().zip(self.norm3.as_ref()),
+            norm1: &self.norm1,
+            norm2: &self.norm2,
+            ffn: &self.ffn,
+            freqs_cis: self.freqs_cis.as_ref(),
+        }
     }
 
     /// The layer as burn tensor ops, on any backend (autodiff included).

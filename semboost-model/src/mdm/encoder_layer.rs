@@ -99,10 +99,25 @@ impl MdmEncoderLayer {
     /// - output: `(B, S, D)`
     pub fn forward(&self, z: Tensor<3>, key_mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
         #[cfg(feature = "flex")]
-        if let Some(out) = crate::fused::mdm_layer(self, &z, key_mask.as_ref()) {
+        if let Some(out) = crate::fused::mdm_layer(self.parts(), &z, key_mask.as_ref()) {
             return out;
         }
         self.forward_tensor_ops(z, key_mask)
+    }
+
+    /// The parameters the fused CPU path reads.
+    #[cfg(feature = "flex")]
+    pub fn parts(&self) -> crate::fused::MdmLayerParts<'_> {
+        crate::fused::MdmLayerParts {
+            in_proj: &self.self_attn.in_proj,
+            out_proj: &self.self_attn.out_proj,
+            heads: self.self_attn.n_heads,
+            linear1: &self.linear1,
+            linear2: &self.linear2,
+            norm1: &self.norm1,
+            norm2: &self.norm2,
+            eps: MDM_LAYER_NORM_EPS,
+        }
     }
 
     /// The layer as burn tensor ops, on any backend (autodiff included).

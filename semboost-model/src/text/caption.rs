@@ -1,7 +1,7 @@
 //! Caption input: validation, caption files, and the padded token batch every encoder feeds its
 //! network with.
 
-use semboost_enhance::limits::{MAX_CAPTIONS, MAX_CAPTION_CHARS};
+use semboost_motion::limits::{MAX_CAPTIONS, MAX_CAPTION_CHARS};
 use std::path::Path;
 
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};

@@ -14,7 +14,7 @@ pub enum TextError {
         /// Position of the caption in the batch.
         index: usize,
     },
-    /// A caption is longer than [`semboost_enhance::limits::MAX_CAPTION_CHARS`].
+    /// A caption is longer than [`semboost_motion::limits::MAX_CAPTION_CHARS`].
     #[error("caption {index} has {chars} characters; at most {max} are accepted")]
     CaptionTooLong {
         /// Position of the caption in the batch.
@@ -24,7 +24,7 @@ pub enum TextError {
         /// The limit.
         max: usize,
     },
-    /// More captions than [`semboost_enhance::limits::MAX_CAPTIONS`].
+    /// More captions than [`semboost_motion::limits::MAX_CAPTIONS`].
     #[error("{count} captions; at most {max} per command")]
     TooManyCaptions {
         /// Captions given.

@@ -5,11 +5,11 @@
 //! Sentence = masked mean of the final states; words = the final states; the word mask marks
 //! real tokens (padding is also masked inside attention).
 //!
-//! Checkpoint files (DESIGN.md §Checkpoints): `tokenizer.json`, `text_encoder.json` (this
+//! Checkpoint files (docs/design.md §Checkpoints): `tokenizer.json`, `text_encoder.json` (this
 //! config) and `text_encoder.safetensors` (burn's module paths, e.g.
 //! `layers.0.attention.query.weight`).
 
-use semboost_enhance::limits::MAX_MODEL_PARAMS;
+use semboost_motion::limits::MAX_MODEL_PARAMS;
 use std::path::Path;
 
 use burn::config::Config;
@@ -265,7 +265,7 @@ impl LearnedEncoder {
                 path: config_path.clone(),
                 message: e.to_string(),
             })?;
-        semboost_enhance::io::atomic_write_bytes(&config_path, json.as_bytes())
+        semboost_motion::io::atomic_write_bytes(&config_path, json.as_bytes())
             .map_err(|e| TextError::io(&config_path, e))?;
         let weights_path = dir.join(WEIGHTS_FILE);
         let mut store = SafetensorsStore::from_bytes(None);
@@ -275,7 +275,7 @@ impl LearnedEncoder {
         let bytes = store
             .get_bytes()
             .map_err(|e| TextError::bad_weights(&weights_path, e.to_string()))?;
-        semboost_enhance::io::atomic_write_bytes(&weights_path, &bytes)
+        semboost_motion::io::atomic_write_bytes(&weights_path, &bytes)
             .map_err(|e| TextError::io(&weights_path, e))
     }
 

@@ -1,5 +1,5 @@
 //! Word-level caption tokenizer trained on the dataset's captions with the `tokenizers` crate
-//! and saved as `tokenizer.json` inside the checkpoint (DESIGN.md §Checkpoints).
+//! and saved as `tokenizer.json` inside the checkpoint (docs/design.md §Checkpoints).
 //!
 //! Lower-cases (and, with `canonical_subjects`, folds the subject into "a person":
 //! [`super::subject`]), splits words from punctuation (`\w+|[^\w\s]+`) and maps each word to an
@@ -114,7 +114,7 @@ impl CaptionTokenizer {
             .inner
             .to_string(true)
             .map_err(|e| TextError::tokenizer(Some(path), e))?;
-        semboost_enhance::io::atomic_write_bytes(path, json.as_bytes())
+        semboost_motion::io::atomic_write_bytes(path, json.as_bytes())
             .map_err(|e| TextError::io(path, e))
     }
 

@@ -1,4 +1,4 @@
-//! Text encoders: captions → the [`TextCondition`] a denoiser attends to (DESIGN.md §Denoiser
+//! Text encoders: captions → the [`TextCondition`] a denoiser attends to (docs/design.md §Denoiser
 //! contract; SemanticBoost §3.2 conditions on CLIP's sentence embedding *and* its per-token
 //! embeddings).
 //!

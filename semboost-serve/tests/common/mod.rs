@@ -10,16 +10,16 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::Duration;
 
 use glam::Vec3;
-use semboost_diffusion::generate::GeneratedMotion;
+use semboost_diffusion::pipeline::GeneratedMotion;
 use semboost_diffusion::{DiffusionError, SampleProgress, SamplerConfig};
-use semboost_enhance::io::npy::Features;
-use semboost_enhance::skeleton::JOINTS;
-use semboost_serve::{AppState, Exporter, MotionModel, NamedModel};
+use semboost_motion::features::Features;
+use semboost_motion::skeleton::JOINTS;
+use semboost_serve::{AppState, MotionModel, NamedModel};
 use serde_json::Value;
 
 /// Starts a server on its own runtime thread; it serves until the test process ends.
 pub fn start(models: Vec<NamedModel>) -> SocketAddr {
-    let state = AppState::new(models, vec![Arc::new(FakeGif)]).unwrap();
+    let state = AppState::new(models).unwrap();
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     listener.set_nonblocking(true).unwrap();
     let addr = listener.local_addr().unwrap();
@@ -199,22 +199,5 @@ impl MotionModel for GatedModel {
                 joints: vec![pose; frames],
             })
             .collect())
-    }
-}
-
-/// Stands in for the CLI's GIF renderer.
-pub struct FakeGif;
-
-impl Exporter for FakeGif {
-    fn extension(&self) -> &'static str {
-        "gif"
-    }
-
-    fn content_type(&self) -> &'static str {
-        "image/gif"
-    }
-
-    fn export(&self, motion: &GeneratedMotion) -> Result<Vec<u8>, String> {
-        Ok(format!("GIF89a {} frames", motion.joints.len()).into_bytes())
     }
 }

@@ -1,9 +1,9 @@
 //! `semboost import`: a released SemanticBoost or MDM checkpoint, its config file, its feature
 //! statistics and the CLIP it was trained with, turned into a semboost checkpoint directory
-//! (DESIGN.md §Checkpoints) that `generate`, `eval` and `model-info` use exactly like one
+//! (docs/design.md §Checkpoints) that `generate`, `eval` and `model-info` use exactly like one
 //! `semboost train` wrote.
 //!
-//! Order of work (issue #16; DESIGN.md §Errors and limits): every input is read and checked —
+//! Order of work (issue #16; docs/design.md §Errors and limits): every input is read and checked —
 //! the config's keys ([`released_config`]), the statistics' widths and values, every tensor's
 //! name and shape (missing and unused names listed together), the CLIP's widths against the
 //! model's text projection — before the directory is written, into a temporary sibling renamed
@@ -21,11 +21,10 @@ use std::path::{Path, PathBuf};
 
 use burn::module::Module;
 use burn::tensor::Device;
-use semboost_enhance::dataset::FeatureStats;
-use semboost_enhance::io::npy;
 use semboost_model::import::{RawTensor, WeightMap};
 use semboost_model::text::{ClipEncoder, TextEncoder};
-use serde::{Deserialize, Serialize};
+use semboost_motion::dataset::FeatureStats;
+use semboost_motion::io::npy;
 
 pub use released_config::{
     read_released_config, ReleasedConfig, ReleasedFamily, SemanticBoostMode,
@@ -34,6 +33,7 @@ pub use released_config::{
 use crate::checkpoint::config::{ExperimentConfig, TextEncoderKind};
 use crate::checkpoint::files::{write_bytes, write_stats, CheckpointMeta, CONFIG_FILE, META_FILE};
 use crate::checkpoint::model::TextDenoiser;
+use crate::checkpoint::source::SourceSpec;
 use crate::error::{DiffusionError, Result};
 use crate::train::trainer::{write_dir_atomically, write_record, EMA_FILE};
 
@@ -45,26 +45,6 @@ pub const COPIED_CLIP_DIR: &str = "clip";
 const CLIP_PREFIX: &str = "clip_model.";
 /// The text-projection weight whose input width is the model's text width.
 const TEXT_PROJECTION: &str = "embed_text.weight";
-
-/// The `[source]` table of an imported checkpoint's `config.toml`: where it came from.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SourceSpec {
-    /// The repository whose release this is (`blackgold3/SemanticBoost`, …).
-    pub repo: String,
-    /// `Predictor` mode (`camd`, `ncamd`, …) or `mdm`.
-    pub mode: String,
-    /// The checkpoint file, absolute.
-    pub file: PathBuf,
-    /// Its SHA-256, hex.
-    pub sha256: String,
-    /// The config file it was read with.
-    pub config: PathBuf,
-    /// The CLIP file given, or where the CLIP tensors came from.
-    pub clip: String,
-    /// The guidance scale the repo samples with.
-    pub guidance: f32,
-}
 
 /// What to import.
 #[derive(Clone, Debug)]

@@ -16,9 +16,9 @@
 
 use std::path::{Path, PathBuf};
 
-use semboost_enhance::features::{FEATURE_DIM_263, FEATURE_DIM_269};
 use semboost_model::layers::{Activation, FeedForwardKind, NormKind};
 use semboost_model::{Arch, DenoiserSpec};
+use semboost_motion::features::{FEATURE_DIM_263, FEATURE_DIM_269};
 use serde_json::{Map, Value};
 
 use crate::error::{DiffusionError, Result};

@@ -1,0 +1,47 @@
+//! The feature matrix of a motion: T rows of F values (263 or 269 for HumanML3D, docs/design.md
+//! §Motion conventions), the type every reader, writer and model boundary passes around.
+
+/// A feature matrix (T, F): `dim` = F, `data` holds T·F values row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Features {
+    pub dim: usize,
+    pub data: Vec<f32>,
+}
+
+impl Features {
+    /// An all-zero (frames, dim) matrix.
+    pub fn zeros(frames: usize, dim: usize) -> Self {
+        Self {
+            dim,
+            data: vec![0.0; frames * dim],
+        }
+    }
+
+    /// Builds from rows; every row must be `dim` long.
+    pub fn from_rows(dim: usize, rows: &[Vec<f32>]) -> Option<Self> {
+        if rows.iter().any(|r| r.len() != dim) {
+            return None;
+        }
+        Some(Self {
+            dim,
+            data: rows.concat(),
+        })
+    }
+
+    /// Number of rows T.
+    pub fn frames(&self) -> usize {
+        self.data.len().checked_div(self.dim).unwrap_or(0)
+    }
+
+    pub fn row(&self, t: usize) -> &[f32] {
+        &self.data[t * self.dim..(t + 1) * self.dim]
+    }
+
+    pub fn row_mut(&mut self, t: usize) -> &mut [f32] {
+        &mut self.data[t * self.dim..(t + 1) * self.dim]
+    }
+
+    pub fn rows(&self) -> std::slice::ChunksExact<'_, f32> {
+        self.data.chunks_exact(self.dim.max(1))
+    }
+}
