@@ -13,6 +13,7 @@ use semboost_motion::dataset::{
     check_dataset, format_caption_line, Caption, DatasetLayout, FeatureSet, FeatureStats, Split,
 };
 use semboost_motion::features::{features_263, recover_from_ric};
+use semboost_motion::io::motion_npy;
 use semboost_motion::io::npy;
 use semboost_motion::kinematics::forward_kinematics;
 use semboost_motion::skeleton::{joint, JOINTS, TARGET_OFFSETS};
@@ -68,8 +69,8 @@ fn generate(root: &Path) {
         let f = features_263(&walk(FRAMES, v)).unwrap();
         let joints = recover_from_ric(&f).unwrap();
         clips.push((
-            npy_bytes(root, |p| npy::write_joints(p, &joints).unwrap()),
-            npy_bytes(root, |p| npy::write_features(p, &f).unwrap()),
+            npy_bytes(root, |p| motion_npy::write_joints(p, &joints).unwrap()),
+            npy_bytes(root, |p| motion_npy::write_features(p, &f).unwrap()),
         ));
         features.push(f);
     }

@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use semboost_motion::io::npy;
+use semboost_motion::io::motion_npy;
 
 const BIN: &str = env!("CARGO_BIN_EXE_semboost");
 const FIXTURE: &str = concat!(
@@ -36,8 +36,8 @@ fn imports_blenders_export_where_the_joints_were() {
         .find(|l| l.trim().starts_with("OFFSET"))
         .unwrap();
     assert_ne!(root_offset.trim(), "OFFSET 0.000000 0.000000 0.000000");
-    let got = npy::read_joints(&out).unwrap();
-    let want = npy::read_joints(Path::new(SOURCE)).unwrap();
+    let got = motion_npy::read_joints(&out).unwrap();
+    let want = motion_npy::read_joints(Path::new(SOURCE)).unwrap();
     assert_eq!(got.len(), want.len());
     let worst = got
         .iter()

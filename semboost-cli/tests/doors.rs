@@ -2,15 +2,17 @@
 //! and the library (`LoadedModel::shipped` + `generate` + `semboost_render::encode`) — gives
 //! byte-identical `.npy` and BVH files (issue #38): one sampling path, one cleanup, one exporter.
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
+#[path = "common/server.rs"]
+mod server;
+
 use std::ops::ControlFlow;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use semboost_diffusion::{LoadedModel, SamplingSettings};
 use semboost_render::{encode, MotionFile, MotionFormat};
+use server::Server;
 
 const BIN: &str = env!("CARGO_BIN_EXE_semboost");
 const PROMPT: &str = "a person walks forward and waves";
@@ -71,78 +73,19 @@ fn from_the_library(cache: &Path) -> (Vec<u8>, Vec<u8>) {
     )
 }
 
-/// A `semboost serve` on a free port, killed when dropped.
-struct Server {
-    child: Child,
-    addr: String,
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-impl Server {
-    fn start(cache: &Path) -> Self {
-        let mut child = Command::new(BIN)
-            .args(["serve", "--port", "0"])
-            .env_remove("SEMBOOST_MODEL_DIR")
-            .env("XDG_CACHE_HOME", cache)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("run semboost serve");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let addr = line
-            .split("http://")
-            .nth(1)
-            .and_then(|rest| rest.split('/').next())
-            .unwrap_or_else(|| panic!("no URL in {line:?}"))
-            .to_string();
-        Self { child, addr }
-    }
-
-    /// One request; the body of a 200 answer.
-    fn call(&self, method: &str, path: &str, body: &str) -> Vec<u8> {
-        let mut stream = TcpStream::connect(&self.addr).unwrap();
-        write!(
-            stream,
-            "{method} {path} HTTP/1.1\r\nHost: {}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
-            self.addr,
-            body.len()
-        )
-        .unwrap();
-        let mut raw = Vec::new();
-        stream.read_to_end(&mut raw).unwrap();
-        let split = raw
-            .windows(4)
-            .position(|w| w == b"\r\n\r\n")
-            .expect("an HTTP answer");
-        let head = String::from_utf8_lossy(&raw[..split]).to_string();
-        assert!(head.starts_with("HTTP/1.1 20"), "{method} {path}: {head}");
-        raw[split + 4..].to_vec()
-    }
-
-    fn json(&self, method: &str, path: &str, body: &str) -> serde_json::Value {
-        serde_json::from_slice(&self.call(method, path, body)).unwrap()
-    }
-}
-
 /// The `.npy` and `.bvh` downloads of `semboost serve` for the same request.
 fn from_the_server(cache: &Path) -> (Vec<u8>, Vec<u8>) {
-    let server = Server::start(cache);
+    let server = Server::start(&[], Some(cache));
+    let json = |method: &str, path: &str, body: &str| -> serde_json::Value {
+        serde_json::from_slice(&server.body(method, path, body)).unwrap()
+    };
     let request =
         format!(r#"{{"text": "{PROMPT}", "frames": {FRAMES}, "steps": {STEPS}, "seed": {SEED}}}"#);
-    let job = server.json("POST", "/api/generate", &request);
+    let job = json("POST", "/api/generate", &request);
     let id = job["id"].as_u64().expect("a job id");
     let deadline = Instant::now() + Duration::from_secs(300);
     let files = loop {
-        let status = server.json("GET", &format!("/api/jobs/{id}?wait=25&until=done"), "");
+        let status = json("GET", &format!("/api/jobs/{id}?wait=25&until=done"), "");
         if status["state"] == "done" {
             break status["results"][0]["files"].clone();
         }
@@ -152,7 +95,7 @@ fn from_the_server(cache: &Path) -> (Vec<u8>, Vec<u8>) {
             "the job did not finish: {status}"
         );
     };
-    let get = |format: &str| server.call("GET", files[format].as_str().unwrap(), "");
+    let get = |format: &str| server.body("GET", files[format].as_str().unwrap(), "");
     (get("npy"), get("bvh"))
 }
 

@@ -52,7 +52,7 @@ fn writes_joints_bvh_and_gif_with_the_default_checkpoint() {
         "--out",
         &gif,
     ]));
-    let joints = semboost_motion::io::npy::read_joints(Path::new(&npy)).unwrap();
+    let joints = semboost_motion::io::motion_npy::read_joints(Path::new(&npy)).unwrap();
     assert_eq!(joints.len(), 40);
     let parsed = semboost_motion::bvh::read_bvh(Path::new(&bvh)).unwrap();
     assert_eq!(parsed.frames(), 40);
@@ -120,8 +120,9 @@ fn several_samples_and_prompts_get_numbered_files() {
         &out,
     ]));
     for k in 0..4 {
-        let f = semboost_motion::io::npy::read_features(&tmp.path().join(format!("m_{k}.npy")))
-            .unwrap();
+        let f =
+            semboost_motion::io::motion_npy::read_features(&tmp.path().join(format!("m_{k}.npy")))
+                .unwrap();
         assert_eq!((f.frames(), f.dim), (40, 263));
     }
 }

@@ -130,7 +130,7 @@ fn generate_from(checkpoint: &Path, frames: usize) -> Vec<[glam::Vec3; 22]> {
         "--out",
         bvh.to_str().unwrap(),
     ]));
-    let joints = semboost_motion::io::npy::read_joints(&npy).unwrap();
+    let joints = semboost_motion::io::motion_npy::read_joints(&npy).unwrap();
     assert_eq!(joints.len(), frames);
     assert!(joints.iter().flatten().all(|p| p.is_finite()));
     let parsed = semboost_motion::bvh::read_bvh(&bvh).unwrap();
@@ -201,7 +201,7 @@ fn an_imported_269_model_makes_long_motions_and_edits() {
         "--out",
         &bvh,
     ]));
-    let features = semboost_motion::io::npy::read_features(Path::new(&long)).unwrap();
+    let features = semboost_motion::io::motion_npy::read_features(Path::new(&long)).unwrap();
     assert_eq!(
         (features.frames(), features.dim),
         (140, 269),
@@ -229,7 +229,7 @@ fn an_imported_269_model_makes_long_motions_and_edits() {
         "--out",
         &edited,
     ]));
-    let after = semboost_motion::io::npy::read_features(Path::new(&edited)).unwrap();
+    let after = semboost_motion::io::motion_npy::read_features(Path::new(&edited)).unwrap();
     let kept = semboost_motion::features::JointSet::lower_body()
         .feature_columns(269)
         .unwrap();

@@ -72,7 +72,7 @@ fn long_motion_writes_every_format_and_a_report() {
         "--json",
         &json,
     ]));
-    let joints = semboost_motion::io::npy::read_joints(Path::new(&npy)).unwrap();
+    let joints = semboost_motion::io::motion_npy::read_joints(Path::new(&npy)).unwrap();
     assert_eq!(joints.len(), 300);
     assert_eq!(
         semboost_motion::bvh::read_bvh(Path::new(&bvh))
@@ -136,7 +136,7 @@ fn repeated_text_and_seconds_are_the_same_request() {
         &b,
     ]));
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
-    let f = semboost_motion::io::npy::read_features(Path::new(&a)).unwrap();
+    let f = semboost_motion::io::motion_npy::read_features(Path::new(&a)).unwrap();
     assert_eq!((f.frames(), f.dim), (140, 263));
 }
 
@@ -230,7 +230,7 @@ fn walk_features(dir: &Path) -> String {
 fn edit_keeps_frames_and_joints_within_tolerance() {
     let tmp = tempfile::tempdir().unwrap();
     let input = walk_features(tmp.path());
-    let known = semboost_motion::io::npy::read_features(Path::new(&input)).unwrap();
+    let known = semboost_motion::io::motion_npy::read_features(Path::new(&input)).unwrap();
     let frames_out = path(tmp.path(), "between.npy");
     ok(&semboost(&[
         "edit",
@@ -248,7 +248,7 @@ fn edit_keeps_frames_and_joints_within_tolerance() {
         "--out",
         &path(tmp.path(), "b.png"),
     ]));
-    let edited = semboost_motion::io::npy::read_features(Path::new(&frames_out)).unwrap();
+    let edited = semboost_motion::io::motion_npy::read_features(Path::new(&frames_out)).unwrap();
     assert_eq!(edited.frames(), 100);
     for t in (0..30).chain(70..100) {
         let d = max_diff(edited.row(t), known.row(t));
@@ -271,7 +271,7 @@ fn edit_keeps_frames_and_joints_within_tolerance() {
         "--out",
         &joints_out,
     ]));
-    let edited = semboost_motion::io::npy::read_features(Path::new(&joints_out)).unwrap();
+    let edited = semboost_motion::io::motion_npy::read_features(Path::new(&joints_out)).unwrap();
     let cols = semboost_motion::features::JointSet::lower_body()
         .feature_columns(263)
         .unwrap();
@@ -377,7 +377,7 @@ fn bad_edits_write_nothing() {
     fails_with(&edit(&[]), "nothing to keep");
     let wide = path(tmp.path(), "wide.npy");
     let f = semboost_motion::features::Features::zeros(50, 269);
-    semboost_motion::io::npy::write_features(Path::new(&wide), &f).unwrap();
+    semboost_motion::io::motion_npy::write_features(Path::new(&wide), &f).unwrap();
     fails_with(
         &semboost(&[
             "edit",

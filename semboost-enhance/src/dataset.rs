@@ -27,20 +27,41 @@ use semboost_motion::augment::{rotate_joints, rotate_rotations, QuarterTurn};
 use semboost_motion::dataset::{
     Caption, Dataset, DatasetError, DatasetLayout, DatasetWriter, FeatureSet, Split,
 };
-use semboost_motion::features::combine_263_and_rotations;
+use semboost_motion::features::{
+    combine_263_and_rotations, initial_facing_rotation, recover_from_ric,
+};
 use semboost_motion::io::atomic::atomic_write_bytes;
-use semboost_motion::io::npy;
+use semboost_motion::io::motion_npy;
 use semboost_motion::skeleton::{FPS, JOINTS};
 
 /// The turned copies written by `--augment-rotations` (the source itself is the 0° copy).
 const ROTATED_COPIES: [QuarterTurn; 3] =
     [QuarterTurn::Deg90, QuarterTurn::Deg180, QuarterTurn::Deg270];
 
+/// Which motion of a clip its statuses are read from, so that an enhanced caption's compass
+/// words are those of the motion the model is shown (issue #37).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum DescribeFrame {
+    /// `new_joints/ID.npy` as stored (with `new_joint_rots/`): HumanML3D's are the canonical
+    /// motion of its features; `semboost synth` stores the generated world motion (random start
+    /// heading), which 269 features keep in their root slot.
+    #[default]
+    Joints,
+    /// The motion the 263 features carry: `recover_from_ric(new_joint_vecs/ID.npy)`, facing +Z
+    /// at frame 0 from the origin (T − 1 frames), with the rotations turned into that frame. What
+    /// a 263 model learns from, so "moves to the north" is its forward.
+    Features263,
+}
+
 /// How to enhance a dataset.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct DatasetOptions {
     pub config: EnhanceConfig,
-    /// Also write 90°/180°/270° rotated copies of every clip.
+    /// Which motion the statuses are read from.
+    pub frame: DescribeFrame,
+    /// Also write 90°/180°/270° rotated copies of every clip (only with
+    /// [`DescribeFrame::Joints`]: a turn leaves the 263 features, and so their captions, as
+    /// they are).
     pub augment_rotations: bool,
     /// Before enhancing, estimate the neutral neck→head direction of the dataset's skeleton
     /// (a first pass over every clip, see [`HeadRestEstimate`]) and use it for clips without
@@ -158,6 +179,14 @@ pub fn enhance_dataset(
             path: src.to_path_buf(),
             source,
         })?;
+    if options.augment_rotations && options.frame == DescribeFrame::Features263 {
+        return Err(DatasetEnhanceError::Clip {
+            path: src.to_path_buf(),
+            source: EnhanceError::Config(
+                "rotated copies need the stored joints' frame: a turn leaves the 263 features (and so captions read from them) unchanged".into(),
+            ),
+        });
+    }
     check_output(out)?;
     let dataset = Dataset::open(src)?;
     let ids = clip_ids(src)?;
@@ -262,6 +291,10 @@ fn enhance_clip(
         true => Some(dataset.rotations(id)?),
         false => None,
     };
+    let (described, described_rotations) = match options.frame {
+        DescribeFrame::Joints => (joints.clone(), rotations.clone()),
+        DescribeFrame::Features263 => motion_of_263(dataset, id, &joints, rotations.as_deref())?,
+    };
     let captions = match src.text(id).exists() {
         true => dataset.captions(id)?,
         false => {
@@ -279,11 +312,17 @@ fn enhance_clip(
         }
     }
     copy_if_exists(&src.rotations(id), &dst.rotations(id))?;
-    let lines = enhanced_lines(&captions, &joints, rotations.as_deref(), options, summary)
-        .map_err(|source| DatasetEnhanceError::Clip {
-            path: src.joints(id),
-            source,
-        })?;
+    let lines = enhanced_lines(
+        &captions,
+        &described,
+        described_rotations.as_deref(),
+        options,
+        summary,
+    )
+    .map_err(|source| DatasetEnhanceError::Clip {
+        path: src.joints(id),
+        source,
+    })?;
     if src.text(id).exists() {
         writer.write_captions(id, &lines)?;
     }
@@ -295,9 +334,9 @@ fn enhance_clip(
         let rid = rotated_id(id, turn.degrees());
         let turned = rotate_joints(&joints, turn);
         let turned_rots = rotations.as_deref().map(|r| rotate_rotations(r, turn));
-        npy::write_joints(&dst.joints(&rid), &turned)?;
+        motion_npy::write_joints(&dst.joints(&rid), &turned)?;
         if let Some(r) = &turned_rots {
-            npy::write_rotations(&dst.rotations(&rid), r)?;
+            motion_npy::write_rotations(&dst.rotations(&rid), r)?;
         }
         copy_if_exists(
             &src.features(FeatureSet::Hml263, id),
@@ -317,6 +356,51 @@ fn enhance_clip(
         summary.rotated_copies += 1;
     }
     Ok(())
+}
+
+/// The motion the clip's 263 features carry (`recover_from_ric`, canonical: frame 0 faces +Z
+/// from the origin) and its rotations turned into that frame: the root's world rotation gets the
+/// turn that brings frame 0's facing (the hips-and-shoulders rule of `process_file`) to +Z; the
+/// other joints' rotations are parent-relative and stay. Both are `T − 1` frames, as the
+/// features' rows.
+fn motion_of_263(
+    dataset: &Dataset,
+    id: &str,
+    joints: &[[Vec3; JOINTS]],
+    rotations: Option<&[[Quat; JOINTS]]>,
+) -> Result<(Vec<[Vec3; JOINTS]>, Option<Vec<[Quat; JOINTS]>>), DatasetEnhanceError> {
+    let path = dataset.layout().features(FeatureSet::Hml263, id);
+    let clip_error = |source: EnhanceError| DatasetEnhanceError::Clip {
+        path: path.clone(),
+        source,
+    };
+    if !path.exists() {
+        return Err(clip_error(EnhanceError::Config(
+            "captions in the 263 features' frame need new_joint_vecs/ID.npy".into(),
+        )));
+    }
+    let features = dataset.features(FeatureSet::Hml263, id)?;
+    let canonical =
+        recover_from_ric(&features).map_err(|e| clip_error(EnhanceError::Config(e.to_string())))?;
+    let Some(rotations) = rotations else {
+        return Ok((canonical, None));
+    };
+    let first = joints
+        .first()
+        .ok_or_else(|| clip_error(EnhanceError::Empty))?;
+    let turn = initial_facing_rotation(&first.map(|p| p.as_dvec3()))
+        .map_err(|e| clip_error(EnhanceError::Config(e.to_string())))?
+        .as_quat();
+    let turned = rotations
+        .iter()
+        .take(canonical.len())
+        .map(|frame| {
+            let mut frame = *frame;
+            frame[0] = (turn * frame[0]).normalize();
+            frame
+        })
+        .collect();
+    Ok((canonical, Some(turned)))
 }
 
 /// The 269 features of a rotated copy: the source's 263 features (unchanged by a turn) with the
@@ -347,7 +431,7 @@ fn write_rotated_269(
         return Ok(());
     }
     let f269 = combine_263_and_rotations(&f263, rotations);
-    npy::write_features(&writer.layout().features(FeatureSet::Rot269, rid), &f269)?;
+    motion_npy::write_features(&writer.layout().features(FeatureSet::Rot269, rid), &f269)?;
     Ok(())
 }
 

@@ -4,13 +4,15 @@ mod enhance_support;
 
 use enhance_support::*;
 use glam::Vec3;
-use semboost_enhance::dataset::{enhance_dataset, DatasetEnhanceError, DatasetOptions};
+use semboost_enhance::dataset::{
+    enhance_dataset, DatasetEnhanceError, DatasetOptions, DescribeFrame,
+};
 use semboost_motion::dataset::check_dataset;
 use semboost_motion::dataset::{
     parse_captions, Caption, ClipFiles, Dataset, DatasetWriter, FeatureSet, FeatureStats, Split,
 };
 use semboost_motion::features::{combine_263_and_rotations, features_263, layout_269};
-use semboost_motion::io::npy;
+use semboost_motion::io::motion_npy;
 
 fn caption(text: &str, start: f64, end: f64) -> Caption {
     let tokens = text.split_whitespace().map(|w| format!("{w}/X")).collect();
@@ -128,7 +130,7 @@ fn enhanced_copy_keeps_originals_first_and_adds_variants() {
     );
     assert_eq!(
         dataset.joints("000002").unwrap(),
-        npy::read_joints(&src.join("new_joints/000002.npy")).unwrap()
+        motion_npy::read_joints(&src.join("new_joints/000002.npy")).unwrap()
     );
     assert!(out.join("new_joint_rots/000001.npy").exists());
     assert!(out.join("Mean.npy").exists());
@@ -294,4 +296,70 @@ fn existing_output_is_refused() {
     let error = enhance_dataset(&src, &out, &DatasetOptions::default(), |_, _, _| {}).unwrap_err();
     assert!(matches!(error, DatasetEnhanceError::OutputExists(_)));
     assert_eq!(std::fs::read(out.join("keep.txt")).unwrap(), b"mine");
+}
+
+/// A dataset of one clip that walks east (world −X, facing it), then turns left and walks north.
+fn write_turning_clip(root: &std::path::Path) {
+    let writer = DatasetWriter::create(root).unwrap();
+    let clip = Clip::walking(90, Vec3::NEG_X).then_walk(50, Vec3::Z);
+    let joints = clip.joints();
+    let features = features_263(&joints).unwrap();
+    let f269 = combine_263_and_rotations(&features, &clip.local);
+    let captions = [caption("a person walks and turns left", 0.0, 0.0)];
+    let files = ClipFiles {
+        joints: &joints,
+        features: &features,
+        rotations: Some(&clip.local),
+        features_269: Some(&f269),
+        captions: &captions,
+    };
+    writer.write_clip("000001", &files).unwrap();
+    writer.write_split(Split::All, &["000001"]).unwrap();
+    writer.write_split(Split::Train, &["000001"]).unwrap();
+}
+
+fn enhanced_caption(frame: DescribeFrame) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let (src, out) = (dir.path().join("src"), dir.path().join("out"));
+    write_turning_clip(&src);
+    let options = DatasetOptions {
+        frame,
+        ..DatasetOptions::default()
+    };
+    enhance_dataset(&src, &out, &options, |_, _, _| {}).unwrap();
+    let lines = Dataset::open(&out).unwrap().captions("000001").unwrap();
+    assert_eq!(lines.len(), 2, "the original line and its enhanced variant");
+    lines[1].text.clone()
+}
+
+/// Issue #37: a 263 model sees every clip canonicalised (frame 0 faces +Z), so a clip whose
+/// first leg goes forward must be described as moving north in the captions it trains on,
+/// whatever the world heading of the stored joints; the stored frame keeps the world words.
+#[test]
+fn captions_in_the_263_frame_call_the_first_leg_north() {
+    let canonical = enhanced_caption(DescribeFrame::Features263);
+    assert!(
+        canonical.contains("moves to the north, then the west"),
+        "{canonical}"
+    );
+    let world = enhanced_caption(DescribeFrame::Joints);
+    assert!(
+        world.contains("moves to the east, then the north"),
+        "{world}"
+    );
+}
+
+#[test]
+fn rotated_copies_are_refused_in_the_263_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let (src, out) = (dir.path().join("src"), dir.path().join("out"));
+    write_turning_clip(&src);
+    let options = DatasetOptions {
+        frame: DescribeFrame::Features263,
+        augment_rotations: true,
+        ..DatasetOptions::default()
+    };
+    let error = enhance_dataset(&src, &out, &options, |_, _, _| {}).unwrap_err();
+    assert!(error.to_string().contains("rotated copies"), "{error}");
+    assert!(!out.exists());
 }

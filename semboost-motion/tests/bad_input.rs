@@ -12,6 +12,7 @@ use semboost_motion::features::{self, FeatureError, Representation};
 use semboost_motion::io::convert::{
     features_file_to_joints, joints_file_to_features, ConvertError,
 };
+use semboost_motion::io::motion_npy;
 use semboost_motion::io::npy::{self, NpyProblem};
 
 /// A raw .npy file: `descr` like "<f4", shape, payload bytes.
@@ -51,7 +52,7 @@ fn good_joints(frames: usize) -> Vec<f32> {
         frames,
         ..Walk::default()
     });
-    npy::joints_to_flat(&joints)
+    motion_npy::joints_to_flat(&joints)
 }
 
 /// Converting `input` fails with a message naming it, and writes no output.
@@ -145,7 +146,7 @@ fn wrong_shapes_and_values_are_rejected() {
             &npy_bytes("<f4", false, &[5, 22, 3], &f32_payload(&values)),
         );
         assert_conversion_fails(&path, "non-finite");
-        let err = npy::read_joints(&path).unwrap_err();
+        let err = motion_npy::read_joints(&path).unwrap_err();
         assert!(
             matches!(err.problem, NpyProblem::NonFinite { ref index, .. } if index == &vec![3, 2, 1])
         );
@@ -219,9 +220,9 @@ fn rotations_must_match_the_joints() {
         ..Walk::default()
     });
     let jp = d.join("j.npy");
-    npy::write_joints(&jp, &joints).unwrap();
+    motion_npy::write_joints(&jp, &joints).unwrap();
     let rp = d.join("r.npy");
-    npy::write_rotations(&rp, &rots[..7]).unwrap();
+    motion_npy::write_rotations(&rp, &rots[..7]).unwrap();
     let out = d.join("out.npy");
     let err = joints_file_to_features(&jp, Some(&rp), Representation::Rot269, &out).unwrap_err();
     assert!(

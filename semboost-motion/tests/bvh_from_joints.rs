@@ -12,7 +12,7 @@ use semboost_motion::bvh::{
     bvh_from_joints_with, import_bvh, parse_bvh, rotations_from_joints, write_bvh, ExportUnits,
     Girdles, ImportOptions,
 };
-use semboost_motion::io::npy;
+use semboost_motion::io::motion_npy;
 use semboost_motion::kinematics::forward_kinematics;
 use semboost_motion::skeleton::{joint, JOINTS, TARGET_OFFSETS};
 
@@ -199,7 +199,7 @@ fn golden_positions() -> Vec<(String, Vec<[Vec3; JOINTS]>)> {
                 .collect();
             (
                 case["name"].as_str().unwrap().to_string(),
-                npy::joints_from_flat(&flat),
+                motion_npy::joints_from_flat(&flat),
             )
         })
         .collect()
@@ -259,7 +259,7 @@ fn a_generated_motion_keeps_its_stated_residual() {
         env!("CARGO_MANIFEST_DIR"),
         "/../testdata/bvh/generated_walk.npy"
     );
-    let joints = npy::read_joints(std::path::Path::new(path)).unwrap();
+    let joints = motion_npy::read_joints(std::path::Path::new(path)).unwrap();
     let (e, t, j) = max_error(&round_trip(&joints, ExportUnits::Centimetres), &joints);
     eprintln!("generated walk: {:.2} mm (frame {t}, joint {j})", e * 1e3);
     assert!(e < GENERATED_RESIDUAL_M, "{e} m at frame {t}, joint {j}");

@@ -13,6 +13,7 @@ use semboost_motion::dataset::{
 };
 use semboost_motion::features::Features;
 use semboost_motion::features::{features_263, features_269, recover_from_ric};
+use semboost_motion::io::motion_npy;
 use semboost_motion::io::npy;
 
 fn caption(text: &str, start: f64, end: f64) -> Caption {
@@ -111,7 +112,7 @@ fn every_problem_is_reported_with_its_file() {
     npy::write_f32(&layout.joints("000002"), &[5, 21, 3], &vec![0.0; 5 * 63]).unwrap();
     std::fs::write(layout.text("000003"), "no hashes here\n").unwrap();
     std::fs::write(layout.root.join("Std.npy"), b"broken").unwrap();
-    npy::write_features(
+    motion_npy::write_features(
         &layout.features(FeatureSet::Hml263, "extra"),
         &Features::zeros(3, 263),
     )
@@ -181,7 +182,7 @@ fn missing_root_is_an_error_and_empty_dir_lists_problems() {
 fn write_lengths(root: &Path, clips: &[(&str, usize, Vec<Caption>)]) {
     let writer = DatasetWriter::create(root).unwrap();
     for (id, frames, captions) in clips {
-        npy::write_features(
+        motion_npy::write_features(
             &writer.layout().features(FeatureSet::Hml263, id),
             &Features::zeros(*frames, 263),
         )
@@ -260,7 +261,7 @@ fn unreadable_clips_are_skipped_with_a_reason() {
         ],
     );
     let ds = Dataset::open(dir.path()).unwrap();
-    npy::write_features(
+    motion_npy::write_features(
         &ds.layout().features(FeatureSet::Hml263, "wide"),
         &Features::zeros(50, 100),
     )

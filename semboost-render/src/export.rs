@@ -16,7 +16,8 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 use semboost_motion::bvh::{bvh_from_joints, bvh_from_rotations, write_bvh, Bvh, ExportUnits};
 use semboost_motion::features::{recover_rotations_269, Features, FEATURE_DIM_269};
-use semboost_motion::io::npy::{self, joints_to_flat};
+use semboost_motion::io::motion_npy::joints_to_flat;
+use semboost_motion::io::npy;
 use semboost_motion::io::{check_output_path, check_output_paths, OutputGroup};
 use semboost_motion::skeleton::{FPS, JOINTS, TARGET_OFFSETS};
 

@@ -22,7 +22,7 @@ use semboost_motion::dataset::{
 use semboost_motion::features::Features;
 use semboost_motion::features::{combine_263_and_rotations, features_263, FeatureError};
 use semboost_motion::io::atomic::atomic_write_bytes;
-use semboost_motion::io::npy;
+use semboost_motion::io::motion_npy;
 use semboost_motion::skeleton::FPS;
 
 /// Share of clips in the validation split (HumanML3D: ~5 %).
@@ -198,7 +198,7 @@ pub fn write_dataset_mix(
         // Read back one feature set at a time: keeps memory at one set of the training split.
         let features = splits[0]
             .iter()
-            .map(|&i| npy::read_features(&writer.layout().features(set, &clip_id(i))))
+            .map(|&i| motion_npy::read_features(&writer.layout().features(set, &clip_id(i))))
             .collect::<Result<Vec<Features>, _>>()
             .map_err(DatasetError::from)?;
         let stats = FeatureStats::from_clips(&features)

@@ -1,6 +1,7 @@
 //! `semboost bvh export|import`: BVH files on the 22-joint HumanML3D skeleton (centimetres by
 //! default, 20 fps, ZXY rotation channels) and import of rigs with the same topology.
 
+use semboost_motion::io::motion_npy;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
@@ -11,7 +12,7 @@ use semboost_motion::bvh::{
     write_bvh_file, ExportUnits, Girdles, ImportOptions, NameMap,
 };
 use semboost_motion::features::recover_joints;
-use semboost_motion::io::{check_output_path, check_output_paths, npy, OutputGroup};
+use semboost_motion::io::{check_output_path, check_output_paths, OutputGroup};
 use semboost_motion::skeleton::{FPS, TARGET_OFFSETS};
 
 #[derive(Args, Debug)]
@@ -109,10 +110,10 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
     };
     let bvh = match (&args.joints, &args.features) {
         (Some(path), _) => {
-            let joints = npy::read_joints(path)?;
+            let joints = motion_npy::read_joints(path)?;
             match &args.rotations {
                 Some(rot_path) => {
-                    let rotations = npy::read_rotations(rot_path)?;
+                    let rotations = motion_npy::read_rotations(rot_path)?;
                     if rotations.len() != joints.len() {
                         bail!(
                             "{}: {} frames but {} has {}",
@@ -129,7 +130,7 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
             }
         }
         (None, Some(path)) => {
-            let features = npy::read_features(path)?;
+            let features = motion_npy::read_features(path)?;
             let context = || format!("{}", path.display());
             match girdles {
                 // 269: the features' own rotations; 263: a fit to the recovered joints.
@@ -187,9 +188,11 @@ fn import(args: ImportArgs) -> anyhow::Result<()> {
     let bvh = read_bvh(&args.input)?;
     let motion = import_bvh(&bvh, &options).map_err(|e| e.in_file(&args.input))?;
     let mut outputs = OutputGroup::new();
-    outputs.stage(&args.out, |tmp| npy::write_joints(tmp, &motion.joints))?;
+    outputs.stage(&args.out, |tmp| {
+        motion_npy::write_joints(tmp, &motion.joints)
+    })?;
     outputs.stage(&rot_path, |tmp| {
-        npy::write_rotations(tmp, &motion.rotations)
+        motion_npy::write_rotations(tmp, &motion.rotations)
     })?;
     outputs.commit()?;
     println!(

@@ -14,6 +14,7 @@ use semboost_diffusion::LoadedModel;
 use semboost_motion::bvh::{import_bvh, read_bvh, ImportOptions};
 use semboost_motion::features::Features;
 use semboost_motion::features::{features_263, features_269, JointSet, FEATURE_DIM_263};
+use semboost_motion::io::motion_npy;
 use semboost_motion::io::npy;
 use semboost_motion::skeleton::JOINTS;
 use semboost_render::{write_motion_files, MotionFile, MotionFormat};
@@ -158,7 +159,7 @@ fn load_features(path: &Path, width: usize) -> anyhow::Result<Features> {
             path.display()
         ),
         [_, j, 3] if *j == JOINTS && width == FEATURE_DIM_263 => {
-            features_263(&npy::joints_from_flat(&array.data)).with_context(what)
+            features_263(&motion_npy::joints_from_flat(&array.data)).with_context(what)
         }
         [_, j, 3] if *j == JOINTS => bail!(
             "{}: joints carry no rotations but the checkpoint needs {width}-wide features; give a .bvh or a features .npy",

@@ -7,11 +7,11 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use semboost_enhance::dataset::{enhance_dataset, DatasetOptions, DatasetSummary};
+use semboost_enhance::dataset::{enhance_dataset, DatasetOptions, DatasetSummary, DescribeFrame};
 use semboost_enhance::{
     enhance_caption, EnhanceConfig, Part, DEFAULT_MIN_RUN_FRAMES, DEFAULT_STEP,
 };
-use semboost_motion::io::npy;
+use semboost_motion::io::motion_npy;
 
 /// Append what the motion shows (trajectory, head, left forearm, …) to its caption.
 #[derive(Args, Debug)]
@@ -40,9 +40,16 @@ pub struct EnhanceArgs {
     /// right_hand, left_forearm.
     #[arg(long, default_value = "trajectory,head,left_forearm")]
     pub parts: String,
-    /// Also write 90°/180°/270° rotated copies of every clip with their own captions.
+    /// Also write 90°/180°/270° rotated copies of every clip with their own captions (with
+    /// `--frame joints`).
     #[arg(long, requires = "dataset")]
     pub augment_rotations: bool,
+    /// Which motion of a --dataset clip the statuses are read from: `joints` (new_joints as
+    /// stored; the frame 269 features keep) or `features263` (the canonical motion of
+    /// new_joint_vecs, facing +Z at frame 0: the frame a 263 model learns, so compass words
+    /// match what it is shown; HumanML3D's own new_joints are already this motion).
+    #[arg(long, value_enum, default_value_t = FrameArg::Joints, requires = "dataset")]
+    pub frame: FrameArg,
     /// Frames per down-sampled status.
     #[arg(long, default_value_t = DEFAULT_STEP)]
     pub step: usize,
@@ -54,6 +61,22 @@ pub struct EnhanceArgs {
     /// rest skeleton's 0,0,1; SMPL-derived HumanML3D joints need their own (try auto).
     #[arg(long)]
     pub head_rest: Option<String>,
+}
+
+/// `--frame`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FrameArg {
+    Joints,
+    Features263,
+}
+
+impl From<FrameArg> for DescribeFrame {
+    fn from(arg: FrameArg) -> Self {
+        match arg {
+            FrameArg::Joints => DescribeFrame::Joints,
+            FrameArg::Features263 => DescribeFrame::Features263,
+        }
+    }
 }
 
 /// `--head-rest`: `None` for "auto", else the parsed direction.
@@ -99,11 +122,11 @@ fn run_clip(args: &EnhanceArgs, joints_path: &Path, config: EnhanceConfig) -> an
     if text.trim().is_empty() {
         bail!("--text is empty");
     }
-    let joints = npy::read_joints(joints_path)?;
+    let joints = motion_npy::read_joints(joints_path)?;
     let rotations = args
         .rotations
         .as_deref()
-        .map(npy::read_rotations)
+        .map(motion_npy::read_rotations)
         .transpose()?;
     let (caption, description) = enhance_caption(text, &joints, rotations.as_deref(), &config)
         .with_context(|| joints_path.display().to_string())?;
@@ -131,6 +154,7 @@ fn run_dataset(
 ) -> anyhow::Result<()> {
     let options = DatasetOptions {
         config,
+        frame: args.frame.into(),
         augment_rotations: args.augment_rotations,
         estimate_head_rest: args.head_rest.as_deref() == Some("auto"),
     };

@@ -9,6 +9,7 @@ use semboost_motion::bvh::{import_bvh, read_bvh, ImportOptions};
 use semboost_motion::dataset::parse_captions;
 use semboost_motion::features::recover_joints;
 use semboost_motion::features::Features;
+use semboost_motion::io::motion_npy;
 use semboost_motion::io::npy;
 use semboost_motion::skeleton::JOINTS;
 
@@ -32,7 +33,7 @@ pub fn load_motion(path: &Path, bvh_options: &ImportOptions) -> anyhow::Result<M
     let array = npy::read_array(path)?;
     match array.shape.as_slice() {
         [_, j, 3] if *j == JOINTS => Ok(Motion {
-            joints: npy::joints_from_array(path, &array)?,
+            joints: motion_npy::joints_from_array(path, &array)?,
         }),
         [_, f] if *f == 263 || *f == 269 => {
             let features = Features {

@@ -22,5 +22,5 @@ mod source;
 pub use captions::{is_enhanced_caption, select_captions, CaptionChoice};
 pub use config::{DataConfig, SplitName, SynthMix, SynthSource};
 pub use crop::{crop_window, CropPlan};
-pub use prepare::{prepare_dataset, GENERATED_DATA_DIR};
+pub use prepare::{describe_frame, prepare_dataset, GENERATED_DATA_DIR};
 pub use source::{CaptionConditioner, MotionData, MotionSample, MotionSource};

@@ -1,9 +1,13 @@
 //! The dataset directory a run trains on: `[data] dir` (relative to the config file), or the
 //! embedded procedural dataset (`semboost-synth`) generated — and enhanced by Semantic
-//! Enhancement when `[data.synth] enhance` — once into the run directory.
+//! Enhancement when `[data.synth] enhance`, in the frame of the features the run trains on
+//! ([`describe_frame`]) — once into the run directory.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
+
+use semboost_enhance::dataset::DescribeFrame;
+use semboost_motion::features::FEATURE_DIM_263;
 
 use crate::data::config::{DataConfig, SynthSource};
 use crate::error::{DiffusionError, Result};
@@ -37,6 +41,7 @@ pub fn prepare_dataset(data: &DataConfig, base: &Path, run_dir: &Path) -> Result
     }
     if synth.enhance {
         let options = semboost_enhance::dataset::DatasetOptions {
+            frame: describe_frame(data.features),
             augment_rotations: synth.augment_rotations,
             ..Default::default()
         };
@@ -47,6 +52,17 @@ pub fn prepare_dataset(data: &DataConfig, base: &Path, run_dir: &Path) -> Result
             })?;
     }
     Ok(wanted.clone())
+}
+
+/// Where the enhanced captions of a run's data are read from: the motion its features carry.
+/// A 263 model sees every clip canonicalised (facing +Z at frame 0), so its compass words must
+/// be those of the canonical motion; 269 features keep the world heading of the stored joints.
+pub fn describe_frame(features: usize) -> DescribeFrame {
+    if features == FEATURE_DIM_263 {
+        DescribeFrame::Features263
+    } else {
+        DescribeFrame::Joints
+    }
 }
 
 /// Generates the embedded dataset; the demo mix keeps every clip within the `window` frames the

@@ -90,6 +90,18 @@ fn fresh(
     device.seed(config.train.seed);
     let vocab = tokenizer.as_ref().map_or(0, CaptionTokenizer::vocab_size);
     let model = TextDenoiser::init(config, vocab, &device)?;
+    new_run(model, tokenizer, config, data, schedule, device)
+}
+
+/// A run from step 0 of `model`: fresh optimiser, schedule position and EMA.
+fn new_run(
+    model: TextDenoiser,
+    tokenizer: Option<CaptionTokenizer>,
+    config: &ExperimentConfig,
+    data: &MotionData,
+    schedule: NoiseSchedule,
+    device: Device,
+) -> Result<StartedRun> {
     let trainer = Trainer::new(
         model,
         schedule,
@@ -142,18 +154,7 @@ fn warm_start(
     };
     // Dropout draws from the backend's RNG, as the fresh run's initialisation does.
     device.seed(config.train.seed);
-    let trainer = Trainer::new(
-        loaded.model,
-        schedule,
-        config.train.clone(),
-        data.samples.len(),
-        device,
-    )?;
-    Ok(StartedRun {
-        trainer,
-        tokenizer,
-        past_seconds: 0.0,
-    })
+    new_run(loaded.model, tokenizer, config, data, schedule, device)
 }
 
 fn resume(

@@ -10,9 +10,10 @@
 
 use super::export::{bvh_from_joints, bvh_from_rotations, ExportUnits};
 use super::Bvh;
-use crate::features::Features;
-use crate::features::{recover_from_269, recover_from_ric, recover_rotations_269, FeatureError};
-use crate::features::{FEATURE_DIM_263, FEATURE_DIM_269};
+use crate::features::{
+    recover_from_269, recover_from_ric, recover_rotations_269, FeatureError, Features,
+    Representation,
+};
 use crate::skeleton::TARGET_OFFSETS;
 
 /// A BVH of `features` (263 or 269 wide) at `fps`.
@@ -24,8 +25,8 @@ pub fn bvh_from_features(
     fps: f32,
     units: ExportUnits,
 ) -> Result<Bvh, FeatureError> {
-    match features.dim {
-        FEATURE_DIM_269 => {
+    match Representation::of_width(features.dim)? {
+        Representation::Rot269 => {
             let joints = recover_from_269(features)?;
             let rotations = recover_rotations_269(features)?;
             let root: Vec<_> = joints.iter().map(|frame| frame[0]).collect();
@@ -37,11 +38,7 @@ pub fn bvh_from_features(
                 units,
             ))
         }
-        FEATURE_DIM_263 => Ok(bvh_from_joints(&recover_from_ric(features)?, fps, units)),
-        found => Err(FeatureError::WrongWidth {
-            found,
-            expected: "263 or 269".into(),
-        }),
+        Representation::Hml263 => Ok(bvh_from_joints(&recover_from_ric(features)?, fps, units)),
     }
 }
 

@@ -12,6 +12,7 @@ use super::error::DatasetError;
 use super::layout::{DatasetLayout, FeatureSet, Split};
 use super::stats::FeatureStats;
 use crate::features::Features;
+use crate::io::motion_npy;
 use crate::io::npy;
 use crate::skeleton::JOINTS;
 
@@ -93,13 +94,13 @@ impl Dataset {
     }
 
     pub fn joints(&self, id: &str) -> Result<Vec<[Vec3; JOINTS]>, DatasetError> {
-        Ok(npy::read_joints(&self.layout.joints(id))?)
+        Ok(motion_npy::read_joints(&self.layout.joints(id))?)
     }
 
     /// Features of clip `id`, checked to have the width of `set`.
     pub fn features(&self, set: FeatureSet, id: &str) -> Result<Features, DatasetError> {
         let path = self.layout.features(set, id);
-        let features = npy::read_features(&path)?;
+        let features = motion_npy::read_features(&path)?;
         if features.dim != set.dim() {
             let problem = format!(
                 "{} features per frame, expected {}",
@@ -113,7 +114,7 @@ impl Dataset {
 
     /// Joint rotations of clip `id` (`new_joint_rots/`, an extension).
     pub fn rotations(&self, id: &str) -> Result<Vec<[Quat; JOINTS]>, DatasetError> {
-        Ok(npy::read_rotations(&self.layout.rotations(id))?)
+        Ok(motion_npy::read_rotations(&self.layout.rotations(id))?)
     }
 
     pub fn captions(&self, id: &str) -> Result<Vec<Caption>, DatasetError> {

@@ -12,6 +12,7 @@ use super::layout::{DatasetLayout, FeatureSet, Split};
 use super::stats::FeatureStats;
 use crate::features::Features;
 use crate::io::atomic::atomic_write;
+use crate::io::motion_npy;
 use crate::io::npy;
 use crate::skeleton::JOINTS;
 
@@ -57,13 +58,13 @@ impl DatasetWriter {
     /// Writes every file of clip `id`.
     pub fn write_clip(&self, id: &str, clip: &ClipFiles<'_>) -> Result<(), DatasetError> {
         check_id(&self.layout.root, id)?;
-        npy::write_joints(&self.layout.joints(id), clip.joints)?;
-        npy::write_features(&self.layout.features(FeatureSet::Hml263, id), clip.features)?;
+        motion_npy::write_joints(&self.layout.joints(id), clip.joints)?;
+        motion_npy::write_features(&self.layout.features(FeatureSet::Hml263, id), clip.features)?;
         if let Some(rotations) = clip.rotations {
-            npy::write_rotations(&self.layout.rotations(id), rotations)?;
+            motion_npy::write_rotations(&self.layout.rotations(id), rotations)?;
         }
         if let Some(f269) = clip.features_269 {
-            npy::write_features(&self.layout.features(FeatureSet::Rot269, id), f269)?;
+            motion_npy::write_features(&self.layout.features(FeatureSet::Rot269, id), f269)?;
         }
         self.write_captions(id, clip.captions)
     }

@@ -98,10 +98,7 @@ impl JointSet {
     /// The feature columns of these joints in a 263- or 269-wide layout (`true` = column
     /// belongs to a joint of the set).
     pub fn feature_columns(&self, width: usize) -> Result<Vec<bool>, FeatureError> {
-        let repr = Representation::from_width(width).ok_or(FeatureError::WrongWidth {
-            found: width,
-            expected: "263 or 269".into(),
-        })?;
+        let repr = Representation::of_width(width)?;
         let mut cols = vec![false; width];
         let root = self.contains(joint::PELVIS);
         let root_block = layout_263::ROOT_ROT_VEL.start..layout_263::ROOT_Y.end;

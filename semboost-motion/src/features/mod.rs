@@ -17,7 +17,7 @@ pub use hml263::{
     features_263, hml_forward_kinematics, inverse_kinematics, process_file, to_f64,
     uniform_skeleton, ProcessedMotion, MIN_FRAMES,
 };
-pub use pose::{offsets_of_pose, Pose64, FORWARD_SMOOTHING_SIGMA};
+pub use pose::{initial_facing_rotation, offsets_of_pose, Pose64, FORWARD_SMOOTHING_SIGMA};
 pub use recover::{
     recover_from_ric, recover_from_ric_batch, recover_from_ric_f64, recover_from_rot,
     recover_root_rot_pos, root_rot_pos_f64,
@@ -99,6 +99,15 @@ impl Representation {
         }
     }
 
+    /// The representation of `dim`-wide features, or the error every caller gives for another
+    /// width.
+    pub fn of_width(dim: usize) -> Result<Self, FeatureError> {
+        Self::from_width(dim).ok_or(FeatureError::WrongWidth {
+            found: dim,
+            expected: "263 or 269".into(),
+        })
+    }
+
     pub fn width(self) -> usize {
         match self {
             Self::Hml263 => FEATURE_DIM_263,
@@ -126,13 +135,9 @@ impl std::str::FromStr for Representation {
 pub fn recover_joints(
     features: &crate::features::Features,
 ) -> Result<Vec<[glam::Vec3; crate::skeleton::JOINTS]>, FeatureError> {
-    match Representation::from_width(features.dim) {
-        Some(Representation::Hml263) => recover_from_ric(features),
-        Some(Representation::Rot269) => recover_from_269(features),
-        None => Err(FeatureError::WrongWidth {
-            found: features.dim,
-            expected: "263 or 269".into(),
-        }),
+    match Representation::of_width(features.dim)? {
+        Representation::Hml263 => recover_from_ric(features),
+        Representation::Rot269 => recover_from_269(features),
     }
 }
 

@@ -36,7 +36,7 @@ pub const FORWARD_SMOOTHING_SIGMA: f64 = 20.0;
 
 /// Rotation about Y that turns frame 0's facing (process_file's own `across`, hips right−left)
 /// to +Z.
-pub(super) fn initial_facing_rotation(pose: &Pose64) -> Result<DQuat, FeatureError> {
+pub fn initial_facing_rotation(pose: &Pose64) -> Result<DQuat, FeatureError> {
     let [r_hip, l_hip, sdr_r, sdr_l] = FACE_JOINTS;
     let across = (pose[r_hip] - pose[l_hip]) + (pose[sdr_r] - pose[sdr_l]);
     let forward = facing_from_across(across, 0)?;

@@ -17,29 +17,6 @@ use crate::skeleton::JOINTS;
 /// Width needed to hold the root block and the RIC positions (shared by 263 and 269).
 const RIC_END: usize = layout::RIC.end;
 
-fn check_features(features: &Features, widths: &[usize]) -> Result<(), FeatureError> {
-    if !widths.contains(&features.dim) {
-        let expected = widths
-            .iter()
-            .map(|w| w.to_string())
-            .collect::<Vec<_>>()
-            .join(" or ");
-        return Err(FeatureError::WrongWidth {
-            found: features.dim,
-            expected,
-        });
-    }
-    if features.frames() == 0 {
-        return Err(FeatureError::TooFewFrames { frames: 0, min: 1 });
-    }
-    if let Some(i) = features.data.iter().position(|v| !v.is_finite()) {
-        return Err(FeatureError::NonFinite {
-            frame: i / features.dim,
-        });
-    }
-    Ok(())
-}
-
 /// Root rotations (world → facing, about Y) and root positions per row, in `f64`.
 pub fn root_rot_pos_f64(features: &Features) -> (Vec<DQuat>, Vec<DVec3>) {
     let frames = features.frames();
@@ -74,7 +51,7 @@ pub fn root_rot_pos_f64(features: &Features) -> (Vec<DQuat>, Vec<DVec3>) {
 /// # Shapes
 /// `features`: (T, 263) or (T, 269) → (T) quaternions, (T) positions.
 pub fn recover_root_rot_pos(features: &Features) -> Result<(Vec<Quat>, Vec<Vec3>), FeatureError> {
-    check_features(features, &[FEATURE_DIM_263, FEATURE_DIM_269])?;
+    features.validate(&[FEATURE_DIM_263, FEATURE_DIM_269])?;
     let (rots, pos) = root_rot_pos_f64(features);
     Ok((
         rots.iter().map(|q| q.as_quat()).collect(),
@@ -109,7 +86,7 @@ pub fn recover_from_ric_f64(features: &Features) -> Vec<[DVec3; JOINTS]> {
 /// # Shapes
 /// `features`: (T, 263) or (T, 269) → (T, 22) joints.
 pub fn recover_from_ric(features: &Features) -> Result<Vec<[Vec3; JOINTS]>, FeatureError> {
-    check_features(features, &[FEATURE_DIM_263, FEATURE_DIM_269])?;
+    features.validate(&[FEATURE_DIM_263, FEATURE_DIM_269])?;
     debug_assert!(features.dim >= RIC_END);
     Ok(to_f32(&recover_from_ric_f64(features)))
 }
@@ -123,7 +100,7 @@ pub fn recover_from_rot(
     features: &Features,
     offsets: &[[f32; 3]; JOINTS],
 ) -> Result<Vec<[Vec3; JOINTS]>, FeatureError> {
-    check_features(features, &[FEATURE_DIM_263])?;
+    features.validate(&[FEATURE_DIM_263])?;
     let (rots, pos) = root_rot_pos_f64(features);
     let offsets: [DVec3; JOINTS] = offsets.map(|o| DVec3::from_array(o.map(f64::from)));
     let poses = (0..features.frames())

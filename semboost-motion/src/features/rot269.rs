@@ -131,24 +131,6 @@ pub fn features_263_without_rotations(f269: &Features) -> Features {
     out
 }
 
-fn check_269(features: &Features) -> Result<(), FeatureError> {
-    if features.dim != FEATURE_DIM_269 {
-        return Err(FeatureError::WrongWidth {
-            found: features.dim,
-            expected: FEATURE_DIM_269.to_string(),
-        });
-    }
-    if features.frames() == 0 {
-        return Err(FeatureError::TooFewFrames { frames: 0, min: 1 });
-    }
-    if let Some(i) = features.data.iter().position(|v| !v.is_finite()) {
-        return Err(FeatureError::NonFinite {
-            frame: i / features.dim,
-        });
-    }
-    Ok(())
-}
-
 /// Joint rotation matrices of row `t` (joint 0 in the world frame).
 fn rotation_matrix(features: &Features, t: usize, j: usize) -> DMat3 {
     let k = l269::ROT6D.start + 6 * j;
@@ -161,7 +143,7 @@ fn rotation_matrix(features: &Features, t: usize, j: usize) -> DMat3 {
 /// # Shapes
 /// `features`: (T, 269) → (T, 22) joints.
 pub fn recover_from_269(features: &Features) -> Result<Vec<[Vec3; JOINTS]>, FeatureError> {
-    check_269(features)?;
+    features.validate(&[FEATURE_DIM_269])?;
     let canonical = recover_from_ric_f64(features);
     let root0 = rotation_matrix(features, 0, 0);
     if !root0.is_finite() {
@@ -181,7 +163,7 @@ pub fn recover_from_269(features: &Features) -> Result<Vec<[Vec3; JOINTS]>, Feat
 
 /// Joint rotations (T, 22) stored in 269 features (local; root in the world frame).
 pub fn recover_rotations_269(features: &Features) -> Result<Vec<[Quat; JOINTS]>, FeatureError> {
-    check_269(features)?;
+    features.validate(&[FEATURE_DIM_269])?;
     let mut out = Vec::with_capacity(features.frames());
     for t in 0..features.frames() {
         let mut frame = [Quat::IDENTITY; JOINTS];

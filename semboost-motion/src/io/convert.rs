@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::features::{self, FeatureError, Features, Representation};
+use crate::io::motion_npy;
 use crate::io::npy::{self, NpyError};
 use crate::skeleton::JOINTS;
 
@@ -34,13 +35,13 @@ pub fn joints_file_to_features(
     repr: Representation,
     out: &Path,
 ) -> Result<[usize; 2], ConvertError> {
-    let joints = npy::read_joints(joints_path)?;
+    let joints = motion_npy::read_joints(joints_path)?;
     let features = match (repr, rotations_path) {
         (Representation::Hml263, _) => {
             features::features_263(&joints).map_err(feature_err(joints_path))?
         }
         (Representation::Rot269, Some(rot_path)) => {
-            let rotations = npy::read_rotations(rot_path)?;
+            let rotations = motion_npy::read_rotations(rot_path)?;
             features::features_269(&joints, &rotations).map_err(feature_err(rot_path))?
         }
         (Representation::Rot269, None) => {
@@ -50,7 +51,7 @@ pub fn joints_file_to_features(
             })
         }
     };
-    npy::write_features(out, &features)?;
+    motion_npy::write_features(out, &features)?;
     Ok([features.frames(), features.dim])
 }
 
@@ -105,10 +106,10 @@ pub fn features_file_to_joints(
     let mut rotations = Vec::new();
     for clip in &clips {
         let recovered = features::recover_joints(clip).map_err(feature_err(features_path))?;
-        joints.extend(npy::joints_to_flat(&recovered));
+        joints.extend(motion_npy::joints_to_flat(&recovered));
         if rotations_out.is_some() {
             let rots = features::recover_rotations_269(clip).map_err(feature_err(features_path))?;
-            rotations.extend(npy::rotations_to_flat(&rots));
+            rotations.extend(motion_npy::rotations_to_flat(&rots));
         }
     }
     let lead: Vec<usize> = batch.into_iter().chain([frames]).collect();

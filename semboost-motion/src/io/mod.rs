@@ -3,6 +3,7 @@
 pub mod atomic;
 pub mod convert;
 pub mod disk;
+pub mod motion_npy;
 pub mod npy;
 pub mod output_group;
 
