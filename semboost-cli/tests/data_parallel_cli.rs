@@ -4,7 +4,6 @@
 //! both ranks from rank 0's checkpoint; a rank that dies stops the other with an error instead
 //! of a hang.
 
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -42,12 +41,10 @@ fn ok(out: &Output) {
     );
 }
 
+/// A coordinator port P whose data ports P + 1 and P + 2 (the ranks' defaults) are free too,
+/// below the ephemeral range the ranks' own client sockets draw from.
 fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+    semboost_collective::free_port_block(3).unwrap()
 }
 
 /// A small enhanced dataset that every run reads (`[data] dir`), made once per test.

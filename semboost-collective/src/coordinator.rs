@@ -2,8 +2,9 @@
 //! registers the ranks and tells each where the others' data services are. It carries no
 //! gradients, so one small process (or a thread of rank 0) serves any number of ranks.
 
-use std::net::TcpListener;
+use std::net::{Ipv4Addr, SocketAddr, TcpListener, TcpStream};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use crate::error::CollectiveError;
 
@@ -24,11 +25,18 @@ pub fn run_coordinator(port: u16) -> Result<(), CollectiveError> {
     Ok(())
 }
 
-/// Starts the coordinator on a background thread of this process (rank 0 hosting it); the
-/// port is checked first, so a taken port is an error here rather than a silent thread exit.
+/// Longest a coordinator started by [`spawn_coordinator`] may take to accept connections (a
+/// loaded machine starts the thread late; a port taken meanwhile never accepts).
+pub const COORDINATOR_START_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// Starts the coordinator on a background thread of this process (rank 0 hosting it) and
+/// returns once it accepts connections, retrying with a bounded back-off for at most
+/// [`COORDINATOR_START_TIMEOUT`]: the port is checked first, and a port taken between that
+/// check and the coordinator's own bind (another program, or a port handed out again) is an
+/// error here rather than ranks retrying against nothing until their join times out.
 pub fn spawn_coordinator(port: u16) -> Result<JoinHandle<()>, CollectiveError> {
     check_port_free(port)?;
-    std::thread::Builder::new()
+    let handle = std::thread::Builder::new()
         .name("semboost-coordinator".into())
         .spawn(move || {
             if let Err(e) = run_coordinator(port) {
@@ -38,7 +46,37 @@ pub fn spawn_coordinator(port: u16) -> Result<JoinHandle<()>, CollectiveError> {
         .map_err(|source| CollectiveError::Io {
             what: "coordinator thread",
             source,
-        })
+        })?;
+    wait_until_listening(port, &handle)?;
+    Ok(handle)
+}
+
+/// Polls `127.0.0.1:port` (10 ms, doubling to 500 ms) until it accepts a connection, the
+/// coordinator's thread ends (its bind failed) or the start timeout passes.
+fn wait_until_listening(port: u16, handle: &JoinHandle<()>) -> Result<(), CollectiveError> {
+    let address = SocketAddr::from((Ipv4Addr::LOCALHOST, port));
+    let started = Instant::now();
+    let mut pause = Duration::from_millis(10);
+    loop {
+        if TcpStream::connect_timeout(&address, Duration::from_secs(1)).is_ok() {
+            return Ok(());
+        }
+        let gave_up = if handle.is_finished() {
+            Some("the coordinator stopped before it listened (the port was taken after the check)")
+        } else if started.elapsed() > COORDINATOR_START_TIMEOUT {
+            Some("the coordinator did not listen within the start timeout")
+        } else {
+            None
+        };
+        if let Some(reason) = gave_up {
+            return Err(CollectiveError::CoordinatorPort {
+                port,
+                source: std::io::Error::new(std::io::ErrorKind::AddrInUse, reason),
+            });
+        }
+        std::thread::sleep(pause);
+        pause = (pause * 2).min(Duration::from_millis(500));
+    }
 }
 
 fn check_port_free(port: u16) -> Result<(), CollectiveError> {

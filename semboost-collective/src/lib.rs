@@ -19,7 +19,9 @@ mod coordinator;
 mod error;
 mod group;
 mod logging;
+mod ports;
 
 pub use coordinator::{run_coordinator, spawn_coordinator};
 pub use error::CollectiveError;
 pub use group::{host_port, Group, GroupConfig, MAX_NODES};
+pub use ports::free_port_block;

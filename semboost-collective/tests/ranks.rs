@@ -2,7 +2,6 @@
 //! `RANK_ENV` set): two ranks sum their vectors exactly; a rank whose peer never comes or dies
 //! stops with a timeout error instead of hanging.
 
-use std::net::TcpListener;
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
@@ -10,14 +9,13 @@ use semboost_collective::{spawn_coordinator, CollectiveError, Group, GroupConfig
 
 const RANK_ENV: &str = "SEMBOOST_COLLECTIVE_TEST_RANK";
 const COORDINATOR_ENV: &str = "SEMBOOST_COLLECTIVE_TEST_COORDINATOR";
-const PORT_ENV: &str = "SEMBOOST_COLLECTIVE_TEST_PORT";
 /// How long the parent waits for its ranks before killing them and failing.
 const CHILD_DEADLINE: Duration = Duration::from_secs(120);
 const LEN: usize = 1000;
 
+/// A free port below the ephemeral range (where client sockets could take it first).
 fn free_port() -> u16 {
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    listener.local_addr().unwrap().port()
+    semboost_collective::free_port_block(1).unwrap()
 }
 
 fn rank_config(timeout: Duration) -> (u32, GroupConfig) {
@@ -27,7 +25,10 @@ fn rank_config(timeout: Duration) -> (u32, GroupConfig) {
         rank,
         coordinator: std::env::var(COORDINATOR_ENV).unwrap(),
         node_host: "127.0.0.1".into(),
-        data_port: std::env::var(PORT_ENV).unwrap().parse().unwrap(),
+        // Picked by the rank itself right before it binds it: a port picked by the parent and
+        // passed down could be handed out again (to a concurrent test's rank or coordinator)
+        // before the child binds it.
+        data_port: free_port(),
         timeout,
     };
     (rank, config)
@@ -52,7 +53,6 @@ fn launch(test: &str, ranks: &[u32]) -> Vec<Child> {
                 .args([test, "--exact", "--nocapture", "--test-threads=1"])
                 .env(RANK_ENV, rank.to_string())
                 .env(COORDINATOR_ENV, format!("127.0.0.1:{coordinator}"))
-                .env(PORT_ENV, free_port().to_string())
                 .spawn()
                 .unwrap()
         })

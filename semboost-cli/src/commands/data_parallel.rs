@@ -301,10 +301,7 @@ impl DeviceRanks {
             semboost_model::device(*kind).with_context(|| format!("[train] devices: {kind}"))?;
         }
         if devices.len() > 1 {
-            let port = std::net::TcpListener::bind("127.0.0.1:0")
-                .and_then(|l| l.local_addr())
-                .context("[train] devices: no free port on 127.0.0.1 for the coordinator")?
-                .port();
+            let port = local_group_port(devices.len())?;
             args.nodes = Some(devices.len() as u32);
             args.node_rank = 0;
             args.coordinator = Some(format!("127.0.0.1:{port}"));
@@ -376,6 +373,23 @@ impl DeviceRanks {
         }
         Ok(())
     }
+}
+
+/// The coordinator port of a local group of `ranks`, with every rank's data port (coordinator
+/// + 1 + rank) free too.
+#[cfg(feature = "collective")]
+fn local_group_port(ranks: usize) -> anyhow::Result<u16> {
+    semboost_collective::free_port_block(ranks as u16 + 1)
+        .context("[train] devices: no free ports on this machine for the local group")
+}
+
+/// Without data-parallel training the group never forms (`plan` says so): any free port.
+#[cfg(not(feature = "collective"))]
+fn local_group_port(_ranks: usize) -> anyhow::Result<u16> {
+    Ok(std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .context("[train] devices: no free port on 127.0.0.1 for the coordinator")?
+        .port())
 }
 
 impl Drop for DeviceRanks {
