@@ -35,6 +35,9 @@ M = [
   "dist.neg().add_scalar(margin).clamp_min(0.0).square()", "dist.neg().add_scalar(margin / 2.0).clamp_min(0.0).square()"),
  ("inpainting keeps the generated part", "semboost-diffusion/src/inpaint.rs",
   "+ self.known.clone() * self.mask.clone()", "+ self.known.clone() * self.mask.clone().mul_scalar(0.0)"),
+ ("SAD word mask inverted", "semboost-model/src/camd/mod.rs",
+  "(self.mask_words && words.is_some()).then(|| text.word_mask.clone().bool_not());",
+  "(self.mask_words && words.is_some()).then(|| text.word_mask.clone());"),
 ]
 env = dict(os.environ, CARGO_TARGET_DIR=os.path.expanduser("~/.cache/semboost-target"), SEMBOOST_NO_SKIP="1")
 only = set(int(a) for a in sys.argv[1:])

@@ -330,3 +330,63 @@ fn bad_input_shapes_are_errors_not_panics() {
         assert!(matches!(err, ModelError::InvalidInput { .. }), "{err}");
     }
 }
+
+/// `mask_words = true` (SAD's cross-attention honours `TextCondition::word_mask`, `true` = a real
+/// word): words past the mask change nothing, real words do; with the reference's `false` every
+/// word is attended to. Inverting the mask (attending to the padding only) fails this.
+#[test]
+fn mask_words_hides_the_padded_words_from_cross_attention() {
+    let device = semboost_model::test_device();
+    let config = |mask_words: bool| {
+        let mut spec = DenoiserSpec::preset(Arch::Camd);
+        spec.input_feats = Some(FEATS);
+        spec.latent_dim = Some(16);
+        spec.num_layers = Some(2);
+        spec.num_heads = Some(2);
+        spec.ff_size = Some(32);
+        spec.text_dim = Some(TEXT_DIM);
+        spec.num_frames = Some(FRAMES);
+        spec.mask_words = Some(mask_words);
+        spec.resolve().expect("tiny config is valid")
+    };
+    let real = 2;
+    let mask: Vec<bool> = (0..WORDS).map(|k| k < real).collect();
+    let base = TextCondition {
+        word_mask: Tensor::from_data(TensorData::new(mask, [1, WORDS]), &device),
+        ..text(1, &device)
+    };
+    let with_words = |from: usize, to: usize| {
+        let words = base.words.clone().slice_assign(
+            [0..1, from..to, 0..TEXT_DIM],
+            Tensor::random(
+                [1, to - from, TEXT_DIM],
+                Distribution::Normal(0.0, 1.0),
+                &device,
+            ),
+        );
+        TextCondition {
+            words,
+            ..base.clone()
+        }
+    };
+    let padding_changed = with_words(real, WORDS);
+    let real_word_changed = with_words(0, 1);
+    let x: Tensor<3> = Tensor::random([1, 9, FEATS], Distribution::Normal(0.0, 1.0), &device);
+    let tolerance = semboost_model::backend::test_tolerance(1e-5);
+    let differs = |a: &[f32], b: &[f32]| a.iter().zip(b).any(|(p, q)| (p - q).abs() > tolerance);
+
+    let masked = config(true).init(&device).unwrap();
+    let out = values(run(&masked, x.clone(), &base, false));
+    let padded = values(run(&masked, x.clone(), &padding_changed, false));
+    let moved = values(run(&masked, x.clone(), &real_word_changed, false));
+    assert!(!differs(&out, &padded), "a padded word changed the output");
+    assert!(differs(&out, &moved), "a real word changed nothing");
+
+    let reference = config(false).init(&device).unwrap();
+    let out = values(run(&reference, x.clone(), &base, false));
+    let padded = values(run(&reference, x, &padding_changed, false));
+    assert!(
+        differs(&out, &padded),
+        "without mask_words every word is attended to"
+    );
+}
