@@ -2,7 +2,7 @@
 # Load benchmark of `semboost serve` (issue #20; a benchmark, not a test): N concurrent clients
 # (default 20) each ask the shipped model for one 6 s motion (default 50 steps), long-poll the
 # job and download its joints .npy. Prints p50/p95/max latency, throughput, failures and the
-# server's peak RSS (VmHWM). Server stopped by pid. Results: docs/performance.md, Session 7.
+# server's peak RSS (VmHWM). Server stopped by pid. Results: docs/performance.md, "`semboost serve` under load".
 #
 # The client is bash + curl so that it is light next to the server it measures.
 # Usage: scripts/serve-load.sh [PATH/TO/semboost] [CLIENTS] [STEPS] [ROUNDS]

@@ -25,7 +25,7 @@
 //!    laid over the straight line (a foot that moves is in the air; see `swing`); after the
 //!    last hold it blends back to the model's path over [`LOCK_BLEND_FRAMES`] frames. Without
 //!    the swing, a backward walk's feet came down still sliding ~2 m/s within 5 cm of the floor
-//!    and skated 2.5× the real clips' speed (session 12, models/TRAINING.md).
+//!    and skated 2.5× the real clips' speed (models/TRAINING.md, "Changelog").
 //! 6. **Floor contact**: a frame whose lowest foot joint is still below y = 0 is lifted onto the
 //!    floor.
 //!
@@ -229,7 +229,7 @@ fn lock_foot(joints: &mut [[Vec3; JOINTS]], leg: [usize; 4], height: f32) {
 /// The toe hung from `ankle` towards `target` at the toe bone's `length`, turned up in its
 /// vertical plane when that leaves it below the target's height. A swing lifts the ankle and the
 /// toe targets by the same amount, but a foot that hangs steeper than the model's, under an ankle
-/// that IK stops short, would otherwise brush the floor while it moves (session 18: a circling
+/// that IK stops short, would otherwise brush the floor while it moves (40979ec: a circling
 /// model's left toe swept 2 m/s at 3–4 cm, a flat foot under a lifted ankle).
 fn toe_position(ankle: Vec3, target: Vec3, length: f32) -> Vec3 {
     let toe = ankle + (target - ankle).normalize_or_zero() * length;

@@ -5,7 +5,7 @@
 //! sex, age or build), yet a small word-level encoder trained from scratch has to learn that
 //! "somebody hops" and "a man hops" mean the same thing from the few captions where both forms
 //! meet a verb. It does not always: the shipped stage-8 encoder reads "somebody hops" as standing
-//! still while "a man hops" jumps (models/TRAINING.md, session 14's probe). Folding every subject
+//! still while "a man hops" jumps (models/TRAINING.md, "Tried and not shipped": the "somebody hops" probe). Folding every subject
 //! into the dataset's most frequent one (HumanML3D and our synthetic captions are mostly "a
 //! person …") removes that nuisance before the encoder sees the words, for the same words in
 //! training and at inference, because the rule lives in `tokenizer.json` as Hugging Face
