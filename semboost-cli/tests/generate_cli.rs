@@ -199,3 +199,33 @@ fn missing_checkpoint_files_are_named() {
     assert!(!missing.status.success());
     assert!(stderr(&missing).contains("nope"), "{}", stderr(&missing));
 }
+
+/// Statistics in the wrong unit (std × 1e30) would write joints at 1e30 m with exit 0: the
+/// denormalised motion's box is checked before any file is written (issue #39).
+#[test]
+fn statistics_that_blow_the_motion_up_are_an_error_naming_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = tmp.path().join("model");
+    std::fs::create_dir(&model).unwrap();
+    for entry in std::fs::read_dir(DEMO).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), model.join(entry.file_name())).unwrap();
+    }
+    let std_path = model.join("std.npy");
+    let std = semboost_motion::io::npy::read_array(&std_path).unwrap();
+    let huge: Vec<f32> = std.data.iter().map(|s| s * 1e30).collect();
+    semboost_motion::io::npy::write_f32(&std_path, &std.shape, &huge).unwrap();
+    let out_path = path(tmp.path(), "walk.npy");
+    let out = generate(&[
+        "--text",
+        "a person walks forward",
+        "--checkpoint",
+        model.to_str().unwrap(),
+        "--out",
+        &out_path,
+    ]);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(err.contains("std.npy") && err.contains("m box"), "{err}");
+    assert!(!Path::new(&out_path).exists());
+}

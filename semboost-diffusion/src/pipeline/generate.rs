@@ -8,7 +8,7 @@
 //! mask and the result is cut to the requested length, so the model sees the layout it was
 //! trained on.
 
-use semboost_motion::limits::MAX_MOTIONS;
+use semboost_motion::limits::{MAX_ABS_COORD_M, MAX_MOTIONS};
 use std::ops::ControlFlow;
 
 use burn::tensor::{Bool, Tensor, TensorData};
@@ -154,6 +154,19 @@ impl LoadedModel {
         let features = self.denormalized(text, rows)?;
         let joints = semboost_motion::features::recover_joints(&features)
             .map_err(|e| DiffusionError::Data(Box::new(e)))?;
+        // A sampler's output is a few units; beyond the box the statistics are in another unit
+        // or corrupt, and every writer would turn it into nonsense (issue #39).
+        if let Some(t) = joints
+            .iter()
+            .position(|f| f.iter().any(|p| !(p.abs().max_element() <= MAX_ABS_COORD_M)))
+        {
+            return Err(DiffusionError::checkpoint(
+                self.dir.join(crate::checkpoint::STD_FILE),
+                format!(
+                    "the motion of {text:?} leaves the ±{MAX_ABS_COORD_M} m box at frame {t} once denormalised: check the checkpoint's mean.npy and std.npy"
+                ),
+            ));
+        }
         Ok(GeneratedMotion {
             text: text.to_string(),
             features,

@@ -68,6 +68,9 @@ pub fn validate_captions(texts: &[&str]) -> Result<(), TextError> {
 /// Reads a caption file: one caption per line, blank lines skipped. The file must be UTF-8.
 pub fn read_caption_file(path: &Path) -> Result<Vec<String>, TextError> {
     let text = read_utf8(path)?;
+    // Editors on Windows start UTF-8 files with a byte-order mark, which is not whitespace and
+    // would otherwise become part of the first caption (issue #39).
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let captions: Vec<String> = text
         .lines()
         .map(str::trim)
@@ -226,6 +229,17 @@ mod tests {
             validate_captions(&["a man walks", "  \t"]),
             Err(TextError::EmptyCaption { index: 1 })
         ));
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_not_part_of_the_first_caption() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("prompts.txt");
+        std::fs::write(&path, "\u{feff}a person walks\na person waves\n").unwrap();
+        assert_eq!(
+            read_caption_file(&path).unwrap(),
+            ["a person walks", "a person waves"]
+        );
     }
 
     #[test]
