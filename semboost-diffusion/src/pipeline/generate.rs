@@ -156,10 +156,10 @@ impl LoadedModel {
             .map_err(|e| DiffusionError::Data(Box::new(e)))?;
         // A sampler's output is a few units; beyond the box the statistics are in another unit
         // or corrupt, and every writer would turn it into nonsense (issue #39).
-        if let Some(t) = joints
-            .iter()
-            .position(|f| f.iter().any(|p| !(p.abs().max_element() <= MAX_ABS_COORD_M)))
-        {
+        if let Some(t) = joints.iter().position(|f| {
+            f.iter()
+                .any(|p| !(p.abs().max_element() <= MAX_ABS_COORD_M))
+        }) {
             return Err(DiffusionError::checkpoint(
                 self.dir.join(crate::checkpoint::STD_FILE),
                 format!(
