@@ -24,8 +24,8 @@ const STEPS: u64 = 3;
 const RTOL: f32 = 1e-5;
 /// Of the learning rate × steps: AdamW divides each gradient component by its own running RMS,
 /// so components whose gradients are near rounding level move by a rounding-driven share of the
-/// learning rate either way (measured: 0.24 % of lr × steps in session 12, 1.07 % on the
-/// AVX-512 box of session 13, whose GEMM kernels round differently); a missing or doubled chunk
+/// learning rate either way (measured: 0.24 % of lr × steps on a 2-core AMD EPYC, 1.07 % on an
+/// AVX-512 box, whose GEMM kernels round differently); a missing or doubled chunk
 /// moves most components by a whole share.
 const WEIGHT_ATOL_OF_STEPS: f32 = 3e-2;
 const LR: f32 = 1e-2;

@@ -117,7 +117,7 @@ fn config(max_steps: u64, ema: bool) -> TrainConfig {
 
 /// The starting weights of the tests here, the same in every process: they compare runs number
 /// by number. Drawing from burn's process-wide stream instead, seeded from entropy, made the
-/// 1-vs-2-rank test fail about one run in twenty (session 15's CI): its worst weight depends on
+/// 1-vs-2-rank test fail about one run in twenty (seen in CI before 62b32e9): its worst weight depends on
 /// where training starts. Over seeds 0..60 its largest relative difference had a median of 5e-7
 /// and a maximum of 9.3e-6 (a weight of 2.8e-4, where the 1e-3 floor of
 /// [`max_relative_difference`] turns an absolute 9e-9 into that).
