@@ -26,7 +26,7 @@ LOGS="$ROOT/runs/fuzz"
 # arithmetic overflow is a finding too; -s none: no AddressSanitizer (safe Rust: panics, aborts,
 # OOM and timeouts are what we look for, and ASan slows burn's build and every run several-fold).
 BUILD_FLAGS=(-O -a -s none --features model)
-TARGETS=(npy bvh caption config_toml safetensors pytorch tokenizer_text tokenizer_json)
+TARGETS=(npy bvh name_map output_dir caption config_toml safetensors pytorch tokenizer_text tokenizer_json)
 
 # Largest input per target: above the largest seed, small enough that a run is not dominated
 # by a few huge inputs.

@@ -95,6 +95,22 @@ fn deep_bvh(depth: usize) -> String {
     s
 }
 
+/// A root with `joints` channel-less children and `frames` declared frames: few bytes, many
+/// joint-frames.
+fn wide_bvh(joints: usize, frames: usize) -> String {
+    let mut s = String::from(
+        "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n",
+    );
+    for i in 0..joints - 1 {
+        s.push_str(&format!("JOINT j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 0\n}}\n"));
+    }
+    s.push_str(&format!("}}\nMOTION\nFrames: {frames}\nFrame Time: 0.05\n"));
+    for _ in 0..frames {
+        s.push_str("0 0 0\n");
+    }
+    s
+}
+
 /// A valid 22-joint BVH of `frames` frames at `frame_time`, exported by semboost itself.
 fn exported_bvh(dir: &Path, name: &str, frames: usize) {
     joints_file(dir, "pose.npy", frames);
@@ -671,6 +687,191 @@ fn bad_cases() -> Vec<Case> {
             message: "000001.npy",
             untouched: &[],
         },
+        // --- outputs that would replace what the user has (issue #39) -------------------------
+        Case {
+            name: "render IN.npy --out IN.npy (a GIF over the joints)",
+            args: args(&["render", "in.npy", "--out", "in.npy"]),
+            make: nothing,
+            code: 1,
+            message: "--out writes .gif, but the path ends in \".npy\"",
+            untouched: &["in.npy"],
+        },
+        Case {
+            name: "bvh import B.bvh --out B.bvh (.npy over the BVH)",
+            args: args(&["bvh", "import", "in.bvh", "--out", "in.bvh"]),
+            make: nothing,
+            code: 1,
+            message: "--out writes .npy",
+            untouched: &["in.bvh"],
+        },
+        Case {
+            name: "features --out f.gif (a format the extension does not say)",
+            args: args(&["features", "--joints", "j.npy", "--out", "f.gif"]),
+            make: |d| joints_file(d, "j.npy", 10),
+            code: 1,
+            message: "--out writes .npy",
+            untouched: &["f.gif"],
+        },
+        Case {
+            name: "joints --features F --out F (an output that is the input)",
+            args: args(&["joints", "--features", "keep.npy", "--out", "./keep.npy"]),
+            make: nothing,
+            code: 1,
+            message: "is also the input",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "joints --out through a hard link to the input",
+            args: args(&["joints", "--features", "f.npy", "--out", "link.npy"]),
+            make: |d| {
+                raw_npy(&d.join("f.npy"), &[2, 263], &[0.5; 2 * 263]);
+                std::fs::hard_link(d.join("f.npy"), d.join("link.npy")).unwrap();
+            },
+            code: 1,
+            message: "is also the input",
+            untouched: &[],
+        },
+        Case {
+            name: "edit --input M --out M",
+            args: args(&[
+                "edit",
+                "--input",
+                "keep.npy",
+                "--keep-frames",
+                "0-10",
+                "--text",
+                "a person waves",
+                "--out",
+                "keep.npy",
+            ]),
+            make: nothing,
+            code: 1,
+            message: "is also the input",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "generate --out t.npy --out ./t.npy (one file, two spellings)",
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--out",
+                "t.npy",
+                "--out",
+                "./t.npy",
+            ]),
+            make: nothing,
+            code: 1,
+            message: "given for two outputs of one command",
+            untouched: &["t.npy"],
+        },
+        Case {
+            name: "generate --out t.npy --out t.npy is refused before sampling",
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--steps",
+                "1000",
+                "--out",
+                "t.npy",
+                "--out",
+                "t.npy",
+            ]),
+            make: nothing,
+            code: 1,
+            message: "given for two outputs of one command",
+            untouched: &["t.npy"],
+        },
+        Case {
+            name: "evaluator train --out a regular file (was moved to a hidden .old file)",
+            args: args(&[
+                "evaluator",
+                "train",
+                "--dataset",
+                "ds",
+                "--out",
+                "evaluator",
+            ]),
+            make: nothing,
+            code: 1,
+            message: "is a file, expected a directory",
+            untouched: &["evaluator"],
+        },
+        Case {
+            name: "evaluator train --out a directory holding the user's files",
+            args: args(&["evaluator", "train", "--dataset", "ds", "--out", "mine"]),
+            make: |d| std::fs::create_dir_all(d.join("mine/sub")).unwrap(),
+            code: 1,
+            message: "semboost did not write there",
+            untouched: &["mine/notes.txt", "mine/sub/evaluator.bpk"],
+        },
+        // --- runaway work from small inputs (issue #39) --------------------------------------
+        Case {
+            name: "bvh with thousands of joints × many frames (MAX_BVH_JOINT_FRAMES)",
+            args: args(&["bvh", "import", "wide.bvh", "--out", "keep.npy"]),
+            make: |d| std::fs::write(d.join("wide.bvh"), wide_bvh(4000, 10_000)).unwrap(),
+            code: 1,
+            message: "limits::MAX_BVH_JOINT_FRAMES",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "metrics on 20000-wide embeddings (MAX_EMBEDDING_DIM)",
+            args: args(&[
+                "metrics",
+                "--gt-motion",
+                "e.npy",
+                "--gen-motion",
+                "e.npy",
+                "--gen-text",
+                "e.npy",
+            ]),
+            make: |d| raw_npy(&d.join("e.npy"), &[4, 20_000], &vec![0.5; 4 * 20_000]),
+            code: 1,
+            message: "limits::MAX_EMBEDDING_DIM",
+            untouched: &[],
+        },
+        Case {
+            name: "--config /dev/zero (MAX_TEXT_FILE_BYTES)",
+            args: args(&["model-info", "--config", "/dev/zero"]),
+            make: nothing,
+            code: 1,
+            message: "limits::MAX_TEXT_FILE_BYTES",
+            untouched: &[],
+        },
+        Case {
+            name: "train --config /dev/zero",
+            args: args(&["train", "--config", "/dev/zero", "--out", "run"]),
+            make: nothing,
+            code: 1,
+            message: "limits::MAX_TEXT_FILE_BYTES",
+            untouched: &[],
+        },
+        Case {
+            name: "generate --prompts /dev/zero",
+            args: args(&["generate", "--prompts", "/dev/zero", "--out", "keep.npy"]),
+            make: nothing,
+            code: 1,
+            message: "limits::MAX_TEXT_FILE_BYTES",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "bench --threads 100000 (MAX_THREADS)",
+            args: args(&["bench", "--threads", "100000"]),
+            make: nothing,
+            code: 1,
+            message: "limits::MAX_THREADS",
+            untouched: &[],
+        },
+        // --- silence (issue #39) --------------------------------------------------------------
+        Case {
+            name: "all-zero 263 features",
+            args: args(&["joints", "--features", "zeros.npy", "--out", "keep.npy"]),
+            make: |d| raw_npy(&d.join("zeros.npy"), &[30, 263], &[0.0; 30 * 263]),
+            code: 1,
+            message: "every joint would sit on the pelvis",
+            untouched: &["keep.npy"],
+        },
         // --- unclear errors ------------------------------------------------------------------
         Case {
             name: "a missing input file is named once",
@@ -868,6 +1069,14 @@ fn lossy_steps_and_ignored_options_are_warned_about() {
             warning: "--girdles applies to rotations fitted",
         },
         WarnCase {
+            name: "a caption with no word the encoder knows",
+            args: args(&[
+                "generate", "--text", "!!! ???", "--steps", "2", "--out", "m.npy",
+            ]),
+            make: nothing,
+            warning: "has no word the model's vocabulary knows",
+        },
+        WarnCase {
             name: "--panels without --strip",
             args: args(&[
                 "render", "j.npy", "--out", "m.gif", "--panels", "3", "--size", "96",
@@ -927,4 +1136,68 @@ fn encode_reads_the_learned_encoder_of_a_checkpoint() {
     let (a, b) = sentence.data.split_at(sentence.shape[1]);
     assert_ne!(a, b, "two captions, two embeddings");
     assert!(dir.path().join("w.npy").is_file());
+}
+
+/// Sends SIGINT to `child` (through `kill`, as a shell's Ctrl-C would reach it).
+fn interrupt(child: &std::process::Child) {
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+/// Ctrl-C while `generate` writes dozens of outputs: exit 130, and neither the staged hidden
+/// temporaries nor any half of the outputs are left (issue #39: they were).
+#[cfg(unix)]
+#[test]
+fn ctrl_c_while_writing_outputs_leaves_nothing_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = Command::new(BIN)
+        .current_dir(dir.path())
+        .args([
+            "generate",
+            "--text",
+            "a person walks",
+            "--num-samples",
+            "48",
+            "--steps",
+            "1",
+            "--length",
+            "60",
+            "--out",
+            "m.gif",
+            "--out",
+            "m.png",
+            "--out",
+            "m.bvh",
+        ])
+        .env_remove("SEMBOOST_MODEL_DIR")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + CASE_TIME_LIMIT;
+    let staging = loop {
+        let names = walk(dir.path());
+        if names.iter().any(|n| n.contains(".partial-")) {
+            break true;
+        }
+        if child.try_wait().unwrap().is_some() || Instant::now() > deadline {
+            break false;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    assert!(
+        staging,
+        "generate finished or hung before it staged an output"
+    );
+    interrupt(&child);
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    let left = walk(dir.path());
+    assert!(left.is_empty(), "left behind: {left:?}");
 }

@@ -359,6 +359,119 @@ fn refused_imports_name_the_file_and_key_and_write_nothing() {
     );
 }
 
+/// `mdm_text64.pt`'s tensors as a safetensors file (read by our PyTorch reader, written by the
+/// safetensors crate), with `poison` applied to the first value of the first tensor.
+fn mdm_weights_as_safetensors(path: &Path, poison: f32) {
+    use safetensors::tensor::TensorView;
+    let map =
+        semboost_model::import::WeightMap::open(Path::new(&released("denoisers/mdm_text64.pt")))
+            .unwrap();
+    let mut bytes: Vec<(String, Vec<usize>, Vec<u8>)> = map
+        .tensors
+        .iter()
+        .map(|(name, t)| {
+            let raw = t.data.iter().flat_map(|v| v.to_le_bytes()).collect();
+            (name.clone(), t.shape.clone(), raw)
+        })
+        .collect();
+    bytes[0].2[..4].copy_from_slice(&poison.to_le_bytes());
+    let views: Vec<(String, TensorView<'_>)> = bytes
+        .iter()
+        .map(|(name, shape, raw)| {
+            let view = TensorView::new(safetensors::Dtype::F32, shape.clone(), raw).unwrap();
+            (name.clone(), view)
+        })
+        .collect();
+    std::fs::write(path, safetensors::serialize(views, None).unwrap()).unwrap();
+}
+
+#[test]
+fn a_nan_weight_is_refused_at_import_not_at_generate() {
+    let tmp = tempfile::tempdir().unwrap();
+    let weights = tmp.path().join("weights");
+    std::fs::create_dir(&weights).unwrap();
+    let poisoned = weights.join("mdm_nan.safetensors");
+    mdm_weights_as_safetensors(&poisoned, f32::NAN);
+    let out_dir = tmp.path().join("out");
+    std::fs::create_dir(&out_dir).unwrap();
+    let run = |weights: &Path| {
+        import_mdm_with(
+            weights.to_str().unwrap(),
+            &released("args_mdm.json"),
+            "clip/tiny_state_dict.pt",
+            "Mean.npy",
+            &[],
+            &out_dir.join("ckpt"),
+        )
+    };
+    refused(
+        run(&poisoned),
+        &out_dir,
+        &["mdm_nan.safetensors", "NaN or infinite"],
+    );
+    // The same file with a finite value there imports: the check is about the value.
+    let clean = weights.join("mdm_ok.safetensors");
+    mdm_weights_as_safetensors(&clean, 0.01);
+    ok(&run(&clean));
+}
+
+#[test]
+fn an_output_directory_is_replaced_only_when_it_holds_what_semboost_wrote() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ckpt");
+    let import = |out: &Path| {
+        import_mdm_with(
+            "denoisers/mdm_text64.pt",
+            &released("args_mdm.json"),
+            "clip/tiny_state_dict.pt",
+            "Mean.npy",
+            &[],
+            out,
+        )
+    };
+    ok(&import(&out));
+    assert!(
+        out.join(".semboost-files").is_file(),
+        "the manifest is written"
+    );
+    // Our own checkpoint is replaced by a second import.
+    ok(&import(&out));
+    // A user's file inside it: refused, named, and nothing changes.
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let err = failed(&import(&out));
+    assert!(
+        err.contains("notes.txt") && err.contains("semboost did not write"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    // A folder that merely holds a config.toml (a project of the user's), with subfolders.
+    let project = tmp.path().join("project");
+    std::fs::create_dir_all(project.join("src")).unwrap();
+    std::fs::write(project.join("config.toml"), "[package]\n").unwrap();
+    std::fs::write(project.join("src/main.rs"), "fn main() {}\n").unwrap();
+    let err = failed(&import(&project));
+    assert!(err.contains("src/main.rs"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(project.join("config.toml")).unwrap(),
+        "[package]\n"
+    );
+    // A regular file is refused, not moved aside.
+    let file = tmp.path().join("file");
+    std::fs::write(&file, "mine").unwrap();
+    let err = failed(&import(&file));
+    assert!(err.contains("is a file, expected a directory"), "{err}");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
+    let hidden: Vec<String> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "hidden files left: {hidden:?}");
+}
+
 #[test]
 fn unsupported_config_values_are_named() {
     let tmp = tempfile::tempdir().unwrap();

@@ -218,6 +218,13 @@ fn killed_run_resumes_with_the_same_losses() {
     child.wait().unwrap();
     let logged_before = losses(&killed).len();
     assert!(logged_before < 40, "the run finished before the kill");
+    // What a kill during a checkpoint write leaves (the killed pid is gone now): `--resume`
+    // removes it (issue #39), and no later run would otherwise.
+    let stale = killed
+        .join("checkpoints")
+        .join(format!(".step-00000016.tmp-{}", child.id()));
+    std::fs::create_dir_all(&stale).unwrap();
+    std::fs::write(stale.join("ema.bpk"), b"half").unwrap();
 
     ok(&semboost(&[
         "train",
@@ -228,6 +235,10 @@ fn killed_run_resumes_with_the_same_losses() {
         "--resume",
         "--quiet",
     ]));
+    assert!(
+        !stale.exists(),
+        "the killed run's temporary checkpoint is still there"
+    );
     let resumed = losses(&killed);
     assert_eq!(resumed.len(), 40, "{resumed:?}");
     for (a, b) in expected.iter().zip(&resumed) {

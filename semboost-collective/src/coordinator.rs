@@ -2,16 +2,17 @@
 //! registers the ranks and tells each where the others' data services are. It carries no
 //! gradients, so one small process (or a thread of rank 0) serves any number of ranks.
 
-use std::net::{Ipv4Addr, SocketAddr, TcpListener, TcpStream};
+use std::net::{IpAddr, Ipv4Addr, SocketAddr, TcpListener, TcpStream};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use crate::error::CollectiveError;
 
-/// Serves as the coordinator on `port` (all interfaces) until the process gets Ctrl-C or
-/// SIGTERM. Fails at once when the port cannot be bound.
-pub fn run_coordinator(port: u16) -> Result<(), CollectiveError> {
-    check_port_free(port)?;
+/// Serves as the coordinator on `host:port` until the process gets Ctrl-C or SIGTERM: give
+/// loopback for ranks on this machine, an interface's address (or `0.0.0.0`) for ranks on
+/// others. Fails at once when the port cannot be bound.
+pub fn run_coordinator(host: IpAddr, port: u16) -> Result<(), CollectiveError> {
+    check_port_free(host, port)?;
     crate::logging::quiet();
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
@@ -21,7 +22,10 @@ pub fn run_coordinator(port: u16) -> Result<(), CollectiveError> {
             what: "coordinator runtime",
             source,
         })?;
-    runtime.block_on(burn_collective::start_global_orchestrator(port));
+    runtime.block_on(burn_collective::start_global_orchestrator_on(
+        &host.to_string(),
+        port,
+    ));
     Ok(())
 }
 
@@ -34,12 +38,12 @@ pub const COORDINATOR_START_TIMEOUT: Duration = Duration::from_secs(30);
 /// [`COORDINATOR_START_TIMEOUT`]: the port is checked first, and a port taken between that
 /// check and the coordinator's own bind (another program, or a port handed out again) is an
 /// error here rather than ranks retrying against nothing until their join times out.
-pub fn spawn_coordinator(port: u16) -> Result<JoinHandle<()>, CollectiveError> {
-    check_port_free(port)?;
+pub fn spawn_coordinator(host: IpAddr, port: u16) -> Result<JoinHandle<()>, CollectiveError> {
+    check_port_free(host, port)?;
     let handle = std::thread::Builder::new()
         .name("semboost-coordinator".into())
         .spawn(move || {
-            if let Err(e) = run_coordinator(port) {
+            if let Err(e) = run_coordinator(host, port) {
                 eprintln!("error: {e}");
             }
         })
@@ -47,14 +51,23 @@ pub fn spawn_coordinator(port: u16) -> Result<JoinHandle<()>, CollectiveError> {
             what: "coordinator thread",
             source,
         })?;
-    wait_until_listening(port, &handle)?;
+    wait_until_listening(host, port, &handle)?;
     Ok(handle)
 }
 
-/// Polls `127.0.0.1:port` (10 ms, doubling to 500 ms) until it accepts a connection, the
-/// coordinator's thread ends (its bind failed) or the start timeout passes.
-fn wait_until_listening(port: u16, handle: &JoinHandle<()>) -> Result<(), CollectiveError> {
-    let address = SocketAddr::from((Ipv4Addr::LOCALHOST, port));
+/// Polls `host:port` (loopback for `0.0.0.0`; 10 ms, doubling to 500 ms) until it accepts a
+/// connection, the coordinator's thread ends (its bind failed) or the start timeout passes.
+fn wait_until_listening(
+    host: IpAddr,
+    port: u16,
+    handle: &JoinHandle<()>,
+) -> Result<(), CollectiveError> {
+    let reachable = if host.is_unspecified() {
+        IpAddr::V4(Ipv4Addr::LOCALHOST)
+    } else {
+        host
+    };
+    let address = SocketAddr::from((reachable, port));
     let started = Instant::now();
     let mut pause = Duration::from_millis(10);
     loop {
@@ -79,14 +92,14 @@ fn wait_until_listening(port: u16, handle: &JoinHandle<()>) -> Result<(), Collec
     }
 }
 
-fn check_port_free(port: u16) -> Result<(), CollectiveError> {
+fn check_port_free(host: IpAddr, port: u16) -> Result<(), CollectiveError> {
     if port == 0 {
         return Err(CollectiveError::Config {
             setting: "coordinator",
             problem: "port 0; expected 1 to 65535".into(),
         });
     }
-    TcpListener::bind(("0.0.0.0", port))
+    TcpListener::bind((host, port))
         .map(drop)
         .map_err(|source| CollectiveError::CoordinatorPort { port, source })
 }
@@ -97,9 +110,11 @@ mod tests {
 
     #[test]
     fn a_taken_port_is_named() {
-        let taken = TcpListener::bind("0.0.0.0:0").unwrap();
+        let taken = TcpListener::bind("127.0.0.1:0").unwrap();
         let port = taken.local_addr().unwrap().port();
-        let message = spawn_coordinator(port).unwrap_err().to_string();
+        let message = spawn_coordinator(IpAddr::V4(Ipv4Addr::LOCALHOST), port)
+            .unwrap_err()
+            .to_string();
         assert!(message.contains(&format!("port {port}")), "{message}");
     }
 }

@@ -45,7 +45,7 @@ fn input(rank: u32) -> Vec<f32> {
 /// Starts a coordinator and one child process per entry of `ranks` running `test` as that rank.
 fn launch(test: &str, ranks: &[u32]) -> Vec<Child> {
     let coordinator = free_port();
-    spawn_coordinator(coordinator).unwrap();
+    spawn_coordinator(std::net::Ipv4Addr::LOCALHOST.into(), coordinator).unwrap();
     ranks
         .iter()
         .map(|rank| {

@@ -71,6 +71,10 @@ pub enum DiffusionError {
         cause: Box<dyn std::error::Error + Send + Sync>,
     },
 
+    /// An output path or directory breaks the output rules (semboost_motion::io).
+    #[error(transparent)]
+    Output(#[from] semboost_motion::io::OutputError),
+
     /// A checkpoint file could not be read or written.
     #[error("checkpoint {path}: {message}")]
     Checkpoint {

@@ -194,6 +194,8 @@ pub fn enhance_dataset(
         return Err(DatasetEnhanceError::NoClips(src.to_path_buf()));
     }
     let tmp = temp_dir_for(out);
+    // Listed so that Ctrl-C removes the half-written copy (semboost_motion::io::temp).
+    let _listed = semboost_motion::io::temp::track(&tmp);
     if tmp.exists() {
         std::fs::remove_dir_all(&tmp).map_err(io_error(&tmp))?;
     }

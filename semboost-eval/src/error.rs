@@ -24,6 +24,9 @@ pub enum EvalError {
     /// TS/HOS/LFS could not be computed.
     #[error(transparent)]
     Status(#[from] StatusSimilarityError),
+    /// An output path or directory breaks the output rules (semboost_motion::io).
+    #[error(transparent)]
+    Output(#[from] semboost_motion::io::OutputError),
     /// Generation (the diffusion checkpoint) failed.
     #[error("generation: {0}")]
     Generation(String),

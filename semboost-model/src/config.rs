@@ -111,7 +111,7 @@ impl DenoiserSpec {
 
     /// Parses a TOML file whose `[model]` table (or whole document) is a spec.
     pub fn from_toml_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        let text = semboost_motion::io::read_text(path).map_err(|source| ModelError::Io {
             path: path.to_path_buf(),
             source,
         })?;

@@ -161,7 +161,7 @@ impl Fixture {
     /// Opens a fixture folder.
     pub fn open(dir: &Path) -> Result<Self> {
         let cfg_path = dir.join("config.json");
-        let text = std::fs::read_to_string(&cfg_path).map_err(|source| ModelError::Io {
+        let text = semboost_motion::io::read_text(&cfg_path).map_err(|source| ModelError::Io {
             path: cfg_path.clone(),
             source,
         })?;

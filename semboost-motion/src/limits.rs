@@ -34,6 +34,11 @@ pub const MAX_BVH_DEPTH: usize = 256;
 /// Most joints (and end sites) of a BVH hierarchy.
 pub const MAX_BVH_JOINTS: usize = 4096;
 
+/// Most joint-frames of a BVH motion (joints × frames, checked from the hierarchy and `Frames:`
+/// before the frames are read): 100 joints for 200 000 frames. Every stage after parsing holds
+/// a transform per joint-frame, so this bounds the memory of a small file with many joints.
+pub const MAX_BVH_JOINT_FRAMES: usize = 20_000_000;
+
 /// Longest caption, in characters (`--text`, prompt files, dataset caption lines).
 pub const MAX_CAPTION_CHARS: usize = 10_000;
 
@@ -46,6 +51,16 @@ pub const MAX_MODEL_PARAMS: u64 = 1_000_000_000;
 
 /// Largest file any reader loads whole into memory (a `.npy`, a checkpoint or pickle, a tokenizer).
 pub const MAX_FILE_BYTES: u64 = 4 << 30;
+
+/// Largest text file read whole: a config TOML, a prompts or caption file, a name map, a
+/// released `args.json` (a prompts file of `MAX_CAPTIONS` long captions is far smaller).
+pub const MAX_TEXT_FILE_BYTES: u64 = 64 << 20;
+
+/// Widest embedding `metrics` accepts (the T2M evaluator's is 512): FID's covariances are D × D.
+pub const MAX_EMBEDDING_DIM: usize = 4096;
+
+/// Most worker threads a command may ask for (`bench --threads`, `synth --threads`).
+pub const MAX_THREADS: usize = 256;
 
 /// Largest side of a rendered GIF frame or strip panel, in pixels (`render --size`).
 pub const MAX_RENDER_SIZE: u32 = 2048;

@@ -292,11 +292,17 @@ fn bad_features_are_rejected_by_recovery() {
     ));
     // 263 features have no rotations to write.
     let path = d.join("f263.npy");
-    npy::write_f32(&path, &[3, 263], &vec![0.0; 3 * 263]).unwrap();
+    npy::write_f32(&path, &[3, 263], &vec![0.1; 3 * 263]).unwrap();
     assert!(matches!(
         features_file_to_joints(&path, &out, Some(&d.join("r.npy"))),
         Err(ConvertError::Usage { .. })
     ));
+    // All-zero features are not a motion: every joint would sit on the pelvis.
+    let zeros = d.join("zeros.npy");
+    npy::write_f32(&zeros, &[3, 263], &vec![0.0; 3 * 263]).unwrap();
+    let err = features_file_to_joints(&zeros, &out, None).unwrap_err();
+    assert!(err.to_string().contains("row 0"), "{err}");
+    assert!(!out.exists());
 }
 
 #[test]

@@ -18,7 +18,7 @@ use semboost_motion::bvh::{bvh_from_joints, bvh_from_rotations, write_bvh, Bvh, 
 use semboost_motion::features::{recover_rotations_269, Features, FEATURE_DIM_269};
 use semboost_motion::io::motion_npy::joints_to_flat;
 use semboost_motion::io::npy;
-use semboost_motion::io::{check_output_path, check_output_paths, OutputGroup};
+use semboost_motion::io::{check_output_path, check_outputs, OutputGroup, OutputSpec};
 use semboost_motion::skeleton::{FPS, JOINTS, TARGET_OFFSETS};
 
 use crate::{gif_bytes, png_bytes, strip_canvas, RenderError, RenderOptions};
@@ -83,6 +83,56 @@ impl MotionFormat {
             Self::Png => "image/png",
         }
     }
+}
+
+/// Every extension a motion can be exported as, without the dot.
+pub const MOTION_EXTENSIONS: [&str; 4] = ["npy", "bvh", "gif", "png"];
+
+/// The file motion `k` of `count` goes to for the output `out`: `out` itself for one motion,
+/// `STEM_k.EXT` beside it for several.
+pub fn numbered_output(out: &Path, k: usize, count: usize) -> PathBuf {
+    if count <= 1 {
+        return out.to_path_buf();
+    }
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = out
+        .extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    out.with_file_name(format!("{stem}_{k}.{ext}"))
+}
+
+/// Checks before any work every file `count` motions will be written to, one per motion for
+/// each of `outs` ([`numbered_output`]), plus `report` (a text file, any extension): a known
+/// format, an existing folder, no two outputs naming one file (`t.npy` and `./t.npy` included),
+/// none of them one of `inputs`. Returns the motion files, motion by motion.
+pub fn check_motion_outputs(
+    outs: &[PathBuf],
+    count: usize,
+    report: Option<&Path>,
+    inputs: &[&Path],
+) -> Result<Vec<Vec<PathBuf>>, RenderError> {
+    for out in outs {
+        MotionFormat::of_output(out)?;
+    }
+    let files: Vec<Vec<PathBuf>> = (0..count)
+        .map(|k| {
+            outs.iter()
+                .map(|out| numbered_output(out, k, count))
+                .collect()
+        })
+        .collect();
+    let mut specs: Vec<OutputSpec<'_>> = files
+        .iter()
+        .flatten()
+        .map(|path| OutputSpec::new(path, "--out", &MOTION_EXTENSIONS))
+        .collect();
+    specs.extend(report.map(|path| OutputSpec::new(path, "--json", &[])));
+    check_outputs(&specs, inputs)?;
+    Ok(files)
 }
 
 /// The motion to export.
@@ -176,12 +226,12 @@ pub fn write_motion_files(
     files: &[(PathBuf, MotionFile<'_>)],
     report: Option<(&Path, &str)>,
 ) -> Result<Vec<PathBuf>, RenderError> {
-    check_output_paths(
-        files
-            .iter()
-            .map(|(out, _)| out.as_path())
-            .chain(report.map(|(path, _)| path)),
-    )?;
+    let mut specs: Vec<OutputSpec<'_>> = files
+        .iter()
+        .map(|(out, _)| OutputSpec::new(out, "--out", &MOTION_EXTENSIONS))
+        .collect();
+    specs.extend(report.map(|(path, _)| OutputSpec::new(path, "--json", &[])));
+    check_outputs(&specs, &[])?;
     let formats = files
         .iter()
         .map(|(out, _)| MotionFormat::of_output(out))

@@ -23,7 +23,10 @@ use semboost_motion::io::atomic_write;
 
 pub use animation::{gif_bytes, render_gif};
 pub use error::RenderError;
-pub use export::{encode, write_motion_files, MotionFile, MotionFormat};
+pub use export::{
+    check_motion_outputs, encode, numbered_output, write_motion_files, MotionFile, MotionFormat,
+    MOTION_EXTENSIONS,
+};
 pub use options::{check_panels, RenderOptions, MAX_SIZE, MIN_SIZE};
 pub use strip::{keyframes, png_bytes, render_strip, strip_canvas};
 

@@ -16,7 +16,7 @@ use std::time::Duration;
 
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, QueryRejection};
-use axum::extract::{DefaultBodyLimit, Path, Query, State};
+use axum::extract::{DefaultBodyLimit, FromRequest, Path, Query, Request, State};
 use axum::http::{header, StatusCode};
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::{get, post};
@@ -86,15 +86,27 @@ async fn models(State(state): State<AppState>) -> Json<Value> {
     }))
 }
 
-async fn generate(
-    State(state): State<AppState>,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Response, ApiError> {
-    let body = body.map_err(|r| ApiError::new(r.status(), r.body_text()))?;
+async fn generate(State(state): State<AppState>, request: Request) -> Result<Response, ApiError> {
+    let body = read_body(request, state.connection_limits.body_read_timeout).await?;
     let request = crate::request::parse(&body)?;
     let valid = state.jobs.validate(&request)?;
     let status = state.jobs.submit(valid)?;
     Ok((StatusCode::ACCEPTED, Json(view(&status))).into_response())
+}
+
+/// The request's body, within `MAX_BODY_BYTES` (`413`) and `timeout` (`408`: a client that
+/// sends its headers and then holds the body back must not hold a connection forever).
+async fn read_body(request: Request, timeout: Duration) -> Result<Bytes, ApiError> {
+    match tokio::time::timeout(timeout, Bytes::from_request(request, &())).await {
+        Ok(body) => body.map_err(|r: BytesRejection| ApiError::new(r.status(), r.body_text())),
+        Err(_) => Err(ApiError::new(
+            StatusCode::REQUEST_TIMEOUT,
+            format!(
+                "the request body did not arrive within {} s",
+                timeout.as_secs_f64()
+            ),
+        )),
+    }
 }
 
 #[derive(Deserialize)]

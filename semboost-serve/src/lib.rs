@@ -13,6 +13,7 @@
 //! - [`formats`]: the downloads: joints JSON for the viewer, and `.npy`, BVH and GIF from
 //!   `semboost-render`'s exporter, the one `semboost generate` writes with.
 //! - [`api`]: the axum routes; [`page`]: the embedded HTML+JS page (no network at run time).
+//! - [`server`]: the connections: header and body read timeouts, a cap on open connections.
 
 pub mod api;
 pub mod error;
@@ -22,6 +23,7 @@ pub mod model;
 pub mod page;
 pub mod queue;
 pub mod request;
+pub mod server;
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -30,12 +32,15 @@ pub use api::router;
 pub use error::{ApiError, ServeError};
 pub use model::{MotionModel, NamedModel};
 pub use queue::Jobs;
+pub use server::serve;
 
-/// Everything the routes share: the job table and the export formats.
+/// Everything the routes share: the job table, and the connection limits.
 #[derive(Clone)]
 pub struct AppState {
     /// Jobs of every model, and the workers that run them.
     pub jobs: Arc<Jobs>,
+    /// Timeouts and the connection cap ([`limits::ConnectionLimits::default`] unless set).
+    pub connection_limits: limits::ConnectionLimits,
 }
 
 impl AppState {
@@ -43,20 +48,17 @@ impl AppState {
     pub fn new(models: Vec<NamedModel>) -> Result<Self, ServeError> {
         Ok(Self {
             jobs: Arc::new(Jobs::start(models)?),
+            connection_limits: limits::ConnectionLimits::default(),
         })
     }
-}
 
-/// Serves `state` on `listener` until `shutdown` resolves.
-pub async fn serve(
-    listener: tokio::net::TcpListener,
-    state: AppState,
-    shutdown: impl std::future::Future<Output = ()> + Send + 'static,
-) -> Result<(), ServeError> {
-    axum::serve(listener, router(state))
-        .with_graceful_shutdown(shutdown)
-        .await
-        .map_err(ServeError::Io)
+    /// The same state with other connection limits.
+    pub fn with_connection_limits(self, connection_limits: limits::ConnectionLimits) -> Self {
+        Self {
+            connection_limits,
+            ..self
+        }
+    }
 }
 
 /// Binds `addr`, hands the bound address to `on_ready` (the port is known only then when 0 was

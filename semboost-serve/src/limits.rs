@@ -24,3 +24,35 @@ pub const MAX_WAIT_S: f64 = 30.0;
 /// [`semboost_diffusion::sampling`]): a request samples as `semboost generate` does.
 pub use semboost_diffusion::sampling::{DEFAULT_GUIDANCE, DEFAULT_SECONDS, DEFAULT_STEPS};
 pub use semboost_motion::limits::{MAX_GUIDANCE, MAX_STEPS};
+
+/// Longest wait for a request's headers, counted from the connection's start or the end of
+/// its previous answer: a client that connects and sends nothing, or trickles its headers, is
+/// disconnected after this (slowloris), and so is an idle keep-alive connection.
+pub const HEADER_READ_TIMEOUT_S: u64 = 10;
+/// Longest wait for a request's body once its headers arrived (then `408`).
+pub const BODY_READ_TIMEOUT_S: u64 = 10;
+/// Most connections open at once; one more is answered `503` and closed, so idle clients
+/// cannot exhaust the server's file descriptors.
+pub const MAX_CONNECTIONS: usize = 512;
+
+/// The connection-level bounds, as [`crate::serve`] applies them (the defaults above; tests use
+/// shorter ones).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ConnectionLimits {
+    /// See [`HEADER_READ_TIMEOUT_S`].
+    pub header_read_timeout: std::time::Duration,
+    /// See [`BODY_READ_TIMEOUT_S`].
+    pub body_read_timeout: std::time::Duration,
+    /// See [`MAX_CONNECTIONS`].
+    pub max_connections: usize,
+}
+
+impl Default for ConnectionLimits {
+    fn default() -> Self {
+        Self {
+            header_read_timeout: std::time::Duration::from_secs(HEADER_READ_TIMEOUT_S),
+            body_read_timeout: std::time::Duration::from_secs(BODY_READ_TIMEOUT_S),
+            max_connections: MAX_CONNECTIONS,
+        }
+    }
+}

@@ -49,7 +49,11 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
 /// Sizes the global worker pool; returns the thread count in use.
 fn configure_threads(threads: Option<usize>) -> anyhow::Result<usize> {
     if let Some(n) = threads {
-        anyhow::ensure!(n > 0, "--threads must be at least 1");
+        let max = semboost_motion::limits::MAX_THREADS;
+        anyhow::ensure!(
+            (1..=max).contains(&n),
+            "--threads {n} is outside 1..={max} (limits::MAX_THREADS)"
+        );
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()

@@ -12,7 +12,7 @@ use semboost_motion::bvh::{
     write_bvh_file, ExportUnits, Girdles, ImportOptions, NameMap,
 };
 use semboost_motion::features::recover_joints;
-use semboost_motion::io::{check_output_path, check_output_paths, OutputGroup};
+use semboost_motion::io::{check_outputs, OutputGroup, OutputSpec};
 use semboost_motion::skeleton::{FPS, TARGET_OFFSETS};
 
 #[derive(Args, Debug)]
@@ -96,7 +96,12 @@ pub fn run(args: BvhArgs) -> anyhow::Result<()> {
 }
 
 fn export(args: ExportArgs) -> anyhow::Result<()> {
-    check_output_path(&args.out)?;
+    let inputs: Vec<&Path> = [&args.joints, &args.features, &args.rotations]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::as_path)
+        .collect();
+    check_outputs(&[OutputSpec::new(&args.out, "--out", &["bvh"])], &inputs)?;
     if args.rotations.is_some() && args.girdles != GirdleArg::Rigid {
         eprintln!("warning: --girdles applies to rotations fitted to positions; --rotations are written as given: ignored");
     }
@@ -169,7 +174,7 @@ fn default_rotations_path(out: &Path) -> PathBuf {
 fn import(args: ImportArgs) -> anyhow::Result<()> {
     let names = match &args.name_map {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
+            let text = semboost_motion::io::read_text(path)
                 .with_context(|| format!("cannot read {}", path.display()))?;
             NameMap::parse(&text).map_err(|e| e.in_file(path))?
         }
@@ -184,7 +189,13 @@ fn import(args: ImportArgs) -> anyhow::Result<()> {
         .rotations
         .clone()
         .unwrap_or_else(|| default_rotations_path(&args.out));
-    check_output_paths([args.out.as_path(), rot_path.as_path()])?;
+    let outputs = [
+        OutputSpec::new(&args.out, "--out", &["npy"]),
+        OutputSpec::new(&rot_path, "--rotations", &["npy"]),
+    ];
+    let mut inputs = vec![args.input.as_path()];
+    inputs.extend(args.name_map.as_deref());
+    check_outputs(&outputs, &inputs)?;
     let bvh = read_bvh(&args.input)?;
     let motion = import_bvh(&bvh, &options).map_err(|e| e.in_file(&args.input))?;
     let mut outputs = OutputGroup::new();

@@ -7,18 +7,22 @@ use clap::Args;
 /// Run the coordinator of a data-parallel training group.
 #[derive(Args, Debug)]
 pub struct CoordinatorArgs {
-    /// Port to listen on (all interfaces); the ranks' --coordinator is HOST:PORT.
+    /// Port to listen on; the ranks' --coordinator is HOST:PORT.
     #[arg(long, default_value_t = 29500)]
     pub port: u16,
+    /// Interface to listen on: loopback (ranks on this machine) unless told otherwise; an
+    /// interface's address, or 0.0.0.0 for all, when ranks run on other machines.
+    #[arg(long, default_value = "127.0.0.1")]
+    pub host: std::net::IpAddr,
 }
 
 #[cfg(feature = "collective")]
 pub fn run(args: CoordinatorArgs) -> anyhow::Result<()> {
     eprintln!(
-        "coordinator listening on port {} (Ctrl-C to stop)",
-        args.port
+        "coordinator listening on {}:{} (Ctrl-C to stop)",
+        args.host, args.port
     );
-    semboost_collective::run_coordinator(args.port)?;
+    semboost_collective::run_coordinator(args.host, args.port)?;
     Ok(())
 }
 

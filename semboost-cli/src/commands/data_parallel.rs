@@ -180,7 +180,8 @@ impl DataParallelArgs {
     pub fn join(&self, plan: GroupPlan) -> anyhow::Result<Arc<GroupHandle>> {
         if plan.rank == 0 && !self.external_coordinator {
             let port = coordinator_port(&plan.coordinator)?;
-            semboost_collective::spawn_coordinator(port)
+            let host = coordinator_bind_host(&plan.coordinator)?;
+            semboost_collective::spawn_coordinator(host, port)
                 .context("--coordinator: rank 0 hosts the coordinator (pass --external-coordinator when `semboost coordinator` runs it)")?;
         }
         quiet_transport_panics();
@@ -230,6 +231,18 @@ fn quiet_transport_panics() {
 fn coordinator_port(coordinator: &str) -> anyhow::Result<u16> {
     semboost_collective::host_port(coordinator)
         .map_err(|problem| anyhow::anyhow!("--coordinator {problem}"))
+}
+
+/// The interface rank 0's coordinator listens on: the address `--coordinator` names (the other
+/// ranks reach it there), so `127.0.0.1:PORT` stays on loopback; a host name is resolved.
+#[cfg(feature = "collective")]
+fn coordinator_bind_host(coordinator: &str) -> anyhow::Result<std::net::IpAddr> {
+    let address = coordinator
+        .to_socket_addrs()
+        .with_context(|| format!("--coordinator: cannot resolve {coordinator}"))?
+        .next()
+        .with_context(|| format!("--coordinator: {coordinator} resolves to no address"))?;
+    Ok(address.ip())
 }
 
 /// The local address of the interface the OS would use to reach `target` (no packet is sent).

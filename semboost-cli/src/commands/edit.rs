@@ -17,7 +17,7 @@ use semboost_motion::features::{features_263, features_269, JointSet, FEATURE_DI
 use semboost_motion::io::motion_npy;
 use semboost_motion::io::npy;
 use semboost_motion::skeleton::JOINTS;
-use semboost_render::{write_motion_files, MotionFile, MotionFormat};
+use semboost_render::{check_motion_outputs, write_motion_files, MotionFile};
 
 use super::progress::steps_bar;
 use super::sampling_args::SamplingArgs;
@@ -54,9 +54,7 @@ pub struct EditArgs {
 }
 
 pub fn run(args: EditArgs) -> anyhow::Result<()> {
-    for out in &args.out {
-        MotionFormat::of_output(out)?;
-    }
+    check_motion_outputs(&args.out, 1, None, &[args.input.as_path()])?;
     if args.text.trim().is_empty() {
         bail!("--text is empty; describe the motion, e.g. --text \"a person waves\"");
     }

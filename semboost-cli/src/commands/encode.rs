@@ -13,7 +13,7 @@ use semboost_model::text::{
     TextEncoder, MINILM_DEFAULT_TOKENS,
 };
 use semboost_motion::io::npy::write_f32;
-use semboost_motion::io::{check_output_paths, OutputGroup};
+use semboost_motion::io::{check_outputs, OutputGroup, OutputSpec};
 
 /// Which text encoder to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -68,11 +68,20 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
     }
     let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
     validate_captions(&refs)?;
-    check_output_paths(
-        std::iter::once(&args.out)
-            .chain(&args.words)
-            .chain(&args.word_mask)
-            .map(PathBuf::as_path),
+    let mut outputs = vec![OutputSpec::new(&args.out, "--out", &["npy"])];
+    outputs.extend(
+        args.words
+            .as_deref()
+            .map(|p| OutputSpec::new(p, "--words", &["npy"])),
+    );
+    outputs.extend(
+        args.word_mask
+            .as_deref()
+            .map(|p| OutputSpec::new(p, "--word-mask", &["npy"])),
+    );
+    check_outputs(
+        &outputs,
+        &args.text_file.as_deref().into_iter().collect::<Vec<_>>(),
     )?;
     if args.text_encoder != EncoderKind::Minilm && args.max_tokens != MINILM_DEFAULT_TOKENS {
         bail!(

@@ -11,8 +11,9 @@ use anyhow::bail;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use semboost_eval::data::{
-    train_evaluator_on_dataset, DatasetTrainingOptions, EvalSetOptions, WordFeatureSpec,
-    DEFAULT_EVALUATOR_BATCH, DEFAULT_EVALUATOR_MAX_MOTION_LENGTH, DEFAULT_WORD_DIM,
+    train_evaluator_on_dataset, DatasetEvaluator, DatasetTrainingOptions, EvalSetOptions,
+    WordFeatureSpec, DEFAULT_EVALUATOR_BATCH, DEFAULT_EVALUATOR_MAX_MOTION_LENGTH,
+    DEFAULT_WORD_DIM,
 };
 use semboost_eval::evaluator::EvaluatorTrainingConfig;
 
@@ -84,6 +85,7 @@ fn train(args: EvaluatorTrainArgs) -> anyhow::Result<()> {
     if args.width == 0 || args.word_dim == 0 || args.coemb == Some(0) {
         bail!("--width, --coemb and --word-dim must be ≥ 1");
     }
+    DatasetEvaluator::check_output_dir(&args.out)?;
     let device = crate::backend::device()?;
     device.seed(args.seed);
     let device = device.autodiff();

@@ -54,6 +54,20 @@ impl View for &F32Tensor {
 
 /// Runs the command.
 pub fn run(args: ForwardArgs) -> anyhow::Result<()> {
+    let inputs = [
+        args.fixture.join("weights.safetensors"),
+        args.fixture.join("inputs.safetensors"),
+    ];
+    let mut inputs: Vec<&std::path::Path> = inputs.iter().map(PathBuf::as_path).collect();
+    inputs.extend(args.weights.as_deref());
+    semboost_motion::io::check_outputs(
+        &[semboost_motion::io::OutputSpec::new(
+            &args.out,
+            "--out",
+            &["safetensors"],
+        )],
+        &inputs,
+    )?;
     let device = crate::backend::device()?;
     let fixture = Fixture::open(&args.fixture)?;
     let model = match &args.weights {

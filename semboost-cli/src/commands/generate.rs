@@ -11,7 +11,7 @@ use anyhow::bail;
 use semboost_diffusion::pipeline::{frames_for_seconds, GeneratedMotion};
 use semboost_diffusion::sampling::default_frames;
 use semboost_motion::skeleton::FPS;
-use semboost_render::{write_motion_files, MotionFile, MotionFormat};
+use semboost_render::{check_motion_outputs, write_motion_files, MotionFile};
 
 use super::generate_args::{
     check_motion_count, check_single, long_captions, prompts, warn_features_without_npy,
@@ -26,11 +26,10 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
     }
     check_single(&args)?;
     let texts = prompts(&args)?;
-    for out in &args.out {
-        MotionFormat::of_output(out)?;
-    }
     args.sampling.check()?;
     check_motion_count(texts.len(), args.num_samples)?;
+    let inputs: Vec<&Path> = args.prompts.as_deref().into_iter().collect();
+    let files = check_motion_outputs(&args.out, texts.len() * args.num_samples, None, &inputs)?;
     warn_features_without_npy(&args);
     let model = args.load_model()?;
     let frames = match (&args.length, &args.seconds) {
@@ -62,20 +61,22 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
         ControlFlow::Continue(())
     });
     bar.finish_and_clear();
-    write_motions(&args, &motions?)
+    write_motions(&args, &files, &motions?)
 }
 
-/// Every `--out` of every motion (numbered `_<k>` when there are several), all or nothing.
-fn write_motions(args: &GenerateArgs, motions: &[GeneratedMotion]) -> anyhow::Result<()> {
-    let many = motions.len() > 1;
+/// Every `--out` of every motion (`files`, motion by motion), all or nothing.
+fn write_motions(
+    args: &GenerateArgs,
+    files: &[Vec<PathBuf>],
+    motions: &[GeneratedMotion],
+) -> anyhow::Result<()> {
     let files: Vec<(PathBuf, MotionFile<'_>)> = motions
         .iter()
-        .enumerate()
-        .flat_map(|(k, m)| {
-            args.out.iter().map(move |out| {
-                let path = if many { numbered(out, k) } else { out.clone() };
+        .zip(files)
+        .flat_map(|(m, paths)| {
+            paths.iter().map(move |path| {
                 (
-                    path,
+                    path.clone(),
                     MotionFile::new(&m.joints, &m.features, &m.text).npy_features(args.features),
                 )
             })
@@ -91,16 +92,4 @@ fn write_motions(args: &GenerateArgs, motions: &[GeneratedMotion]) -> anyhow::Re
         );
     }
     Ok(())
-}
-
-fn numbered(path: &Path, k: usize) -> PathBuf {
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!("{stem}_{k}.{ext}"))
 }

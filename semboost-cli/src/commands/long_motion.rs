@@ -13,7 +13,7 @@ use semboost_diffusion::pipeline::frames_for_seconds;
 use semboost_diffusion::sampling::default_frames;
 use semboost_diffusion::{DoubleTake, LongPlan};
 use semboost_motion::skeleton::FPS;
-use semboost_render::{write_motion_files, MotionFile, MotionFormat};
+use semboost_render::{check_motion_outputs, write_motion_files, MotionFile};
 use serde_json::json;
 
 use super::generate_args::{warn_features_without_npy, GenerateArgs};
@@ -63,13 +63,9 @@ fn segment_frames(
 
 /// Runs a long-motion `generate`.
 pub fn run(args: &GenerateArgs, captions: Vec<String>) -> anyhow::Result<()> {
-    for out in &args.out {
-        MotionFormat::of_output(out)?;
-    }
     let report_path = args.long.json.clone().flatten();
-    if let Some(path) = &report_path {
-        semboost_motion::io::check_output_path(path)?;
-    }
+    let inputs: Vec<&std::path::Path> = args.prompts.as_deref().into_iter().collect();
+    check_motion_outputs(&args.out, 1, report_path.as_deref(), &inputs)?;
     if args.num_samples != 1 {
         bail!("--num-samples applies to single captions; run a long motion again with another --seed for another sample");
     }

@@ -77,8 +77,12 @@ pub enum Command {
     Coordinator(coordinator::CoordinatorArgs),
 }
 
-/// Dispatches a parsed subcommand to its module.
+/// Dispatches a parsed subcommand to its module. The server and the coordinator stop on Ctrl-C
+/// through tokio's handler; every other command gets the process's ([`interrupt`]).
 pub fn run(command: Command) -> anyhow::Result<()> {
+    if !matches!(command, Command::Serve(_) | Command::Coordinator(_)) {
+        interrupt::install();
+    }
     match command {
         Command::Features(args) => features::run(args),
         Command::Joints(args) => joints::run(args),

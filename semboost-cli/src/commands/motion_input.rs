@@ -62,7 +62,7 @@ pub fn dataset_caption(path: &Path) -> Option<String> {
     let id = path.file_stem()?.to_str()?;
     let root = path.parent()?.parent()?;
     let text: PathBuf = root.join("texts").join(format!("{id}.txt"));
-    let content = std::fs::read_to_string(text).ok()?;
+    let content = semboost_motion::io::read_text(&text).ok()?;
     parse_captions(&content)
         .ok()?
         .into_iter()

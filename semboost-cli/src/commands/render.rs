@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::bail;
 use clap::Args;
 use semboost_motion::bvh::ImportOptions;
-use semboost_motion::io::{check_output_paths, OutputGroup};
+use semboost_motion::io::{check_outputs, OutputGroup, OutputSpec};
 
 use super::motion_input::{dataset_caption, load_motion};
 use semboost_render::{check_panels, render_gif, render_strip, RenderOptions};
@@ -42,7 +42,18 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     if args.out.is_none() && args.strip.is_none() {
         bail!("nothing to write: give --out OUT.gif and/or --strip OUT.png");
     }
-    check_output_paths(args.out.iter().chain(&args.strip).map(PathBuf::as_path))?;
+    let mut outputs: Vec<OutputSpec<'_>> = Vec::new();
+    outputs.extend(
+        args.out
+            .as_deref()
+            .map(|p| OutputSpec::new(p, "--out", &["gif"])),
+    );
+    outputs.extend(
+        args.strip
+            .as_deref()
+            .map(|p| OutputSpec::new(p, "--strip", &["png"])),
+    );
+    check_outputs(&outputs, &[args.input.as_path()])?;
     // Every flag is checked before the motion is read (the renderer checks them again).
     let options = RenderOptions {
         size: args.size,

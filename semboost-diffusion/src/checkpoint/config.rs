@@ -196,7 +196,7 @@ impl ExperimentConfig {
 
     /// Reads and parses a TOML file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| DiffusionError::File {
+        let text = semboost_motion::io::read_text(path).map_err(|e| DiffusionError::File {
             path: path.to_path_buf(),
             message: format!("cannot read the config: {e}"),
         })?;

@@ -24,6 +24,18 @@ pub const MEAN_FILE: &str = "mean.npy";
 pub const STD_FILE: &str = "std.npy";
 /// Step, loss, revision, evaluation.
 pub const META_FILE: &str = "meta.json";
+/// Every file a checkpoint directory written by `train` or `import` may hold at its top level.
+pub const CHECKPOINT_FILES: [&str; 9] = [
+    CONFIG_FILE,
+    TOKENIZER_FILE,
+    MEAN_FILE,
+    STD_FILE,
+    META_FILE,
+    crate::train::trainer::MODEL_FILE,
+    crate::train::trainer::EMA_FILE,
+    crate::train::trainer::OPTIMIZER_FILE,
+    crate::train::trainer::STATE_FILE,
+];
 /// Layout version of [`CheckpointMeta`].
 pub const META_FORMAT: u32 = 1;
 

@@ -26,8 +26,8 @@ pub(crate) mod text;
 pub use config::{ExperimentConfig, RunConfig, TextEncoderKind, TextSpec};
 pub(crate) use files::ckpt_err;
 pub use files::{
-    read_meta, save_checkpoint, CheckpointMeta, CONFIG_FILE, MEAN_FILE, META_FILE, STD_FILE,
-    TOKENIZER_FILE,
+    read_meta, save_checkpoint, CheckpointMeta, CHECKPOINT_FILES, CONFIG_FILE, MEAN_FILE,
+    META_FILE, STD_FILE, TOKENIZER_FILE,
 };
 pub use model::{LearnedConditioner, TextDenoiser, TokenCondition};
 pub use source::SourceSpec;

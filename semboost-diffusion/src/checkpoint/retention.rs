@@ -46,6 +46,23 @@ pub fn newest_checkpoint(run_dir: &Path) -> Result<Option<(u64, PathBuf)>> {
     Ok(step_checkpoints(run_dir)?.pop())
 }
 
+/// Removes the temporaries a killed run left in `run_dir` and its `checkpoints/` (a
+/// `.step-00000500.tmp-PID/` whose process is gone, a `.best.old-PID/`), which nothing else
+/// would ever remove. Returns their names.
+pub fn remove_stale_temporaries(run_dir: &Path) -> Result<Vec<String>> {
+    let mut removed = Vec::new();
+    for dir in [run_dir.to_path_buf(), run_dir.join(CHECKPOINTS_DIR)] {
+        let names = semboost_motion::io::temp::remove_stale_in(&dir).map_err(|e| {
+            DiffusionError::Checkpoint {
+                path: dir.clone(),
+                message: format!("cannot remove a stale temporary: {e}"),
+            }
+        })?;
+        removed.extend(names);
+    }
+    Ok(removed)
+}
+
 /// Deletes all but the newest `keep_last` step checkpoints.
 pub fn prune(run_dir: &Path, keep_last: usize) -> Result<()> {
     let all = step_checkpoints(run_dir)?;
@@ -62,6 +79,23 @@ pub fn prune(run_dir: &Path, keep_last: usize) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_killed_runs_temporaries_are_removed() {
+        let tmp = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(step_dir(tmp.path(), 5)).unwrap();
+        // No process has this pid (Linux caps pids at 2^22).
+        let dead = format!(".step-00000010.tmp-{}", u32::MAX - 1);
+        std::fs::create_dir_all(tmp.path().join(CHECKPOINTS_DIR).join(&dead)).unwrap();
+        let old_best = format!(".best.old-{}", u32::MAX - 1);
+        std::fs::create_dir_all(tmp.path().join(&old_best)).unwrap();
+        let removed = remove_stale_temporaries(tmp.path()).unwrap();
+        if cfg!(target_os = "linux") {
+            assert_eq!(removed.len(), 2, "{removed:?}");
+            assert!(!tmp.path().join(CHECKPOINTS_DIR).join(&dead).exists());
+        }
+        assert!(step_dir(tmp.path(), 5).is_dir(), "a real checkpoint stays");
+    }
 
     #[test]
     fn keeps_the_newest() {

@@ -245,7 +245,8 @@ pub struct TrainingRun {
 
 impl TrainingRun {
     /// Bookkeeping for `started` in `run_dir` (created if missing; the log is opened and any
-    /// lines of steps after the trainer's are dropped). `stop` ends the run after the step in
+    /// lines of steps after the trainer's are dropped; a killed run's temporary checkpoint
+    /// directories are removed). `stop` ends the run after the step in
     /// progress, with a checkpoint.
     pub fn new(
         config: &ExperimentConfig,
@@ -258,6 +259,7 @@ impl TrainingRun {
         std::fs::create_dir_all(run_dir).map_err(|e| file_error(run_dir, "cannot create it", e))?;
         let done = started.trainer.steps_done();
         let log = if primary {
+            retention::remove_stale_temporaries(run_dir)?;
             Some(open_log(&run_dir.join(LOG_FILE), done)?)
         } else {
             None

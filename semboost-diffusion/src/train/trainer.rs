@@ -315,38 +315,14 @@ impl<M: Module + Denoiser + Sync> Trainer<M> {
     }
 }
 
-/// Creates `final_dir` with the files `fill` writes into a temporary sibling directory, then
-/// renames it into place, so a crash never leaves a half-written checkpoint directory. An
-/// existing `final_dir` is replaced.
+/// Writes the directory `final_dir` whole: `fill` writes into a hidden sibling, renamed over
+/// `final_dir` only when it succeeds. An existing `final_dir` is replaced only when it holds
+/// just what semboost wrote there (`semboost_motion::io::write_dir`).
 pub fn write_dir_atomically(
     final_dir: &Path,
     fill: impl FnOnce(&Path) -> Result<()>,
 ) -> Result<()> {
-    let name = final_dir
-        .file_name()
-        .ok_or_else(|| DiffusionError::checkpoint(final_dir, "not a directory name"))?
-        .to_string_lossy()
-        .into_owned();
-    let parent = final_dir.parent().unwrap_or_else(|| Path::new("."));
-    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
-    let io = |e: std::io::Error| DiffusionError::checkpoint(final_dir, e);
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(io)?;
-    }
-    std::fs::create_dir_all(&tmp).map_err(io)?;
-    if let Err(e) = fill(&tmp) {
-        let _ = std::fs::remove_dir_all(&tmp);
-        return Err(e);
-    }
-    if final_dir.exists() {
-        let old = parent.join(format!(".{name}.old-{}", std::process::id()));
-        std::fs::rename(final_dir, &old).map_err(io)?;
-        std::fs::rename(&tmp, final_dir).map_err(io)?;
-        std::fs::remove_dir_all(&old).map_err(io)?;
-    } else {
-        std::fs::rename(&tmp, final_dir).map_err(io)?;
-    }
-    Ok(())
+    semboost_motion::io::write_dir(final_dir, fill)
 }
 
 pub(crate) fn write_record(path: &Path, record: ModuleRecord) -> Result<()> {

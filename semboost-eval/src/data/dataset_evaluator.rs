@@ -28,6 +28,14 @@ use crate::metrics::Embeddings;
 pub const EVALUATOR_MEAN_FILE: &str = "mean.npy";
 /// Std file of a saved dataset evaluator.
 pub const EVALUATOR_STD_FILE: &str = "std.npy";
+/// Every file of a saved dataset evaluator's directory.
+pub const EVALUATOR_FILES: [&str; 5] = [
+    crate::evaluator::EVALUATOR_CONFIG_FILE,
+    crate::evaluator::EVALUATOR_WEIGHTS_FILE,
+    EVALUATOR_MEAN_FILE,
+    EVALUATOR_STD_FILE,
+    super::word_features::WORD_FEATURES_FILE,
+];
 /// Clips per evaluator forward when embedding (the protocol's batch size).
 pub const EMBED_BATCH: usize = 32;
 /// A std at or below this would blow a feature up on normalisation.
@@ -94,34 +102,21 @@ impl DatasetEvaluator {
         self.config.coemb
     }
 
-    /// Writes the evaluator directory `dir` (atomically: temp sibling + rename; an existing
-    /// evaluator there is replaced).
+    /// Checks before training that `dir` may receive an evaluator ([`DatasetEvaluator::save`]'s
+    /// rule): absent, or a directory holding only an evaluator's files.
+    pub fn check_output_dir(dir: &Path) -> Result<(), EvalError> {
+        Ok(semboost_motion::io::check_output_dir(
+            dir,
+            &EVALUATOR_FILES,
+        )?)
+    }
+
+    /// Writes the evaluator directory `dir` whole (`semboost_motion::io::write_dir`: a hidden
+    /// sibling renamed into place; an existing directory is replaced only when it holds just
+    /// what semboost wrote there).
     pub fn save(&self, dir: &Path) -> Result<(), EvalError> {
         self.hashed_words(dir)?;
-        let parent = dir
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(parent).map_err(|e| EvalError::io(parent, e))?;
-        let name = dir
-            .file_name()
-            .ok_or_else(|| EvalError::Config(format!("{}: not a directory name", dir.display())))?
-            .to_string_lossy()
-            .into_owned();
-        let staging = parent.join(format!(".{name}.tmp-{}", std::process::id()));
-        if staging.exists() {
-            std::fs::remove_dir_all(&staging).map_err(|e| EvalError::io(&staging, e))?;
-        }
-        self.write_files(&staging)?;
-        let old = parent.join(format!(".{name}.old-{}", std::process::id()));
-        if dir.exists() {
-            std::fs::rename(dir, &old).map_err(|e| EvalError::io(dir, e))?;
-        }
-        std::fs::rename(&staging, dir).map_err(|e| EvalError::io(dir, e))?;
-        if old.exists() {
-            std::fs::remove_dir_all(&old).map_err(|e| EvalError::io(&old, e))?;
-        }
-        Ok(())
+        semboost_motion::io::write_dir(dir, |staging| self.write_files(staging))
     }
 
     fn write_files(&self, dir: &Path) -> Result<(), EvalError> {

@@ -13,7 +13,8 @@ pub mod word_features;
 
 pub use clips::{pair_captions, EvalCaption, EvalClip, EvalSet, EvalSetOptions};
 pub use dataset_evaluator::{
-    check_stats, normalized, DatasetEvaluator, EMBED_BATCH, EVALUATOR_MEAN_FILE, EVALUATOR_STD_FILE,
+    check_stats, normalized, DatasetEvaluator, EMBED_BATCH, EVALUATOR_FILES, EVALUATOR_MEAN_FILE,
+    EVALUATOR_STD_FILE,
 };
 pub use evaluator_words::EvaluatorWords;
 pub use official_evaluator::EvaluatorSource;

@@ -28,6 +28,14 @@ impl Embeddings {
         data: Vec<f32>,
     ) -> Result<Self, MetricsError> {
         let name = name.into();
+        let max = semboost_motion::limits::MAX_EMBEDDING_DIM;
+        if dim > max {
+            return Err(MetricsError::TooWide {
+                what: name,
+                dim,
+                max,
+            });
+        }
         if dim == 0 || data.len() != rows * dim {
             return Err(MetricsError::ShapeMismatch {
                 what: name,

@@ -17,6 +17,16 @@ pub enum MetricsError {
         /// Declared columns.
         dim: usize,
     },
+    /// An embedding wider than `limits::MAX_EMBEDDING_DIM` (FID's covariances are dim × dim).
+    #[error("{what}: embeddings {dim} wide; at most {max} are accepted (limits::MAX_EMBEDDING_DIM; the T2M evaluator's are 512)")]
+    TooWide {
+        /// Which input.
+        what: String,
+        /// Its width.
+        dim: usize,
+        /// The limit.
+        max: usize,
+    },
     /// Two inputs that must share their embedding width do not.
     #[error("embedding widths differ: {left} has dim {left_dim}, {right} has dim {right_dim}")]
     DimMismatch {

@@ -267,7 +267,9 @@ mod tests {
         let indices: Vec<usize> = second
             .warnings
             .iter()
-            .map(|TextWarning::Truncated { index, .. }| *index)
+            .map(|w| match w {
+                TextWarning::Truncated { index, .. } | TextWarning::NoKnownWord { index } => *index,
+            })
             .collect();
         assert_eq!(indices, [1, 2, 3]);
     }

@@ -21,6 +21,12 @@ pub enum TextWarning {
         /// Tokens kept.
         kept: usize,
     },
+    /// No word of the caption is in the encoder's vocabulary (a zero-width space, "!!! ???", an
+    /// emoji): the model is conditioned on unknown tokens alone, close to no text at all.
+    NoKnownWord {
+        /// Position of the caption in the batch.
+        index: usize,
+    },
 }
 
 impl std::fmt::Display for TextWarning {
@@ -34,20 +40,33 @@ impl std::fmt::Display for TextWarning {
                 f,
                 "caption {index} has {tokens} tokens; truncated to the encoder's {kept}"
             ),
+            Self::NoKnownWord { index } => write!(
+                f,
+                "caption {index} has no word the model's vocabulary knows; it is conditioned on \
+                 unknown tokens only (describe the motion in English words)"
+            ),
         }
     }
 }
 
-/// Rejects an empty batch and empty (or whitespace-only) captions.
+/// Rejects an empty batch, more than [`MAX_CAPTIONS`] captions (the most one command encodes)
+/// and any caption [`validate_corpus`] rejects.
 pub fn validate_captions(texts: &[&str]) -> Result<(), TextError> {
-    if texts.is_empty() {
-        return Err(TextError::NoCaptions);
-    }
     if texts.len() > MAX_CAPTIONS {
         return Err(TextError::TooManyCaptions {
             count: texts.len(),
             max: MAX_CAPTIONS,
         });
+    }
+    validate_corpus(texts)
+}
+
+/// Rejects an empty list, empty (or whitespace-only) captions and captions longer than
+/// [`MAX_CAPTION_CHARS`], whatever their number: a training corpus (HumanML3D's captions with
+/// their enhanced lines and rotated copies are ≈ 350 000) is bounded by its dataset's files.
+pub fn validate_corpus(texts: &[&str]) -> Result<(), TextError> {
+    if texts.is_empty() {
+        return Err(TextError::NoCaptions);
     }
     for (index, text) in texts.iter().enumerate() {
         if text.trim().is_empty() {
@@ -93,7 +112,12 @@ pub fn read_caption_file(path: &Path) -> Result<Vec<String>, TextError> {
 
 /// Reads a whole file as UTF-8, naming the first bad byte when it is not.
 pub(crate) fn read_utf8(path: &Path) -> Result<String, TextError> {
-    let bytes = std::fs::read(path).map_err(|e| TextError::io(path, e))?;
+    let bytes = semboost_motion::io::read_bounded(
+        path,
+        semboost_motion::limits::MAX_TEXT_FILE_BYTES,
+        "MAX_TEXT_FILE_BYTES",
+    )
+    .map_err(|e| TextError::io(path, e))?;
     String::from_utf8(bytes).map_err(|e| TextError::NotUtf8 {
         path: path.to_path_buf(),
         offset: e.utf8_error().valid_up_to(),

@@ -14,7 +14,7 @@ use tokenizers::models::TrainerWrapper;
 use tokenizers::pre_tokenizers::whitespace::Whitespace;
 use tokenizers::{AddedToken, Tokenizer};
 
-use super::caption::{read_utf8, validate_captions, TokenBatch};
+use super::caption::{read_utf8, validate_captions, validate_corpus, TokenBatch};
 use super::hf_tokenizer::parse_tokenizer_json;
 use super::subject::{caption_normalizer, is_canonical_subject_normalizer};
 use super::TextError;
@@ -49,7 +49,7 @@ pub struct CaptionTokenizer {
 impl CaptionTokenizer {
     /// Trains a vocabulary on `captions`.
     pub fn train(captions: &[&str], config: &CaptionTokenizerConfig) -> Result<Self, TextError> {
-        validate_captions(captions)?;
+        validate_corpus(captions)?;
         if config.vocab_size < 3 {
             return Err(TextError::InvalidConfig(format!(
                 "tokenizer vocab_size {} leaves no room for words next to [PAD] and [UNK]",
@@ -164,8 +164,18 @@ impl CaptionTokenizer {
             .iter()
             .map(|t| self.encode(t))
             .collect::<Result<Vec<_>, _>>()?;
+        let unk = self.token_to_id(UNK_TOKEN);
+        let unknown: Vec<usize> = (0..rows.len())
+            .filter(|&k| rows[k].iter().all(|id| Some(*id) == unk))
+            .collect();
         // No end token to keep: truncation simply drops the tail.
-        Ok(TokenBatch::from_rows(rows, len, self.pad_id, 0))
+        let mut batch = TokenBatch::from_rows(rows, len, self.pad_id, 0);
+        batch.warnings.extend(
+            unknown
+                .into_iter()
+                .map(|index| super::TextWarning::NoKnownWord { index }),
+        );
+        Ok(batch)
     }
 }
 
@@ -252,9 +262,40 @@ mod tests {
     }
 
     #[test]
+    fn a_caption_without_a_known_word_is_warned_about() {
+        let tokenizer = trained();
+        let batch = tokenizer
+            .tokenize(&["a person walks", "\u{200b}", "!!! ???", "🕺"], 16)
+            .unwrap();
+        let flagged: Vec<usize> = batch
+            .warnings
+            .iter()
+            .filter_map(|w| match w {
+                super::super::TextWarning::NoKnownWord { index } => Some(*index),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(flagged, [1, 2, 3]);
+    }
+
+    #[test]
     fn min_frequency_sends_rare_words_to_unk() {
         let config = CaptionTokenizerConfig::new().with_min_frequency(2);
         let tokenizer = CaptionTokenizer::train(&["walk walk run"], &config).unwrap();
         assert_eq!(tokenizer.encode("walk run").unwrap(), [2, 1]);
+    }
+
+    #[test]
+    fn a_corpus_larger_than_one_commands_captions_trains() {
+        // HumanML3D with enhanced lines and rotated copies has ≈ 350 000 training captions; the
+        // per-command limit must not apply to the corpus.
+        let count = semboost_motion::limits::MAX_CAPTIONS + 1;
+        let captions: Vec<&str> = ["a person walks", "a person runs"]
+            .into_iter()
+            .cycle()
+            .take(count)
+            .collect();
+        let tokenizer = CaptionTokenizer::train(&captions, &CaptionTokenizerConfig::new()).unwrap();
+        assert!(tokenizer.token_to_id("runs").is_some());
     }
 }

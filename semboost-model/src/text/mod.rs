@@ -32,7 +32,7 @@ use burn::tensor::Device;
 pub use attention::{causal_bias, padding_bias, SelfAttention, SelfAttentionConfig, MASKED_SCORE};
 pub use bert::{BertConfig, BertLayer, BertModel};
 pub use cache::CachedEncoder;
-pub use caption::{read_caption_file, validate_captions, TextWarning, TokenBatch};
+pub use caption::{read_caption_file, validate_captions, validate_corpus, TextWarning, TokenBatch};
 pub use clip::ClipEncoder;
 pub use clip_text::{ClipLayer, ClipTextConfig, ClipTextModel, ClipWeightLayout};
 pub use clip_tokenizer::{ClipTokenizer, CLIP_CONTEXT_LENGTH};

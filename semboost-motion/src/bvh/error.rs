@@ -38,6 +38,13 @@ pub enum BvhProblem {
     TooManyJoints { max: usize },
     #[error("Frames: declares {declared} frames; at most {max} are accepted (limits::MAX_MOTION_FRAMES)")]
     DeclaredFrames { declared: usize, max: usize },
+    #[error("{joints} joints × {frames} frames = {product} joint-frames; at most {max} are accepted (limits::MAX_BVH_JOINT_FRAMES)")]
+    TooManyJointFrames {
+        joints: usize,
+        frames: usize,
+        product: usize,
+        max: usize,
+    },
     #[error("joint name {0:?} appears twice")]
     DuplicateJoint(String),
     #[error("cannot map the 22 HumanML3D joints; missing: {}", .0.join(", "))]

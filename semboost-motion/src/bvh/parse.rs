@@ -11,7 +11,9 @@ use glam::Vec3;
 
 use super::error::{BvhError, BvhProblem};
 use super::{Bvh, BvhJoint, Channel};
-use crate::limits::{MAX_BVH_DEPTH, MAX_BVH_JOINTS, MAX_FILE_BYTES, MAX_MOTION_FRAMES};
+use crate::limits::{
+    MAX_BVH_DEPTH, MAX_BVH_JOINTS, MAX_BVH_JOINT_FRAMES, MAX_FILE_BYTES, MAX_MOTION_FRAMES,
+};
 
 /// Most channels a joint can usefully have (three positions, three rotations); only sizes the
 /// first allocation, a longer (invalid) list still parses to its error.
@@ -336,6 +338,18 @@ fn parse_motion(
             BvhProblem::DeclaredFrames {
                 declared,
                 max: MAX_MOTION_FRAMES,
+            },
+        ));
+    }
+    let joint_frames = declared.saturating_mul(joints.len());
+    if joint_frames > MAX_BVH_JOINT_FRAMES {
+        return Err(BvhError::at(
+            i + 1,
+            BvhProblem::TooManyJointFrames {
+                joints: joints.len(),
+                frames: declared,
+                product: joint_frames,
+                max: MAX_BVH_JOINT_FRAMES,
             },
         ));
     }

@@ -124,7 +124,7 @@ fn check_splits(layout: &DatasetLayout, report: &mut CheckReport) -> HashSet<Str
     let mut union = HashSet::new();
     for split in Split::ALL {
         let path = layout.split(split);
-        match std::fs::read_to_string(&path) {
+        match crate::io::read_text(&path) {
             Ok(text) => {
                 let ids = parse_id_list(&text);
                 let unique: BTreeSet<&String> = ids.iter().collect();

@@ -89,7 +89,7 @@ impl Dataset {
     /// The ids of a split file (blank lines skipped, whitespace trimmed).
     pub fn split_ids(&self, split: Split) -> Result<Vec<String>, DatasetError> {
         let path = self.layout.split(split);
-        let text = std::fs::read_to_string(&path).map_err(|e| DatasetError::io(&path, e))?;
+        let text = crate::io::read_text(&path).map_err(|e| DatasetError::io(&path, e))?;
         Ok(parse_id_list(&text))
     }
 
@@ -210,7 +210,7 @@ impl Dataset {
 
 /// Reads and parses a caption file.
 pub(crate) fn read_captions(path: &Path) -> Result<Vec<Caption>, DatasetError> {
-    let text = std::fs::read_to_string(path).map_err(|e| DatasetError::io(path, e))?;
+    let text = crate::io::read_text(path).map_err(|e| DatasetError::io(path, e))?;
     parse_captions(&text).map_err(|(line, reason)| DatasetError::Caption {
         path: path.to_path_buf(),
         line,

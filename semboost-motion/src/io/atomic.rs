@@ -16,6 +16,7 @@ where
     E: From<std::io::Error>,
 {
     let tmp = temp_path_for(path);
+    let _listed = super::temp::track(&tmp);
     let result = (|| {
         let mut out = BufWriter::new(File::create(&tmp)?);
         write(&mut out)?;

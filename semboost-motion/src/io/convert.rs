@@ -1,12 +1,14 @@
 //! File-to-file conversions behind `semboost features` and `semboost joints`, so that library
-//! users can do exactly what the CLI does. Outputs are written atomically and only after the
-//! whole computation succeeded.
+//! users can do exactly what the CLI does. The outputs are checked before any input is read
+//! (their extension, their folder, not an input: [`check_outputs`]) and written all or nothing
+//! ([`OutputGroup`]) only after the whole computation succeeded.
 
 use std::path::{Path, PathBuf};
 
 use crate::features::{self, FeatureError, Features, Representation};
 use crate::io::motion_npy;
 use crate::io::npy::{self, NpyError};
+use crate::io::{check_outputs, OutputError, OutputGroup, OutputSpec};
 use crate::skeleton::JOINTS;
 
 /// A conversion failure, naming the file involved.
@@ -18,6 +20,8 @@ pub enum ConvertError {
     Feature { path: PathBuf, error: FeatureError },
     #[error("{}: {problem}", path.display())]
     Usage { path: PathBuf, problem: String },
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 fn feature_err(path: &Path) -> impl FnOnce(FeatureError) -> ConvertError + '_ {
@@ -35,6 +39,11 @@ pub fn joints_file_to_features(
     repr: Representation,
     out: &Path,
 ) -> Result<[usize; 2], ConvertError> {
+    let inputs: Vec<&Path> = [Some(joints_path), rotations_path]
+        .into_iter()
+        .flatten()
+        .collect();
+    check_outputs(&[OutputSpec::new(out, "--out", &["npy"])], &inputs)?;
     let joints = motion_npy::read_joints(joints_path)?;
     let features = match (repr, rotations_path) {
         (Representation::Hml263, _) => {
@@ -63,6 +72,9 @@ pub fn features_file_to_joints(
     out: &Path,
     rotations_out: Option<&Path>,
 ) -> Result<Vec<usize>, ConvertError> {
+    let mut outputs = vec![OutputSpec::new(out, "--out", &["npy"])];
+    outputs.extend(rotations_out.map(|r| OutputSpec::new(r, "--rotations-out", &["npy"])));
+    check_outputs(&outputs, &[features_path])?;
     let array = npy::read_array(features_path)?;
     let dim = *array.shape.last().unwrap_or(&0);
     let repr = Representation::from_width(dim).ok_or_else(|| ConvertError::Usage {
@@ -88,6 +100,7 @@ pub fn features_file_to_joints(
             min: 1,
         }));
     }
+    motion_npy::expect_body(features_path, dim, &array.data)?;
     if rotations_out.is_some() && repr != Representation::Rot269 {
         return Err(ConvertError::Usage {
             path: features_path.to_path_buf(),
@@ -114,10 +127,12 @@ pub fn features_file_to_joints(
     }
     let lead: Vec<usize> = batch.into_iter().chain([frames]).collect();
     let joint_shape: Vec<usize> = lead.iter().copied().chain([JOINTS, 3]).collect();
+    let mut group = OutputGroup::new();
+    group.stage(out, |tmp| npy::write_f32(tmp, &joint_shape, &joints))?;
     if let Some(rot_path) = rotations_out {
         let rot_shape: Vec<usize> = lead.iter().copied().chain([JOINTS, 4]).collect();
-        npy::write_f32(rot_path, &rot_shape, &rotations)?;
+        group.stage(rot_path, |tmp| npy::write_f32(tmp, &rot_shape, &rotations))?;
     }
-    npy::write_f32(out, &joint_shape, &joints)?;
+    group.commit()?;
     Ok(joint_shape)
 }

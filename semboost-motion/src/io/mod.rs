@@ -5,7 +5,18 @@ pub mod convert;
 pub mod disk;
 pub mod motion_npy;
 pub mod npy;
+pub mod output_dir;
+pub mod output_error;
 pub mod output_group;
+pub mod output_paths;
+pub mod temp;
+pub mod text_file;
 
 pub use atomic::{atomic_write, atomic_write_bytes};
-pub use output_group::{check_output_path, check_output_paths, OutputError, OutputGroup};
+pub use output_dir::{check_output_dir, write_dir, MANIFEST_FILE};
+pub use output_error::OutputError;
+pub use output_group::OutputGroup;
+pub use output_paths::{
+    check_extension, check_output_path, check_output_paths, check_outputs, same_file, OutputSpec,
+};
+pub use text_file::{read_bounded, read_text};

@@ -9,7 +9,7 @@ use std::path::Path;
 use glam::{Quat, Vec3};
 
 use super::npy::{read_array, unravel, write_f32, NpyArray, NpyError, NpyProblem};
-use crate::features::Features;
+use crate::features::{layout_263, Features, FEATURE_DIM_263, FEATURE_DIM_269};
 use crate::limits::{MAX_ABS_COORD_M, MAX_MOTION_FRAMES};
 use crate::skeleton::JOINTS;
 
@@ -146,10 +146,33 @@ pub fn read_features(path: &Path) -> Result<Features, NpyError> {
     let ok = array.shape.len() == 2 && array.shape[1] > 0;
     expect_shape(path, &array, ok, "(T, F) features")?;
     expect_motion_frames(path, &array)?;
+    expect_body(path, array.shape[1], &array.data)?;
     Ok(Features {
         dim: array.shape[1],
         data: array.data,
     })
+}
+
+/// For 263- or 269-wide rows (`data`, any number of clips): no frame whose local joint
+/// positions (`[4:67]`) are all zero, where every joint would sit on the pelvis — an all-zero
+/// or placeholder file, which would otherwise decode to a motion of nothing.
+pub fn expect_body(path: &Path, dim: usize, data: &[f32]) -> Result<(), NpyError> {
+    if dim != FEATURE_DIM_263 && dim != FEATURE_DIM_269 {
+        return Ok(());
+    }
+    let collapsed = data
+        .chunks_exact(dim)
+        .position(|row| row[layout_263::RIC].iter().all(|v| *v == 0.0));
+    match collapsed {
+        None => Ok(()),
+        Some(frame) => Err(NpyError::new(
+            path,
+            NpyProblem::NotAMotion(format!(
+                "row {frame}: its local joint positions (features 4..67) are all zero, so every \
+                 joint would sit on the pelvis (an all-zero or placeholder file?)"
+            )),
+        )),
+    }
 }
 
 /// Writes a feature matrix as (T, F) float32.

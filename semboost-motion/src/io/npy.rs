@@ -37,6 +37,8 @@ pub enum NpyProblem {
     UnsupportedDtype(String),
     #[error("Fortran-order arrays are not supported (save with C order)")]
     FortranOrder,
+    #[error("not a motion: {0}")]
+    NotAMotion(String),
     #[error("wrong shape {found:?}, expected {expected}")]
     WrongShape { expected: String, found: Vec<usize> },
     #[error("non-finite value {value} at index {index:?}")]

@@ -4,66 +4,13 @@
 //! must not replace the first while a later one then fails. [`OutputGroup`] stages every file in a
 //! hidden temporary sibling (same directory, so the final rename stays on one filesystem); only
 //! [`OutputGroup::commit`] renames them over their targets, and dropping an uncommitted group
-//! removes what it staged. [`check_output_path`] lets a command refuse a bad path before any work.
+//! removes what it staged; a Ctrl-C handler removes them too ([`super::temp`]). The rules a path
+//! must obey before any work are in [`super::output_paths`].
 
 use std::path::{Path, PathBuf};
 
-/// Why an output cannot be written.
-#[derive(Debug, thiserror::Error)]
-pub enum OutputError {
-    /// The folder an output would go in is missing.
-    #[error("{path}: directory {dir} does not exist")]
-    MissingDirectory {
-        /// The output.
-        path: PathBuf,
-        /// Its folder.
-        dir: PathBuf,
-    },
-    /// The output path names an existing directory.
-    #[error("{0}: is a directory, expected a file path")]
-    IsDirectory(PathBuf),
-    /// The same path is given for two outputs of one command.
-    #[error("{0}: given for two outputs of one command")]
-    Duplicate(PathBuf),
-    /// Staging or renaming failed.
-    #[error("{path}: {message}")]
-    Io {
-        /// The output.
-        path: PathBuf,
-        /// What the OS said.
-        message: String,
-    },
-}
-
-/// Checks that `path` can be an output: its folder exists and it is not itself a folder.
-pub fn check_output_path(path: &Path) -> Result<(), OutputError> {
-    if path.is_dir() {
-        return Err(OutputError::IsDirectory(path.to_path_buf()));
-    }
-    match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
-            Err(OutputError::MissingDirectory {
-                path: path.to_path_buf(),
-                dir: dir.to_path_buf(),
-            })
-        }
-        _ => Ok(()),
-    }
-}
-
-/// Checks every path with [`check_output_path`] and that no path repeats.
-pub fn check_output_paths<'a>(
-    paths: impl IntoIterator<Item = &'a Path>,
-) -> Result<(), OutputError> {
-    let mut seen = std::collections::HashSet::new();
-    for path in paths {
-        check_output_path(path)?;
-        if !seen.insert(path.to_path_buf()) {
-            return Err(OutputError::Duplicate(path.to_path_buf()));
-        }
-    }
-    Ok(())
-}
+use super::output_error::OutputError;
+use super::temp::{self, TempGuard};
 
 /// Outputs staged in temporary siblings, renamed over their targets together by [`commit`].
 ///
@@ -72,6 +19,8 @@ pub fn check_output_paths<'a>(
 pub struct OutputGroup {
     /// (temporary sibling, target) in staging order.
     staged: Vec<(PathBuf, PathBuf)>,
+    /// The staged temporaries' entries in the Ctrl-C list.
+    guards: Vec<TempGuard>,
 }
 
 impl OutputGroup {
@@ -88,6 +37,7 @@ impl OutputGroup {
         write: impl FnOnce(&Path) -> Result<(), E>,
     ) -> Result<(), E> {
         let tmp = temp_sibling(target, self.staged.len());
+        self.guards.push(temp::track(&tmp));
         self.staged.push((tmp.clone(), target.to_path_buf()));
         write(&tmp)
     }
@@ -189,22 +139,5 @@ mod tests {
             1,
             "the staged temp is gone"
         );
-    }
-
-    #[test]
-    fn paths_are_checked_up_front() {
-        let dir = tempfile::tempdir().unwrap();
-        let missing = dir.path().join("nodir/r.npy");
-        crate::assert_err!(check_output_path(&missing), Err(OutputError::MissingDirectory { dir, .. }) if dir.ends_with("nodir"));
-        crate::assert_err!(
-            check_output_path(dir.path()),
-            Err(OutputError::IsDirectory(_))
-        );
-        let a = dir.path().join("a.npy");
-        crate::assert_err!(
-            check_output_paths([a.as_path(), a.as_path()]),
-            Err(OutputError::Duplicate(p)) if *p == a
-        );
-        check_output_paths([a.as_path(), dir.path().join("b.npy").as_path()]).unwrap();
     }
 }

@@ -19,7 +19,17 @@ use serde_json::Value;
 
 /// Starts a server on its own runtime thread; it serves until the test process ends.
 pub fn start(models: Vec<NamedModel>) -> SocketAddr {
-    let state = AppState::new(models).unwrap();
+    start_with(models, semboost_serve::limits::ConnectionLimits::default())
+}
+
+/// [`start`] with other connection limits (short timeouts, a small cap).
+pub fn start_with(
+    models: Vec<NamedModel>,
+    limits: semboost_serve::limits::ConnectionLimits,
+) -> SocketAddr {
+    let state = AppState::new(models)
+        .unwrap()
+        .with_connection_limits(limits);
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     listener.set_nonblocking(true).unwrap();
     let addr = listener.local_addr().unwrap();

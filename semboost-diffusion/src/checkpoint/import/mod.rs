@@ -31,7 +31,9 @@ pub use released_config::{
 };
 
 use crate::checkpoint::config::{ExperimentConfig, TextEncoderKind};
-use crate::checkpoint::files::{write_bytes, write_stats, CheckpointMeta, CONFIG_FILE, META_FILE};
+use crate::checkpoint::files::{
+    write_bytes, write_stats, CheckpointMeta, CHECKPOINT_FILES, CONFIG_FILE, META_FILE,
+};
 use crate::checkpoint::model::TextDenoiser;
 use crate::checkpoint::source::SourceSpec;
 use crate::error::{DiffusionError, Result};
@@ -94,7 +96,7 @@ pub struct ImportSummary {
 
 /// Imports `request` (on `device`, only to check that everything loads).
 pub fn import_released(request: &ImportRequest, device: &Device) -> Result<ImportSummary> {
-    check_output(&request.out)?;
+    check_output(request)?;
     let released = read_released_config(&request.config, request.family)?;
     let stats = read_stats(&request.mean, &request.std, released.features)?;
     let mut map =
@@ -117,6 +119,12 @@ pub fn import_released(request: &ImportRequest, device: &Device) -> Result<Impor
         .map_err(|e| DiffusionError::checkpoint(&request.config, e))?
         .load_reference_map(map, device)
         .map_err(|e| model_error(e, &request.weights))?;
+    if let Some(name) = semboost_model::finite_weights::non_finite_param(&denoiser) {
+        return Err(DiffusionError::checkpoint(
+            &request.weights,
+            format!("a weight of `{name}` holds NaN or infinite values; nothing was written"),
+        ));
+    }
     let parameters = denoiser.num_params();
     let model = TextDenoiser {
         denoiser,
@@ -196,13 +204,11 @@ fn preview(names: &[String]) -> String {
 
 /// The output must be a new directory or an earlier semboost checkpoint (never a random
 /// folder, which the atomic rename would replace), and its parent must exist.
-fn check_output(out: &Path) -> Result<()> {
-    if out.exists() && !(out.is_dir() && out.join(CONFIG_FILE).is_file()) {
-        return Err(DiffusionError::checkpoint(
-            out,
-            "exists and is not a semboost checkpoint directory; choose a new --out",
-        ));
-    }
+/// Checks before any weight is read that `out` may receive the checkpoint: absent, or a
+/// directory holding only checkpoint files (`semboost_motion::io::write_dir`'s rule), in a
+/// folder that exists.
+fn check_output(request: &ImportRequest) -> Result<()> {
+    let out = request.out.as_path();
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
     if let Some(parent) = parent {
         if !parent.is_dir() {
@@ -212,7 +218,15 @@ fn check_output(out: &Path) -> Result<()> {
             ));
         }
     }
-    Ok(())
+    let copied_clip = request
+        .clip
+        .as_deref()
+        .filter(|_| request.copy_clip)
+        .map(|clip| relative_copy(clip).to_string_lossy().replace('\\', "/"));
+    let mut written = CHECKPOINT_FILES.to_vec();
+    written.push(EMBEDDED_CLIP_FILE);
+    written.extend(copied_clip.as_deref());
+    Ok(semboost_motion::io::check_output_dir(out, &written)?)
 }
 
 fn read_stats(mean: &Path, std: &Path, width: usize) -> Result<FeatureStats> {

@@ -193,7 +193,8 @@ impl Keys<'_> {
 
 /// Reads `path` (a `sample_config.json` or `args.json`) for `family`.
 pub fn read_released_config(path: &Path, family: ReleasedFamily) -> Result<ReleasedConfig> {
-    let text = std::fs::read_to_string(path).map_err(|e| DiffusionError::checkpoint(path, e))?;
+    let text =
+        semboost_motion::io::read_text(path).map_err(|e| DiffusionError::checkpoint(path, e))?;
     let value: Value = serde_json::from_str(&text)
         .map_err(|e| DiffusionError::checkpoint(path, format!("not valid JSON: {e}")))?;
     let map = value
