@@ -183,6 +183,28 @@ fn fixture_with(dir: &Path, name: &str, dtype: safetensors::Dtype, shape: &[usiz
     std::fs::write(fx.join("inputs.safetensors"), out).unwrap();
 }
 
+/// `import mdm` of the released-format fixture (testdata/released) into `out`.
+fn released_import_into(out: &str) -> Vec<String> {
+    let released = concat!(env!("CARGO_MANIFEST_DIR"), "/../testdata/released");
+    let file = |name: &str| format!("{released}/{name}");
+    vec![
+        "import".into(),
+        "mdm".into(),
+        "--weights".into(),
+        file("denoisers/mdm_text64.pt"),
+        "--config".into(),
+        file("args_mdm.json"),
+        "--clip".into(),
+        file("clip/tiny_state_dict.pt"),
+        "--mean".into(),
+        file("Mean.npy"),
+        "--std".into(),
+        file("Std.npy"),
+        "--out".into(),
+        out.into(),
+    ]
+}
+
 fn i64_bytes(values: &[i64]) -> Vec<u8> {
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
@@ -782,6 +804,14 @@ fn bad_cases() -> Vec<Case> {
             code: 1,
             message: "given for two outputs of one command",
             untouched: &["t.npy"],
+        },
+        Case {
+            name: "import --out a folder that holds a config.toml and the user's files",
+            args: released_import_into("project"),
+            make: |d| std::fs::create_dir_all(d.join("project/src")).unwrap(),
+            code: 1,
+            message: "semboost did not write there (src/main.rs)",
+            untouched: &["project/config.toml", "project/src/main.rs"],
         },
         Case {
             name: "evaluator train --out a regular file (was moved to a hidden .old file)",

@@ -78,8 +78,9 @@ pub enum DatasetEnhanceError {
     Npy(#[from] semboost_motion::io::npy::NpyError),
     #[error("{}: {source}", path.display())]
     Clip { path: PathBuf, source: EnhanceError },
-    #[error("{}: output exists and is not an empty directory; choose a new one", .0.display())]
-    OutputExists(PathBuf),
+    /// The output directory holds files (`semboost_motion::io::check_new_dataset_dir`).
+    #[error(transparent)]
+    OutputExists(#[from] semboost_motion::io::OutputError),
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,
@@ -250,19 +251,7 @@ fn estimate_head_rest(dataset: &Dataset, ids: &[String]) -> Result<Vec3, Dataset
 }
 
 fn check_output(out: &Path) -> Result<(), DatasetEnhanceError> {
-    if !out.exists() {
-        return Ok(());
-    }
-    let empty_dir = out.is_dir()
-        && std::fs::read_dir(out)
-            .map_err(io_error(out))?
-            .next()
-            .is_none();
-    if empty_dir {
-        Ok(())
-    } else {
-        Err(DatasetEnhanceError::OutputExists(out.to_path_buf()))
-    }
+    Ok(semboost_motion::io::check_new_dataset_dir(out)?)
 }
 
 /// `parent/.name.tmp-PID`: beside the output so the final rename stays on one filesystem.

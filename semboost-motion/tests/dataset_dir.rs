@@ -16,6 +16,14 @@ use semboost_motion::features::{features_263, features_269, recover_from_ric};
 use semboost_motion::io::motion_npy;
 use semboost_motion::io::npy;
 
+/// 263 features of `frames` rows with a body (all-zero rows are refused as not a motion).
+fn placeholder_features(frames: usize) -> Features {
+    Features {
+        dim: 263,
+        data: vec![0.5; frames * 263],
+    }
+}
+
 fn caption(text: &str, start: f64, end: f64) -> Caption {
     let tokens = text.split(' ').map(|w| format!("{w}/OTHER")).collect();
     Caption {
@@ -114,7 +122,7 @@ fn every_problem_is_reported_with_its_file() {
     std::fs::write(layout.root.join("Std.npy"), b"broken").unwrap();
     motion_npy::write_features(
         &layout.features(FeatureSet::Hml263, "extra"),
-        &Features::zeros(3, 263),
+        &placeholder_features(3),
     )
     .unwrap();
 
@@ -184,7 +192,7 @@ fn write_lengths(root: &Path, clips: &[(&str, usize, Vec<Caption>)]) {
     for (id, frames, captions) in clips {
         motion_npy::write_features(
             &writer.layout().features(FeatureSet::Hml263, id),
-            &Features::zeros(*frames, 263),
+            &placeholder_features(*frames),
         )
         .unwrap();
         writer.write_captions(id, captions).unwrap();

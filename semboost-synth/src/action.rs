@@ -369,6 +369,23 @@ pub struct Program {
     /// segments say what happens, the tempo only when).
     #[serde(skip)]
     pub tempo: Tempo,
+    /// Which unmentioned arm poses the clip's segments hold (like the tempo, not written).
+    #[serde(skip)]
+    pub arm_styles: ArmStyles,
+}
+
+/// The distribution of the arm poses a clip holds without its caption saying so (the style layer
+/// of [`crate::body`]), which Semantic Enhancement then describes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ArmStyles {
+    /// Hanging, forearm forward, across the body, out to the side, or hands up by the chest (the
+    /// full, demo and everyday mixes): the left forearm is mostly "left front" or "left".
+    #[default]
+    Classic,
+    /// Half the segments draw a pose from the whole reachable range instead (the compass mix,
+    /// issue #37), so that the left forearm takes every status the enhancer names — front,
+    /// across the body to the right, behind, raised — not only the few a relaxed arm takes.
+    Wide,
 }
 
 /// How a clip times its repeated movements.
@@ -414,12 +431,18 @@ impl Program {
             segments,
             frames: start,
             tempo: Tempo::Free,
+            arm_styles: ArmStyles::Classic,
         }
     }
 
     /// The same program timed by `tempo`.
     pub fn with_tempo(self, tempo: Tempo) -> Self {
         Program { tempo, ..self }
+    }
+
+    /// The same program holding arm poses drawn from `arm_styles`.
+    pub fn with_arm_styles(self, arm_styles: ArmStyles) -> Self {
+        Program { arm_styles, ..self }
     }
 
     /// Steps per second of `action` in this program's tempo (0 for non-stepping actions).

@@ -9,7 +9,7 @@
 
 use rand::Rng;
 
-use super::action::{Action, Gait, Hands, Program, RaiseStyle, Side, Tempo};
+use super::action::{Action, ArmStyles, Gait, Hands, Program, RaiseStyle, Side, Tempo};
 use super::gait::jump_phases;
 use super::trajectory::smoothstep;
 use semboost_motion::skeleton::FPS;
@@ -107,6 +107,30 @@ fn random_arm_style(rng: &mut impl Rng) -> ArmPose {
     }
 }
 
+/// Share of segments that draw a [`wide_arm_pose`] under [`ArmStyles::Wide`].
+const WIDE_SHARE: f64 = 0.5;
+
+/// Draws an arm pose from the whole reachable range: raised forward from behind the body to
+/// overhead, across the body to out to the side, the upper arm turned in or out, the elbow
+/// straight to folded. Its forearm ends up in every direction the enhancer names.
+fn wide_arm_pose(rng: &mut impl Rng) -> ArmPose {
+    let d = f32::to_radians;
+    ArmPose::new(
+        d(rng.random_range(-45.0..150.0)),
+        d(rng.random_range(-45.0..95.0)),
+        d(rng.random_range(-90.0..90.0)),
+        d(rng.random_range(0.0..130.0)),
+    )
+}
+
+/// One arm's held pose for a segment, from `styles`.
+fn arm_style(styles: ArmStyles, rng: &mut impl Rng) -> ArmPose {
+    match styles {
+        ArmStyles::Wide if rng.random_bool(WIDE_SHARE) => wide_arm_pose(rng),
+        _ => random_arm_style(rng),
+    }
+}
+
 /// Draws a gaze (yaw, pitch): straight ahead half the time, else well to one side and/or up/down.
 fn random_gaze(rng: &mut impl Rng) -> (f32, f32) {
     if rng.random_bool(0.45) {
@@ -135,7 +159,10 @@ pub fn body_curves(program: &Program, stand_height: f32, rng: &mut impl Rng) -> 
     let mut height = vec![0.0; n];
     let mut gain = vec![0.0; n];
     for seg in &program.segments {
-        let styles = [random_arm_style(rng), random_arm_style(rng)];
+        let styles = [
+            arm_style(program.arm_styles, rng),
+            arm_style(program.arm_styles, rng),
+        ];
         // Long segments may shift gaze halfway.
         let gazes = [random_gaze(rng), random_gaze(rng)];
         let shift = if seg.frames > 60 && rng.random_bool(0.4) {

@@ -146,6 +146,8 @@ pub fn write_dataset_mix(
         )));
     }
     mix.check().map_err(SynthError::Config)?;
+    semboost_motion::io::check_new_dataset_dir(root)
+        .map_err(|e| SynthError::Config(e.to_string()))?;
     let writer = DatasetWriter::create(root)?;
     let threads = match config.threads {
         // Writing is bound by the per-file fsync of the atomic writes, not by the CPU:

@@ -21,6 +21,7 @@
 pub mod action;
 pub mod body;
 pub mod caption;
+pub mod compass;
 pub mod dataset;
 pub mod demo;
 pub mod everyday;

@@ -11,7 +11,7 @@ use semboost_synth::{write_dataset_mix, Mix, SynthConfig};
 
 #[derive(Args, Debug)]
 pub struct SynthArgs {
-    /// Output directory (created; existing clip files with the same ids are replaced).
+    /// Output directory: new or empty (a dataset is never written over existing files).
     #[arg(long)]
     pub out: PathBuf,
     /// Number of clips.
@@ -27,7 +27,8 @@ pub struct SynthArgs {
     #[arg(long)]
     pub json: bool,
     /// Program distribution: full (HumanML3D-like, up to 199 frames), demo or everyday (the
-    /// shipped models' mixes, every clip within --window frames).
+    /// shipped models' mixes), or compass (everyday with multi-leg paths and the left forearm's
+    /// statuses, issue #37); all but full keep every clip within --window frames.
     #[arg(long, value_enum, default_value_t = MixArg::Full)]
     pub mix: MixArg,
     /// Longest clip of the demo and everyday mixes (frames; the model's window).
@@ -41,6 +42,7 @@ pub enum MixArg {
     Full,
     Demo,
     Everyday,
+    Compass,
 }
 
 impl MixArg {
@@ -49,6 +51,7 @@ impl MixArg {
             MixArg::Full => Mix::Full,
             MixArg::Demo => Mix::Demo { max_frames: window },
             MixArg::Everyday => Mix::Everyday { max_frames: window },
+            MixArg::Compass => Mix::Compass { max_frames: window },
         }
     }
 }

@@ -60,8 +60,9 @@ pub struct SynthSource {
     #[serde(default)]
     pub augment_rotations: bool,
     /// Program distribution: `"full"` (HumanML3D-like, up to 199 frames), `"demo"` (the demo
-    /// vocabulary) or `"everyday"` (everyday prompts: sit, crouch, circle, … with richer
-    /// wordings), the last two with every clip within `[data] max_motion_length` frames.
+    /// vocabulary), `"everyday"` (everyday prompts: sit, crouch, circle, … with richer wordings)
+    /// or `"compass"` (everyday with travel paths and left-forearm poses, issue #37), all but
+    /// the first with every clip within `[data] max_motion_length` frames.
     #[serde(default)]
     pub mix: SynthMix,
 }
@@ -77,6 +78,8 @@ pub enum SynthMix {
     Demo,
     /// [`semboost_synth::Mix::Everyday`] with the window `max_frames`.
     Everyday,
+    /// [`semboost_synth::Mix::Compass`] with the window `max_frames` (issue #37).
+    Compass,
 }
 
 impl SynthMix {
@@ -86,6 +89,7 @@ impl SynthMix {
             SynthMix::Full => semboost_synth::Mix::Full,
             SynthMix::Demo => semboost_synth::Mix::Demo { max_frames },
             SynthMix::Everyday => semboost_synth::Mix::Everyday { max_frames },
+            SynthMix::Compass => semboost_synth::Mix::Compass { max_frames },
         }
     }
 }

@@ -13,7 +13,7 @@ pub mod temp;
 pub mod text_file;
 
 pub use atomic::{atomic_write, atomic_write_bytes};
-pub use output_dir::{check_output_dir, write_dir, MANIFEST_FILE};
+pub use output_dir::{check_new_dataset_dir, check_output_dir, write_dir, MANIFEST_FILE};
 pub use output_error::OutputError;
 pub use output_group::OutputGroup;
 pub use output_paths::{

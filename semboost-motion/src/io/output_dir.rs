@@ -32,6 +32,35 @@ pub fn check_output_dir(dir: &Path, written: &[&str]) -> Result<(), OutputError>
     check_replaceable(dir, &written)
 }
 
+/// Checks before work that a dataset may be written into `dir`: absent, or an empty directory
+/// (`synth`, `enhance --dataset`; a dataset's files are too many to stage and rename).
+pub fn check_new_dataset_dir(dir: &Path) -> Result<(), OutputError> {
+    let Ok(meta) = std::fs::metadata(dir) else {
+        return Ok(());
+    };
+    if !meta.is_dir() {
+        return Err(OutputError::NotADirectory(dir.to_path_buf()));
+    }
+    let entries = std::fs::read_dir(dir).map_err(|e| OutputError::io(dir, e))?;
+    let mut names: Vec<String> = entries
+        .take(NAMED_FOREIGN_FILES + 1)
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    if names.is_empty() {
+        return Ok(());
+    }
+    names.sort();
+    if names.len() > NAMED_FOREIGN_FILES {
+        names.truncate(NAMED_FOREIGN_FILES);
+        names.push("…".into());
+    }
+    Err(OutputError::NotEmpty {
+        dir: dir.to_path_buf(),
+        listed: names.join(", "),
+    })
+}
+
 /// Writes the directory `dir` whole: `fill` writes its files into a hidden sibling, which is
 /// renamed over `dir` when it succeeds and removed when it fails. An existing `dir` must obey
 /// the rule of the module docs. The parent folders are created.
@@ -284,6 +313,22 @@ mod tests {
             std::fs::read_dir(root.path()).unwrap().count(),
             1,
             "nothing hidden beside it"
+        );
+    }
+
+    #[test]
+    fn a_dataset_goes_into_a_new_or_empty_directory_only() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("ds");
+        check_new_dataset_dir(&dir).unwrap();
+        std::fs::create_dir(&dir).unwrap();
+        check_new_dataset_dir(&dir).unwrap();
+        std::fs::write(dir.join("000000.npy"), "mine").unwrap();
+        let err = check_new_dataset_dir(&dir).unwrap_err();
+        assert!(err.to_string().contains("000000.npy"), "{err}");
+        crate::assert_err!(
+            check_new_dataset_dir(&dir.join("000000.npy")),
+            Err(OutputError::NotADirectory(_))
         );
     }
 

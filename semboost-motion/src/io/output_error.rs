@@ -67,6 +67,15 @@ pub enum OutputError {
         /// The manifest's file name.
         manifest: &'static str,
     },
+    /// A dataset's output directory already holds files (a dataset is written into a new or
+    /// empty directory, never over the user's files).
+    #[error("{dir}: exists and is not empty ({listed}); a dataset is written into a new or empty directory")]
+    NotEmpty {
+        /// The output directory.
+        dir: PathBuf,
+        /// The first few entries, comma-separated.
+        listed: String,
+    },
     /// Staging or renaming failed.
     #[error("{path}: {message}")]
     Io {
