@@ -16,59 +16,10 @@ import argparse
 import collections
 import json
 import pathlib
-import re
+import sys
 
-COMPASS = ["north", "north east", "east", "south east", "south", "south west", "west", "north west"]
-MARK = " During the process, "
-
-
-def statuses(line):
-    """(travel, head, forearm) text of an enhanced caption line, or None for an original one."""
-    caption = line.split("#", 1)[0]
-    if MARK not in caption:
-        return None
-    enhanced = caption.split(MARK, 1)[1].rstrip(".")
-    head_at = enhanced.find("the person look")
-    if head_at < 0:
-        head_at = enhanced.find("the person keeps looking")
-    arm_at = enhanced.find("left forearm")
-    arm_at = enhanced.rfind(",", 0, arm_at) if arm_at >= 0 else -1
-    travel = enhanced[:head_at].strip(" ,") if head_at >= 0 else enhanced
-    head = enhanced[head_at:arm_at].strip(" ,") if head_at >= 0 and arm_at > head_at else ""
-    arm = enhanced[arm_at:].strip(" ,") if arm_at >= 0 else ""
-    return travel, head, arm
-
-
-def legs(travel):
-    """Compass directions of the travel legs, in order, and whether the clip ends in place."""
-    parts = re.split(r", (?:then|finally) ", travel)
-    found = []
-    for part in parts:
-        match = re.search(r"(?:moves to )?the (north east|north west|south east|south west|north|south|east|west)$", part)
-        if match:
-            found.append(match.group(1))
-    return found, "stays in place" in travel
-
-
-PREFIXES = ["the person keeps looking ", "the person looks ", "his left forearm keeps at ",
-            "his left forearm keeps ", "his left forearm moves to "]
-
-
-def labels(text):
-    """The status labels of a head or forearm run, in order ("forward", "left front up", ...):
-    the enhancer's `, then` / `, finally` sequence, repeats joined by commas before
-    `repeatly`, a held status ending in `all the time` (semboost-enhance caption.rs)."""
-    for prefix in PREFIXES:
-        if text.startswith(prefix):
-            text = text[len(prefix):]
-            break
-    text = text.removesuffix(" all the time")
-    found = []
-    for item in text.split(", "):
-        item = item.removeprefix("then ").removeprefix("finally ").removesuffix(" repeatly")
-        if item:
-            found.append(item)
-    return found
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from enhanced_caption import COMPASS, labels, legs, statuses  # noqa: E402
 
 
 def main():
