@@ -84,10 +84,19 @@ def real_ceiling(args):
         rotations = root / "new_joint_rots" / f"{path.stem}.npy"
         motion = motion_statuses(args.bin, root / "new_joints" / f"{path.stem}.npy",
                                  rotations if rotations.is_file() else None)
-        for kind, (followed, named) in score(enhanced[0].split("#", 1)[0], motion).items():
-            f, n = rows.get(kind, (0, 0))
-            rows[kind] = (f + followed, n + named)
-    print(f"| status (real motions of {root}, {len(clips)} clips) | followed |")
+        add(rows, score(enhanced[0].split("#", 1)[0], motion))
+    print_rows(f"real motions of {root}, {len(clips)} clips", rows)
+
+
+def add(rows, result):
+    """Adds one sample's {kind: (followed, named)} to the totals."""
+    for kind, (followed, named) in result.items():
+        f, n = rows.get(kind, (0, 0))
+        rows[kind] = (f + followed, n + named)
+
+
+def print_rows(title, rows):
+    print(f"| status ({title}) | followed |")
     print("|---|---|")
     for kind, (followed, named) in rows.items():
         print(f"| {kind} | {followed}/{named} ({100 * followed / max(named, 1):.0f} %) |")
@@ -159,13 +168,8 @@ def main():
             result = score(prompt, motion)
             samples.append({"prompt": prompt, "sample": k % args.samples, "motion": motion,
                             "result": result})
-            for kind, (followed, named) in result.items():
-                f, n = rows.get(kind, (0, 0))
-                rows[kind] = (f + followed, n + named)
-    print(f"| status ({args.checkpoint or 'shipped model'}, {args.samples} samples a prompt) | followed |")
-    print("|---|---|")
-    for kind, (followed, named) in rows.items():
-        print(f"| {kind} | {followed}/{named} ({100 * followed / max(named, 1):.0f} %) |")
+            add(rows, result)
+    print_rows(f"{args.checkpoint or 'shipped model'}, {args.samples} samples a prompt", rows)
     if args.json:
         args.json.write_text(json.dumps({"rows": rows, "samples": samples}, indent=1) + "\n")
 
