@@ -326,3 +326,33 @@ fn bad_data_parallel_flags_are_named() {
     ]);
     assert!(err.contains("--collective-timeout"), "{err}");
 }
+
+/// `semboost coordinator` listens on loopback unless `--host` says otherwise (issue #39: it
+/// listened on every interface).
+#[test]
+fn the_coordinator_listens_on_loopback_unless_told() {
+    use std::net::{SocketAddr, TcpStream, UdpSocket};
+    let port = free_port();
+    let mut child = Command::new(BIN)
+        .args(["coordinator", "--port", &port.to_string()])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + RANK_DEADLINE;
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(Instant::now() < deadline, "the coordinator never listened");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // This machine's address on its default route, if it has one (no packet is sent).
+    let other = UdpSocket::bind("0.0.0.0:0")
+        .and_then(|s| s.connect("10.255.255.1:9").and_then(|()| s.local_addr()))
+        .map(|a| a.ip())
+        .ok()
+        .filter(|ip| !ip.is_loopback() && !ip.is_unspecified());
+    let reachable = other.map(|ip| {
+        TcpStream::connect_timeout(&SocketAddr::new(ip, port), Duration::from_secs(2)).is_ok()
+    });
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_ne!(reachable, Some(true), "reachable on {other:?}");
+}

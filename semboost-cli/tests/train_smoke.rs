@@ -254,6 +254,49 @@ fn killed_run_resumes_with_the_same_losses() {
     }
 }
 
+/// Ctrl-C stops `train` after the step in progress with a checkpoint, says where, and exits
+/// non-zero (issue #39: it exited 0 with "done").
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stops_training_with_a_checkpoint_and_a_failure_status() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = dataset(tmp.path());
+    let config = config(tmp.path(), &data, 100_000, 1000, "2e-3");
+    let run = tmp.path().join("run");
+    let child = Command::new(BIN)
+        .args([
+            "train",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+            "--quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while losses(&run).len() < 3 {
+        assert!(start.elapsed() < KILL_WAIT, "the run made no progress");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("interrupted at step"), "{stderr}");
+    assert!(stderr.contains("--resume continues"), "{stderr}");
+    let checkpoints: Vec<_> = std::fs::read_dir(run.join("checkpoints"))
+        .unwrap()
+        .collect();
+    assert_eq!(checkpoints.len(), 1, "one checkpoint at the stop");
+}
+
 #[test]
 fn unknown_config_keys_are_rejected_by_name() {
     let tmp = tempfile::tempdir().unwrap();

@@ -107,3 +107,16 @@ fn connections_beyond_the_cap_get_a_503_and_the_server_recovers() {
         std::thread::sleep(Duration::from_millis(100));
     }
 }
+
+#[test]
+fn an_idle_keep_alive_connection_is_closed_after_its_answer() {
+    let addr = server();
+    let mut stream = TcpStream::connect(addr).unwrap();
+    stream
+        .write_all(b"GET /api/models HTTP/1.1\r\nHost: x\r\n\r\n")
+        .unwrap();
+    // The answer arrives, then the connection idles until the server closes it.
+    let (got, took) = read_until_closed(&mut stream);
+    assert!(got.starts_with("HTTP/1.1 200"), "{got}");
+    assert!(took < Duration::from_secs(10), "idle for {took:?}");
+}
