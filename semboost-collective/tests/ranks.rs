@@ -42,10 +42,25 @@ fn input(rank: u32) -> Vec<f32> {
         .collect()
 }
 
+/// Starts a coordinator on a free port and returns the port. A port found free can be taken
+/// before the coordinator binds it (by a concurrent test's rank picking its data port on a
+/// loaded machine): the coordinator then reports it taken, and another port is tried.
+fn coordinator_port() -> u16 {
+    const TRIES: usize = 5;
+    for _ in 0..TRIES {
+        let port = free_port();
+        match spawn_coordinator(std::net::Ipv4Addr::LOCALHOST.into(), port) {
+            Ok(_) => return port,
+            Err(CollectiveError::CoordinatorPort { .. }) => continue,
+            Err(e) => panic!("{e}"),
+        }
+    }
+    panic!("no coordinator port in {TRIES} tries");
+}
+
 /// Starts a coordinator and one child process per entry of `ranks` running `test` as that rank.
 fn launch(test: &str, ranks: &[u32]) -> Vec<Child> {
-    let coordinator = free_port();
-    spawn_coordinator(std::net::Ipv4Addr::LOCALHOST.into(), coordinator).unwrap();
+    let coordinator = coordinator_port();
     ranks
         .iter()
         .map(|rank| {
