@@ -60,7 +60,9 @@ fuzz_target!(|data: &[u8]| {
     match result {
         Ok(()) => {
             let after: Vec<String> = listing(&dir).into_iter().map(|(n, _)| n).collect();
-            assert_eq!(after, ["config.toml", "ema.bpk", MANIFEST_FILE]);
+            let mut expected = vec!["config.toml", "ema.bpk", MANIFEST_FILE];
+            expected.sort();
+            assert_eq!(after, expected);
             let listed = String::from_utf8_lossy(manifest);
             for (name, _) in &before {
                 let ours = written.contains(&name.as_str())
