@@ -33,7 +33,7 @@ fn on_signal() {
         }
         _ => {
             semboost_motion::io::temp::remove_all();
-            eprintln!("\ninterrupted: stopped; no output was written");
+            eprintln!("\ninterrupted: stopped; the outputs it was writing were removed");
             std::process::exit(INTERRUPTED_EXIT);
         }
     }
