@@ -1168,13 +1168,11 @@ fn encode_reads_the_learned_encoder_of_a_checkpoint() {
     assert!(dir.path().join("w.npy").is_file());
 }
 
-/// Sends SIGINT to `child` (through `kill`, as a shell's Ctrl-C would reach it).
+/// Sends SIGINT to `child`, as a shell's Ctrl-C would.
 fn interrupt(child: &std::process::Child) {
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    // SAFETY: a signal to our own child process, which has not been waited for yet.
+    let sent = unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
+    assert_eq!(sent, 0, "{}", std::io::Error::last_os_error());
 }
 
 /// Ctrl-C while `generate` writes dozens of outputs: exit 130, and neither the staged hidden

@@ -405,6 +405,10 @@ pub enum Tempo {
 
 /// Slowest and fastest forward walk (m/s).
 pub const WALK_SPEED_MPS: (f32, f32) = (0.7, 1.45);
+/// Slowest and fastest jog (m/s).
+pub const JOG_SPEED_MPS: (f32, f32) = (1.8, 2.6);
+/// Slowest and fastest run (m/s).
+pub const RUN_SPEED_MPS: (f32, f32) = (2.8, 3.8);
 /// Seconds from one jump's crouch to the next under [`Tempo::Locked`].
 pub const JUMP_BEAT_S: f32 = 1.3;
 /// Steps per second of every forward walk and circle under [`Tempo::Locked`].
@@ -534,8 +538,8 @@ pub fn action_of_kind(kind: ActionKind, rng: &mut impl Rng) -> Action {
     };
     match kind {
         ActionKind::Walk => travel(Gait::Walk, WALK_SPEED_MPS.0, WALK_SPEED_MPS.1, rng),
-        ActionKind::Jog => travel(Gait::Jog, 1.8, 2.6, rng),
-        ActionKind::Run => travel(Gait::Run, 2.8, 3.8, rng),
+        ActionKind::Jog => travel(Gait::Jog, JOG_SPEED_MPS.0, JOG_SPEED_MPS.1, rng),
+        ActionKind::Run => travel(Gait::Run, RUN_SPEED_MPS.0, RUN_SPEED_MPS.1, rng),
         ActionKind::Sidestep => Action::Sidestep {
             side: Side::random(rng),
             speed_mps: rng.random_range(0.4..0.7),

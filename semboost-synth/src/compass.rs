@@ -22,9 +22,12 @@
 
 use rand::Rng;
 
-use super::action::{Action, ArmStyles, Gait, Hands, Pace, Program, Side, Tempo};
+use super::action::{
+    Action, ArmStyles, Gait, Hands, Pace, Program, Side, Tempo, JOG_SPEED_MPS, RUN_SPEED_MPS,
+    WALK_SPEED_MPS,
+};
 use super::demo::fit_lengths;
-use super::everyday::sample_everyday_program;
+use super::everyday::{sample_everyday_program, MAX_WALK_MPS, WAVE_HZ};
 
 /// Share of clips that are travel paths.
 pub const PATH_SHARE: f64 = 0.3;
@@ -88,9 +91,9 @@ fn path(rng: &mut impl Rng) -> Vec<Action> {
 /// A straight leg: walking within the everyday mix's locked-cadence speeds, jogging or running.
 fn leg_of(gait: Gait, rng: &mut impl Rng) -> Action {
     let (slowest, fastest) = match gait {
-        Gait::Walk => (super::action::WALK_SPEED_MPS.0, 1.15),
-        Gait::Jog => (1.8, 2.6),
-        Gait::Run => (2.8, 3.8),
+        Gait::Walk => (WALK_SPEED_MPS.0, MAX_WALK_MPS),
+        Gait::Jog => JOG_SPEED_MPS,
+        Gait::Run => RUN_SPEED_MPS,
     };
     Action::Travel {
         gait,
@@ -116,7 +119,7 @@ fn arm_clip_action(rng: &mut impl Rng) -> Action {
         0..5 => Action::Idle,
         5..8 => Action::Wave {
             hands: Hands::One(Side::Right),
-            hz: 2.0,
+            hz: WAVE_HZ,
         },
         _ => leg_of(Gait::Walk, rng),
     }

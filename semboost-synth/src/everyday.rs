@@ -50,9 +50,9 @@ const SIT_THEN_STAND_SHARE: f64 = 0.08;
 const MIN_JUMP_HEIGHT_M: f32 = 0.22;
 /// Fastest walk or circle (m/s): faster, a locked cadence's stance leaves the trailing foot out of
 /// reach and the planner adds catch-up steps, which would break the shared rhythm again.
-const MAX_WALK_MPS: f32 = 1.15;
+pub(crate) const MAX_WALK_MPS: f32 = 1.15;
 /// Every wave swings at this rate, so waves agree in phase (with [`Tempo::Locked`]'s reasons).
-const WAVE_HZ: f32 = 2.0;
+pub(crate) const WAVE_HZ: f32 = 2.0;
 
 /// Draws an everyday-mix program lasting `MIN_FRAMES..=max_frames` frames.
 pub fn sample_everyday_program(rng: &mut impl Rng, max_frames: usize) -> Program {

@@ -16,7 +16,5 @@ pub use atomic::{atomic_write, atomic_write_bytes};
 pub use output_dir::{check_new_dataset_dir, check_output_dir, write_dir, MANIFEST_FILE};
 pub use output_error::OutputError;
 pub use output_group::OutputGroup;
-pub use output_paths::{
-    check_extension, check_output_path, check_output_paths, check_outputs, same_file, OutputSpec,
-};
+pub use output_paths::{check_extension, check_output_path, check_outputs, same_file, OutputSpec};
 pub use text_file::{read_bounded, read_text};

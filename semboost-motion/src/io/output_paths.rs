@@ -95,18 +95,6 @@ pub fn check_outputs(outputs: &[OutputSpec<'_>], inputs: &[&Path]) -> Result<(),
     Ok(())
 }
 
-/// Checks every path with [`check_output_path`] and that no two name one file (outputs of any
-/// format, given by `--out`).
-pub fn check_output_paths<'a>(
-    paths: impl IntoIterator<Item = &'a Path>,
-) -> Result<(), OutputError> {
-    let specs: Vec<OutputSpec<'_>> = paths
-        .into_iter()
-        .map(|path| OutputSpec::new(path, "--out", &[]))
-        .collect();
-    check_outputs(&specs, &[])
-}
-
 /// The canonical form of an output path that may not exist yet: its folder canonicalised, its
 /// own name kept (an existing symlink is followed, so two names of one file compare equal).
 pub fn canonical_output(path: &Path) -> PathBuf {
@@ -150,11 +138,13 @@ mod tests {
             Err(OutputError::IsDirectory(_))
         );
         let a = dir.path().join("a.npy");
+        let b = dir.path().join("b.npy");
+        let out = |p| OutputSpec::new(p, "--out", &[]);
         crate::assert_err!(
-            check_output_paths([a.as_path(), a.as_path()]),
+            check_outputs(&[out(&a), out(&a)], &[]),
             Err(OutputError::Duplicate { path, .. }) if *path == a
         );
-        check_output_paths([a.as_path(), dir.path().join("b.npy").as_path()]).unwrap();
+        check_outputs(&[out(&a), out(&b)], &[]).unwrap();
     }
 
     #[test]
@@ -163,8 +153,9 @@ mod tests {
         std::fs::create_dir(dir.path().join("sub")).unwrap();
         let plain = dir.path().join("t.npy");
         let dotted = dir.path().join("sub/../t.npy");
+        let out = |p| OutputSpec::new(p, "--out", &["npy"]);
         crate::assert_err!(
-            check_output_paths([plain.as_path(), dotted.as_path()]),
+            check_outputs(&[out(&plain), out(&dotted)], &[]),
             Err(OutputError::Duplicate { .. })
         );
     }
