@@ -337,8 +337,64 @@ fn edit_is_reproducible_and_takes_joints_and_bvh() {
     };
     assert_eq!(run(&input, "a.npy", "2"), run(&input, "b.npy", "2"));
     assert_ne!(run(&input, "a.npy", "2"), run(&input, "c.npy", "9"));
-    assert!(!run(&bvh, "d.npy", "2").is_empty());
-    assert!(!run(&joints, "e.npy", "2").is_empty());
+    // Joints and BVH come back with their frame count, in their world, kept frames where they
+    // were (issue #40).
+    let bvh_joints = {
+        let file = semboost_motion::bvh::read_bvh(Path::new(&bvh)).unwrap();
+        semboost_motion::bvh::import_bvh(&file, &Default::default())
+            .unwrap()
+            .joints
+    };
+    let npy_joints = read_joints(Path::new(&joints));
+    for (src, name, original) in [
+        (&bvh, "d.npy", &bvh_joints),
+        (&joints, "e.npy", &npy_joints),
+    ] {
+        run(src, name, "2");
+        let edited = read_joints(&tmp.path().join(name));
+        assert_eq!(edited.len(), original.len(), "{name}: frame count");
+        let kept = largest_distance(&edited, original, 0..40, &[true; 22]);
+        assert!(kept <= 1e-3, "{name}: kept frames moved by {kept} m");
+        let free = largest_distance(&edited, original, 50..original.len(), &[true; 22]);
+        assert!(free > 1e-2, "{name}: nothing was regenerated");
+    }
+    // Body-part editing keeps the kept joints in the world too.
+    let out = path(tmp.path(), "legs.npy");
+    ok(&semboost(&[
+        "edit",
+        "--input",
+        &joints,
+        "--keep-joints",
+        "lower-body",
+        "--text",
+        "a person waves his right hand",
+        "--steps",
+        STEPS,
+        "--out",
+        &out,
+    ]));
+    let edited = read_joints(Path::new(&out));
+    let legs = semboost_motion::features::JointSet::lower_body().0;
+    let kept = largest_distance(&edited, &npy_joints, 0..npy_joints.len(), &legs);
+    assert!(kept <= 1e-3, "kept legs moved by {kept} m");
+}
+
+fn read_joints(path: &Path) -> Vec<[glam::Vec3; 22]> {
+    let array = semboost_motion::io::npy::read_array(path).unwrap();
+    semboost_motion::io::motion_npy::joints_from_flat(&array.data)
+}
+
+/// Largest distance between `a` and `b` over `frames` and the flagged joints.
+fn largest_distance(
+    a: &[[glam::Vec3; 22]],
+    b: &[[glam::Vec3; 22]],
+    frames: std::ops::Range<usize>,
+    joints: &[bool; 22],
+) -> f32 {
+    frames
+        .flat_map(|t| (0..22).filter(|&j| joints[j]).map(move |j| (t, j)))
+        .map(|(t, j)| (a[t][j] - b[t][j]).length())
+        .fold(0.0, f32::max)
 }
 
 #[test]

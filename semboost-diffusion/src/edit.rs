@@ -13,6 +13,7 @@ use std::ops::{ControlFlow, Range};
 
 use semboost_model::{Denoiser, TextCondition};
 
+use crate::constraint::{Constraints, X0Constraint};
 use crate::error::{DiffusionError, Result};
 use crate::guidance::GuidedDenoiser;
 use crate::host::{frame_mask, read_back};
@@ -60,7 +61,8 @@ fn parse_range(item: &str) -> Result<Range<usize>> {
 }
 
 /// Inpainted sampling on any denoiser: `known` holds the normalised `keep.frames() × F` input;
-/// returns the edited rows (same size), kept entries equal to `known`.
+/// returns the edited rows (same size), kept entries equal to `known`. `also` is imposed after
+/// the inpainting at every step (an edit's [`crate::RootPath`]), on `(1, window, F)` samples.
 ///
 /// # Shapes
 /// - `text`: batch 1; `known`: T·F values; output T·F values
@@ -70,6 +72,7 @@ pub fn edit_sample<M: Denoiser + ?Sized>(
     text: &TextCondition,
     known: &[f32],
     keep: &KeepMask,
+    also: Option<&dyn X0Constraint>,
     progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
 ) -> Result<Vec<f32>> {
     let (frames, dim, window) = (keep.frames(), keep.dim(), model.max_frames());
@@ -89,15 +92,16 @@ pub fn edit_sample<M: Denoiser + ?Sized>(
     let guided = GuidedDenoiser::new(model, text, sampler.config().guidance_scale, Some(mask))?;
     let mut rng = SeededRng::new(sampler.config().seed);
     let x_end = rng.normal(shape, &device);
+    let constraints = Constraints::new(std::iter::once(&inpaint as &dyn X0Constraint).chain(also))?;
     let x = sampler.sample_loop(
         &guided,
         x_end,
         &mut rng,
-        Some(&inpaint),
+        Some(&constraints),
         &mut |x| x,
         progress,
     )?;
-    let mut rows = read_back(inpaint.apply(x))?;
+    let mut rows = read_back(constraints.impose(x)?)?;
     rows.truncate(frames * dim);
     Ok(rows)
 }

@@ -11,10 +11,10 @@ use burn::tensor::{Bool, Tensor};
 use semboost_model::{Denoiser, TextCondition};
 use serde::{Deserialize, Serialize};
 
+use crate::constraint::X0Constraint;
 use crate::error::{DiffusionError, Result};
 use crate::gaussian::{eps_from_x0, posterior_mean};
 use crate::guidance::{guidance_problem, GuidedDenoiser};
-use crate::inpaint::Inpainting;
 use crate::noise::SeededRng;
 use crate::respace::{Respacing, SpacedSchedule};
 use crate::schedule::NoiseSchedule;
@@ -164,8 +164,9 @@ impl Sampler {
         self.sample_loop(&guided, x_end, rng, None, &mut |x| x, progress)
     }
 
-    /// The reverse loop from x_T with the two hooks long motions and editing need: `inpaint`
-    /// imposes a known motion on x̂0 at every step (MDM's `inpainting_mask`), and `after_step`
+    /// The reverse loop from x_T with the two hooks long motions, editing and control need:
+    /// `constraint` is imposed on x̂0 at every step (MDM's `inpainting_mask`, a root path:
+    /// [`crate::constraint`]), and `after_step`
     /// rewrites each x_{t−1} (DoubleTake's handshake blend, done after every `p_sample` in the
     /// reference's `p_sample_loop(unfolding_handshake=…)`). With neither it is [`Sampler::sample_from`].
     ///
@@ -176,15 +177,15 @@ impl Sampler {
         guided: &GuidedDenoiser<'_, M>,
         x_end: Tensor<3>,
         rng: &mut SeededRng,
-        inpaint: Option<&Inpainting>,
+        constraint: Option<&dyn X0Constraint>,
         after_step: &mut dyn FnMut(Tensor<3>) -> Tensor<3>,
         progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
     ) -> Result<Tensor<3>> {
-        check_batch(guided, &x_end, inpaint)?;
+        check_batch(guided, &x_end, constraint)?;
         let total = self.num_steps();
         let mut x = x_end;
         for (done, i) in (0..total).rev().enumerate() {
-            x = after_step(self.step_with(guided, x, i, rng, inpaint));
+            x = after_step(self.step_with(guided, x, i, rng, constraint)?);
             let report = SampleProgress {
                 done: done + 1,
                 total,
@@ -208,10 +209,11 @@ impl Sampler {
         i: usize,
         rng: &mut SeededRng,
     ) -> Tensor<3> {
-        self.step_with(guided, x_t, i, rng, None)
+        let x0 = guided.predict_x0(x_t.clone(), self.spaced.timestep_map[i]);
+        self.update(x_t, x0, i, rng)
     }
 
-    /// [`Sampler::step`] with a known motion imposed on x̂0 before the update (MDM's
+    /// [`Sampler::step`] with `constraint` imposed on x̂0 before the update (MDM's
     /// `p_mean_variance`: the model output is replaced where the inpainting mask is set).
     ///
     /// # Shapes
@@ -222,12 +224,23 @@ impl Sampler {
         x_t: Tensor<3>,
         i: usize,
         rng: &mut SeededRng,
-        inpaint: Option<&Inpainting>,
-    ) -> Tensor<3> {
+        constraint: Option<&dyn X0Constraint>,
+    ) -> Result<Tensor<3>> {
         let mut x0 = guided.predict_x0(x_t.clone(), self.spaced.timestep_map[i]);
-        if let Some(known) = inpaint {
-            x0 = known.apply(x0);
+        if let Some(constraint) = constraint {
+            x0 = constraint.impose(x0)?;
         }
+        Ok(self.update(x_t, x0, i, rng))
+    }
+
+    /// x_i → x_{i−1} from x̂0 (clamped when `clip_denoised`).
+    fn update(
+        &self,
+        x_t: Tensor<3>,
+        mut x0: Tensor<3>,
+        i: usize,
+        rng: &mut SeededRng,
+    ) -> Tensor<3> {
         if self.config.clip_denoised {
             x0 = x0.clamp(-1.0, 1.0);
         }
@@ -294,7 +307,7 @@ fn check_motion<M: Denoiser + ?Sized>(
 fn check_batch<M: Denoiser + ?Sized>(
     guided: &GuidedDenoiser<'_, M>,
     x: &Tensor<3>,
-    inpaint: Option<&Inpainting>,
+    constraint: Option<&dyn X0Constraint>,
 ) -> Result<()> {
     let [batch, frames, features] = x.dims();
     let model = guided.model();
@@ -311,9 +324,9 @@ fn check_batch<M: Denoiser + ?Sized>(
             model.max_frames()
         )));
     }
-    match inpaint {
+    match constraint {
         Some(known) if known.dims() != x.dims() => Err(DiffusionError::shape(
-            "inpainting",
+            "x̂0 constraint",
             format!("{:?} like x_T", x.dims()),
             &known.dims(),
         )),

@@ -56,7 +56,7 @@ fn walk() -> &'static Features {
 
 fn edit(keep: &KeepMask, text: &str, seed: u64) -> GeneratedMotion {
     model()
-        .edit(walk(), keep, text, &sampler(seed), &mut |_| {
+        .edit_features(walk(), keep, text, &sampler(seed), &mut |_| {
             ControlFlow::Continue(())
         })
         .expect("edit")
@@ -124,7 +124,7 @@ fn bad_edits_are_refused_before_sampling() {
     let model = model();
     let try_edit = |known: &Features, keep: &KeepMask| {
         let mut called = false;
-        let r = model.edit(known, keep, "a person waves", &sampler(0), &mut |_| {
+        let r = model.edit_features(known, keep, "a person waves", &sampler(0), &mut |_| {
             called = true;
             ControlFlow::Continue(())
         });
@@ -147,4 +147,107 @@ fn bad_edits_are_refused_before_sampling() {
     let keep = KeepMask::none(121, 263).keep_frames(&[0..10]).unwrap();
     assert!(try_edit(&long, &keep).contains("1..=120"));
     semboost_motion::assert_err!(KeepMask::none(FRAMES, 263).keep_frames(&[90..101]), Err(semboost_diffusion::DiffusionError::InvalidInput(m)) if m.contains("keep range 90-101 is empty or outside the input'"));
+}
+
+/// The walk's joints turned and moved into a world of their own: where `edit_motion` must come
+/// back to.
+fn walk_in_world() -> Vec<[glam::Vec3; 22]> {
+    let turn = glam::Quat::from_rotation_y(1.1);
+    let shift = glam::Vec3::new(2.0, 0.0, -3.0);
+    let joints = semboost_motion::features::recover_from_ric(walk()).unwrap();
+    joints.iter().map(|f| f.map(|p| turn * p + shift)).collect()
+}
+
+/// Largest distance over the kept frames between `source` and its own features' joints, placed
+/// back in its world.
+fn round_trip_error(source: &[[glam::Vec3; 22]], keep: &[std::ops::Range<usize>]) -> f64 {
+    use semboost_motion::features::{features_263, recover_from_ric_extended_f64, WorldFrame};
+    let world = WorldFrame::of_clip(source).unwrap();
+    let back = world.to_world(&recover_from_ric_extended_f64(
+        &features_263(source).unwrap(),
+    ));
+    keep.iter()
+        .flat_map(|r| r.clone())
+        .flat_map(|t| (0..22).map(move |j| (t, j)))
+        .map(|(t, j)| (back[t][j] - source[t][j].as_dvec3()).length())
+        .fold(0.0, f64::max)
+}
+
+/// Per-frame speed (m/frame) of every joint: `speeds[t]` is frame t → t + 1.
+fn peak_speeds(joints: &[[glam::Vec3; 22]]) -> Vec<f32> {
+    joints
+        .windows(2)
+        .map(|w| {
+            (0..22)
+                .map(|j| (w[1][j] - w[0][j]).length())
+                .fold(0.0, f32::max)
+        })
+        .collect()
+}
+
+#[test]
+fn edit_motion_comes_back_in_the_sources_world() {
+    use semboost_diffusion::pipeline::{EditRequest, EditSource};
+    let source = walk_in_world();
+    let keep = [0..40, 80..FRAMES];
+    let request = EditRequest {
+        text: "a person jumps",
+        keep_frames: &keep,
+        keep_joints: None,
+    };
+    let edited = model()
+        .edit_motion(
+            &EditSource::Joints {
+                joints: source.clone(),
+                rotations: None,
+            },
+            &request,
+            &sampler(0),
+            &mut |_| ControlFlow::Continue(()),
+        )
+        .expect("edit");
+    let joints = &edited.motion.joints;
+    assert_eq!(joints.len(), FRAMES);
+    let kept_error = keep
+        .iter()
+        .flat_map(|r| r.clone())
+        .flat_map(|t| (0..22).map(move |j| (t, j)))
+        .map(|(t, j)| (joints[t][j] - source[t][j]).length())
+        .fold(0.0, f32::max);
+    let free_change = (45..75)
+        .map(|t| (joints[t][0] - source[t][0]).length())
+        .fold(0.0, f32::max);
+    let speeds = peak_speeds(joints);
+    let mut inside: Vec<f32> = speeds
+        .iter()
+        .enumerate()
+        .filter(|(t, _)| {
+            keep.iter()
+                .all(|r| t.abs_diff(r.start) > 3 && t.abs_diff(r.end) > 3)
+        })
+        .map(|(_, s)| *s)
+        .collect();
+    inside.sort_by(f32::total_cmp);
+    let p99 = inside[(inside.len() * 99) / 100];
+    let seam = [39usize, 79]
+        .iter()
+        .flat_map(|&s| s.saturating_sub(3)..(s + 4).min(FRAMES - 1))
+        .map(|t| speeds[t])
+        .fold(0.0, f32::max);
+    eprintln!(
+        "kept frames within {kept_error:e} m; splice corrected up to {:.4} m (mean {:.4}); pelvis in 45..75 moved up to {free_change:.3} m; seam peak speed {seam:.4} vs p99 inside {p99:.4} m/frame",
+        edited.splice.max_kept_correction_m, edited.splice.mean_kept_correction_m
+    );
+    assert!(kept_error <= 1e-3, "kept frames moved by {kept_error} m");
+    // Before the splice, the kept frames recovered from the edit are as far from the source as
+    // the source's own features put them (its bones are not the target skeleton's): the
+    // regenerated middle arrived where frame 80 is. Without the root path
+    // (inpainting alone) it missed by 1.95 m on this seed.
+    let round_trip = round_trip_error(&source, &keep);
+    assert!(
+        edited.splice.max_kept_correction_m <= round_trip + 5e-3,
+        "the edit's kept frames were {:.3} m off, the source's own features {round_trip:.3} m",
+        edited.splice.max_kept_correction_m
+    );
+    assert!(seam <= 1.5 * p99, "seam speed {seam} vs {p99} inside");
 }

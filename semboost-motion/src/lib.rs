@@ -14,6 +14,7 @@
 pub mod augment;
 pub mod bvh;
 pub mod cleanup;
+pub mod control;
 pub mod dataset;
 pub mod features;
 pub mod io;
@@ -22,6 +23,7 @@ pub mod limits;
 pub mod quaternion;
 pub mod skeleton;
 pub mod smoothing;
+pub mod splice;
 pub mod testing;
 
 pub use features::Features;

@@ -154,19 +154,7 @@ impl LoadedModel {
         let features = self.denormalized(text, rows)?;
         let joints = semboost_motion::features::recover_joints(&features)
             .map_err(|e| DiffusionError::Data(Box::new(e)))?;
-        // A sampler's output is a few units; beyond the box the statistics are in another unit
-        // or corrupt, and every writer would turn it into nonsense (issue #39).
-        if let Some(t) = joints.iter().position(|f| {
-            f.iter()
-                .any(|p| !(p.abs().max_element() <= MAX_ABS_COORD_M))
-        }) {
-            return Err(DiffusionError::checkpoint(
-                self.dir.join(crate::checkpoint::STD_FILE),
-                format!(
-                    "the motion of {text:?} leaves the ±{MAX_ABS_COORD_M} m box at frame {t} once denormalised: check the checkpoint's mean.npy and std.npy"
-                ),
-            ));
-        }
+        self.check_in_box(text, &joints)?;
         Ok(GeneratedMotion {
             text: text.to_string(),
             features,
@@ -174,9 +162,26 @@ impl LoadedModel {
         })
     }
 
+    /// A sampler's output is a few units; beyond the box the statistics are in another unit or
+    /// corrupt, and every writer would turn it into nonsense (issue #39).
+    pub(crate) fn check_in_box(&self, text: &str, joints: &[[Vec3; JOINTS]]) -> Result<()> {
+        match joints.iter().position(|f| {
+            f.iter()
+                .any(|p| !(p.abs().max_element() <= MAX_ABS_COORD_M))
+        }) {
+            Some(t) => Err(DiffusionError::checkpoint(
+                self.dir.join(crate::checkpoint::STD_FILE),
+                format!(
+                    "the motion of {text:?} leaves the ±{MAX_ABS_COORD_M} m box at frame {t} once denormalised: check the checkpoint's mean.npy and std.npy"
+                ),
+            )),
+            None => Ok(()),
+        }
+    }
+
     /// Normalised rows of `text`'s sample as denormalised features; a non-finite value is an
     /// error naming the row.
-    fn denormalized(&self, text: &str, rows: Vec<f32>) -> Result<Features> {
+    pub(crate) fn denormalized(&self, text: &str, rows: Vec<f32>) -> Result<Features> {
         let mut features = Features {
             dim: self.stats.mean.len(),
             data: rows,

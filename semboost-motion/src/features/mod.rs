@@ -10,6 +10,7 @@ mod recover;
 mod rot269;
 mod soa;
 mod table;
+mod world_frame;
 
 pub use body_parts::{JointSelectionError, JointSet, FOOT_CONTACT_JOINTS, LOWER_BODY_JOINTS};
 pub use error::FeatureError;
@@ -19,14 +20,15 @@ pub use hml263::{
 };
 pub use pose::{initial_facing_rotation, offsets_of_pose, Pose64, FORWARD_SMOOTHING_SIGMA};
 pub use recover::{
-    recover_from_ric, recover_from_ric_batch, recover_from_ric_f64, recover_from_rot,
-    recover_root_rot_pos, root_rot_pos_f64,
+    recover_from_ric, recover_from_ric_batch, recover_from_ric_extended_f64, recover_from_ric_f64,
+    recover_from_rot, recover_root_rot_pos, root_rot_pos_f64,
 };
 pub use rot269::{
     combine_263_and_rotations, features_263_without_rotations, features_269, recover_from_269,
     recover_rotations_269,
 };
 pub use table::Features;
+pub use world_frame::WorldFrame;
 
 /// Width of the HumanML3D feature vector.
 pub const FEATURE_DIM_263: usize = 263;

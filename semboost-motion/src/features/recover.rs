@@ -81,6 +81,50 @@ pub fn recover_from_ric_f64(features: &Features) -> Vec<[DVec3; JOINTS]> {
         .collect()
 }
 
+/// [`recover_from_ric_f64`] with one frame more: the frame the last row's velocities reach.
+/// `process_file` turns T joint frames into T − 1 rows, each describing frame t and the step
+/// to t + 1, so the last frame survives only in those steps: its root where the root velocity
+/// takes it ([`root_rot_pos_f64`]'s rule), the body from the local joint velocities (row t's are
+/// `r_rot[t] · (P[t+1] − P[t])`). Exact for features made from joints.
+///
+/// # Shapes
+/// `features`: (T − 1, 263 | 269) → (T, 22) joints.
+pub fn recover_from_ric_extended_f64(features: &Features) -> Vec<[DVec3; JOINTS]> {
+    let mut poses = recover_from_ric_f64(features);
+    let (Some(&last), Some(row)) = (
+        poses.last(),
+        features.data.chunks_exact(features.dim).last(),
+    ) else {
+        return poses;
+    };
+    let rows = features.frames();
+    let (rots, _) = root_rot_pos_f64(features);
+    let vel_start = match features.dim {
+        FEATURE_DIM_269 => super::layout_269::LOCAL_VEL.start,
+        _ => layout::LOCAL_VEL.start,
+    };
+    let back = qinv(rots[rows - 1]);
+    let mut next = last;
+    for (j, p) in next.iter_mut().enumerate() {
+        let k = vel_start + 3 * j;
+        *p += qrot(
+            back,
+            DVec3::new(row[k] as f64, row[k + 1] as f64, row[k + 2] as f64),
+        );
+    }
+    let angle = (rots[rows - 1].y.atan2(rots[rows - 1].w)) + row[layout::ROOT_ROT_VEL.start] as f64;
+    let q = DQuat::from_xyzw(0.0, angle.sin(), 0.0, angle.cos());
+    let v = DVec3::new(
+        row[layout::ROOT_LIN_VEL.start] as f64,
+        0.0,
+        row[layout::ROOT_LIN_VEL.start + 1] as f64,
+    );
+    let root = last[0] + qrot(qinv(q), v);
+    let shift = DVec3::new(root.x - next[0].x, 0.0, root.z - next[0].z);
+    poses.push(next.map(|p| p + shift));
+    poses
+}
+
 /// `recover_from_ric(features, 22)`: joints from the rotation-invariant positions.
 ///
 /// # Shapes

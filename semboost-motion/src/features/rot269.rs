@@ -145,6 +145,21 @@ fn rotation_matrix(features: &Features, t: usize, j: usize) -> DMat3 {
 pub fn recover_from_269(features: &Features) -> Result<Vec<[Vec3; JOINTS]>, FeatureError> {
     features.validate(&[FEATURE_DIM_269])?;
     let canonical = recover_from_ric_f64(features);
+    let turn = world_turn_269(features, &canonical[0])?;
+    Ok(to_f32(
+        &canonical
+            .iter()
+            .map(|f| f.map(|p| turn * p))
+            .collect::<Vec<_>>(),
+    ))
+}
+
+/// The turn about Y from the canonical frame of 269 `features` to the world heading their root
+/// slot stores (`canonical0`: frame 0 recovered by `recover_from_ric`).
+pub(super) fn world_turn_269(
+    features: &Features,
+    canonical0: &[DVec3; JOINTS],
+) -> Result<DQuat, FeatureError> {
     let root0 = rotation_matrix(features, 0, 0);
     if !root0.is_finite() {
         return Err(FeatureError::Degenerate {
@@ -152,13 +167,7 @@ pub fn recover_from_269(features: &Features) -> Result<Vec<[Vec3; JOINTS]>, Feat
             reason: "root 6D rotation has no direction",
         });
     }
-    let turn = heading_turn(&canonical[0], root0);
-    Ok(to_f32(
-        &canonical
-            .iter()
-            .map(|f| f.map(|p| turn * p))
-            .collect::<Vec<_>>(),
-    ))
+    Ok(heading_turn(canonical0, root0))
 }
 
 /// Joint rotations (T, 22) stored in 269 features (local; root in the world frame).

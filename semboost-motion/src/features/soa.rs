@@ -105,6 +105,16 @@ fn read_write(coord: &mut [f64], frames: usize, read: usize, write: usize) -> (&
     }
 }
 
+/// The factor `uniform_skeleton` scales root positions by: the target's leg length over the
+/// source's (frame 0's offsets).
+pub(super) fn root_scale(src0: &Pose64, tgt_offsets: &[DVec3; JOINTS]) -> f64 {
+    let leg = |o: &[DVec3; JOINTS]| {
+        let (a, b) = LEG_LENGTH_JOINTS;
+        o[a].abs().max_element() + o[b].abs().max_element()
+    };
+    leg(tgt_offsets) / leg(&offsets_of_pose(src0))
+}
+
 /// Reference `uniform_skeleton`: IK on the source, FK with the target offsets, root scaled by
 /// the ratio of the leg lengths. `joint(frame, j)` reads the source (of any stored type).
 pub(super) fn retarget<P>(
@@ -115,13 +125,8 @@ pub(super) fn retarget<P>(
 ) {
     let frames = positions.len();
     let src0: Pose64 = std::array::from_fn(|j| joint(&positions[0], j));
-    let src_offsets = offsets_of_pose(&src0);
     let tgt_offsets: [DVec3; JOINTS] = target.map(|o| DVec3::from_array(o.map(f64::from)));
-    let leg = |o: &[DVec3; JOINTS]| {
-        let (a, b) = LEG_LENGTH_JOINTS;
-        o[a].abs().max_element() + o[b].abs().max_element()
-    };
-    let scale = leg(&tgt_offsets) / leg(&src_offsets);
+    let scale = root_scale(&src0, &tgt_offsets);
     // Target bones that point along their raw direction (all of TARGET_OFFSETS) have a closed form.
     let along_raw: [Option<f64>; JOINTS] = std::array::from_fn(|j| {
         let u = DVec3::from_array(RAW_OFFSETS[j].map(f64::from));
@@ -156,14 +161,22 @@ pub(super) fn retarget<P>(
     }
 }
 
+/// The transform [`canonicalize`] applies, p ↦ facing · (p − shift): the floor (lowest joint
+/// height over the clip) and frame 0's root XZ in `shift`, and the rotation turning frame 0's
+/// facing onto +Z.
+pub(super) fn canonical_transform(clip: &ClipSoa) -> Result<(DQuat, DVec3), FeatureError> {
+    let floor_height = clip.coords[1].iter().copied().fold(f64::INFINITY, f64::min);
+    let init = clip.pose(0);
+    let shift = DVec3::new(init[0].x, floor_height, init[0].z);
+    Ok((initial_facing_rotation(&init)?, shift))
+}
+
 /// Puts the clip on the floor, the frame-0 root at the XZ origin and frame 0 facing +Z, in
 /// place; returns the floor height.
 pub(super) fn canonicalize(clip: &mut ClipSoa) -> Result<f64, FeatureError> {
-    let floor_height = clip.coords[1].iter().copied().fold(f64::INFINITY, f64::min);
-    let init = clip.pose(0);
-    let root_xz = DVec3::new(init[0].x, 0.0, init[0].z);
-    let m = quat_to_matrix(initial_facing_rotation(&init)?);
-    let shift = DVec3::new(0.0, floor_height, 0.0) + root_xz;
+    let (facing, shift) = canonical_transform(clip)?;
+    let floor_height = shift.y;
+    let m = quat_to_matrix(facing);
     let [xs, ys, zs] = &mut clip.coords;
     // A rotation about Y (a horizontal facing turned onto +Z) leaves y alone and mixes x and z:
     // the zero entries contribute nothing, so only four products per joint.
