@@ -20,6 +20,7 @@ pub mod gaussian;
 pub mod guidance;
 mod host;
 pub mod inpaint;
+pub mod joint_targets;
 pub mod long_motion;
 pub mod loss;
 pub mod noise;
@@ -36,6 +37,7 @@ pub use ema::{Ema, EmaConfig};
 pub use error::{DiffusionError, Result};
 pub use guidance::GuidedDenoiser;
 pub use inpaint::{Inpainting, KeepMask};
+pub use joint_targets::{JointTarget, JointTargets};
 pub use long_motion::{DoubleTake, LongMotion, LongPlan};
 pub use loss::{
     diffusion_loss, masked_l2, noise_batch, per_sample_loss, velocity_l2, DiffusionBatch,

@@ -34,6 +34,7 @@
 
 use glam::{DVec3, Vec3};
 
+use crate::kinematics::two_bone_ik;
 use crate::skeleton::{target_bone_length, JOINTS, PARENTS};
 use crate::smoothing::gaussian_filter1d_nearest;
 
@@ -65,6 +66,9 @@ pub struct CleanupConfig {
     pub contact_height_m: f32,
     /// …and moves less than this (m) from one frame to the next.
     pub contact_step_m: f32,
+    /// Shift the body against the planted feet's slide (step 3). Off for a motion that must stay
+    /// on a trajectory (spatial control): the shift moves the pelvis off it.
+    pub pin_feet: bool,
     /// Hold feet in place while they touch the floor (IK foot lock).
     pub lock_feet: bool,
     /// Lift frames whose feet are below the floor.
@@ -78,6 +82,7 @@ impl Default for CleanupConfig {
             fix_bones: true,
             contact_height_m: 0.05,
             contact_step_m: 0.045,
+            pin_feet: true,
             lock_feet: true,
             fix_floor: true,
         }
@@ -113,9 +118,11 @@ pub fn clean_up(joints: &mut [[Vec3; JOINTS]], config: &CleanupConfig) -> Cleanu
     let contacts = foot_contacts(joints, config);
     let mut report = CleanupReport {
         contact_frames: contacts.iter().filter(|c| c.iter().any(|&x| x)).count(),
-        final_shift_m: pin_planted_feet(joints, &contacts),
         ..CleanupReport::default()
     };
+    if config.pin_feet {
+        report.final_shift_m = pin_planted_feet(joints, &contacts);
+    }
     if config.fix_floor {
         report.floor_offset_m = settle_on_floor(joints);
     }
@@ -359,23 +366,6 @@ fn swing(
         place(ankle, from.ankle, to.ankle),
         place(toe, from.toe, to.toe),
     )
-}
-
-/// Knee and ankle of a two-bone leg from `hip` reaching for `target`, the knee kept in the plane
-/// of its current position (`knee`); the ankle stops short of a target out of reach.
-fn two_bone_ik(hip: Vec3, knee: Vec3, target: Vec3, thigh: f32, shin: f32) -> (Vec3, Vec3) {
-    let d = target - hip;
-    let along = d.try_normalize().unwrap_or(Vec3::NEG_Y);
-    let dist = d
-        .length()
-        .clamp((thigh - shin).abs() + 1e-4, (thigh + shin) * 0.999);
-    let a = (thigh * thigh - shin * shin + dist * dist) / (2.0 * dist);
-    let h = (thigh * thigh - a * a).max(0.0).sqrt();
-    let k = knee - hip;
-    let bend = (k - along * k.dot(along))
-        .try_normalize()
-        .unwrap_or_else(|| along.any_orthonormal_vector());
-    (hip + along * a + bend * h, hip + along * dist)
 }
 
 /// Moves the whole motion up or down so that its floor (the lowest of the foot joints' resting

@@ -9,13 +9,19 @@
 
 use glam::Vec3;
 
-use crate::skeleton::{joint, FPS, JOINTS, JOINT_NAMES, PARENTS, TARGET_OFFSETS};
+use crate::kinematics::two_bone_ik;
+use crate::skeleton::{
+    joint, target_bone_length, FPS, JOINTS, JOINT_NAMES, PARENTS, TARGET_OFFSETS,
+};
 
 /// Fastest pelvis speed between two targets (m/s): a sprinter's peak is ~12.4 m/s.
 pub const MAX_PELVIS_SPEED_MPS: f32 = 12.5;
 /// Fastest speed of any other joint between two of its targets (m/s): a hand in a throw or a
 /// punch peaks at ~15–20 m/s.
 pub const MAX_JOINT_SPEED_MPS: f32 = 25.0;
+/// Frames over which a keyframe's correction fades out on either side (0.5 s at 20 fps), so a
+/// hand pulled to a target at frame 60 moves there and back instead of jumping for one frame.
+pub const KEYFRAME_FADE_FRAMES: usize = 10;
 /// Slack (m) on the reach of a limb from the pelvis (the skeleton's bone lengths summed), for
 /// bodies a little larger than the target skeleton.
 pub const REACH_SLACK_M: f32 = 0.1;
@@ -64,6 +70,17 @@ pub enum ControlError {
         frame: usize,
         y: f32,
     },
+}
+
+/// How far joints are from their targets.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlErrors {
+    /// Targets compared.
+    pub count: usize,
+    /// Mean distance (m) over them.
+    pub mean_m: f64,
+    /// Largest distance (m).
+    pub max_m: f64,
 }
 
 /// Targets per frame and joint.
@@ -129,6 +146,15 @@ impl ControlTargets {
         Self { targets }
     }
 
+    /// Targets from a function of (frame, joint), for `frames` frames.
+    pub fn from_fn(frames: usize, target: impl Fn(usize, usize) -> Option<Target>) -> Self {
+        Self {
+            targets: (0..frames)
+                .map(|t| std::array::from_fn(|j| target(t, j)))
+                .collect(),
+        }
+    }
+
     /// Frames the targets span (the motion's length unless given otherwise).
     pub fn frames(&self) -> usize {
         self.targets.len()
@@ -159,6 +185,26 @@ impl ControlTargets {
     pub fn with_frames(mut self, frames: usize) -> Self {
         self.targets.resize(frames, [None; JOINTS]);
         self
+    }
+
+    /// Distances between each target and the joint in `joints` (a free height is not
+    /// compared: a ground trajectory measures x/z only). Frames past `joints` are not compared.
+    pub fn errors(&self, joints: &[[Vec3; JOINTS]]) -> ControlErrors {
+        let mut e = ControlErrors::default();
+        for (frame, targets) in joints.iter().zip(&self.targets) {
+            for (p, target) in frame.iter().zip(targets) {
+                let Some(t) = target else { continue };
+                let goal = Vec3::new(t.x, t.y.unwrap_or(p.y), t.z);
+                let d = (*p - goal).length() as f64;
+                e.count += 1;
+                e.mean_m += d;
+                e.max_m = e.max_m.max(d);
+            }
+        }
+        if e.count > 0 {
+            e.mean_m /= e.count as f64;
+        }
+        e
     }
 
     /// Errors when a body cannot follow the targets (module docs).
@@ -231,6 +277,112 @@ impl ControlTargets {
         }
         Ok(())
     }
+}
+
+/// Limbs whose end is placed by two-bone IK from the joint two above it: `[root, middle, end]`
+/// (shoulder–elbow–wrist, hip–knee–ankle), so a target on the end moves the limb, not one joint.
+const LIMBS: [[usize; 3]; 4] = [
+    [joint::LEFT_SHOULDER, joint::LEFT_ELBOW, joint::LEFT_WRIST],
+    [
+        joint::RIGHT_SHOULDER,
+        joint::RIGHT_ELBOW,
+        joint::RIGHT_WRIST,
+    ],
+    [joint::LEFT_HIP, joint::LEFT_KNEE, joint::LEFT_ANKLE],
+    [joint::RIGHT_HIP, joint::RIGHT_KNEE, joint::RIGHT_ANKLE],
+];
+
+/// Moves `joints` onto `targets` (same coordinates): at each target frame the joint is where the
+/// target says (a free height left as it is), and the correction fades out over
+/// [`KEYFRAME_FADE_FRAMES`] on either side — interpolated between two targets of the joint that
+/// close. A pelvis target moves the whole body; a wrist or ankle target moves its limb by
+/// two-bone IK (elbow / knee in its own bend plane) and the joints below it with it; any other
+/// joint moves with the joints below it.
+///
+/// # Shapes
+/// `joints`: (T, 22), T ≥ `targets.frames()` or not (frames beyond either are left alone).
+pub fn reach_targets(joints: &mut [[Vec3; JOINTS]], targets: &ControlTargets) {
+    let frames = joints.len().min(targets.frames());
+    // The pelvis first: it moves everything, the other joints' corrections are measured after.
+    for j in std::iter::once(joint::PELVIS).chain(1..JOINTS) {
+        let keys: Vec<(usize, Vec3)> = (0..frames)
+            .filter_map(|t| {
+                let p = targets.get(t, j)?;
+                let now = joints[t][j];
+                Some((t, Vec3::new(p.x, p.y.unwrap_or(now.y), p.z) - now))
+            })
+            .collect();
+        if keys.is_empty() {
+            continue;
+        }
+        for (t, frame) in joints.iter_mut().enumerate().take(frames) {
+            if let Some(delta) = faded_correction(&keys, t) {
+                move_joint(frame, j, delta);
+            }
+        }
+    }
+}
+
+/// The correction at frame `t` from the keyframes' corrections `keys` (sorted by frame).
+fn faded_correction(keys: &[(usize, Vec3)], t: usize) -> Option<Vec3> {
+    let fade = KEYFRAME_FADE_FRAMES;
+    let next = keys.partition_point(|(k, _)| *k < t);
+    let after = keys.get(next);
+    let before = next.checked_sub(1).map(|i| keys[i]);
+    match (before, after) {
+        (_, Some(&(k, d))) if k == t => Some(d),
+        (Some((a, da)), Some(&(b, db))) if b - a <= 2 * fade => {
+            Some(da.lerp(db, (t - a) as f32 / (b - a) as f32))
+        }
+        _ => {
+            let near = [before, after.copied()]
+                .into_iter()
+                .flatten()
+                .min_by_key(|(k, _)| k.abs_diff(t))?;
+            let d = near.0.abs_diff(t);
+            (d < fade).then(|| {
+                let w = 0.5 * (1.0 + (std::f32::consts::PI * d as f32 / fade as f32).cos());
+                near.1 * w
+            })
+        }
+    }
+}
+
+/// Moves joint `j` of `frame` by `delta` (module docs of [`reach_targets`]).
+fn move_joint(frame: &mut [Vec3; JOINTS], j: usize, delta: Vec3) {
+    if j == joint::PELVIS {
+        frame.iter_mut().for_each(|p| *p += delta);
+        return;
+    }
+    let before = frame[j];
+    if let Some(&[root, middle, end]) = LIMBS.iter().find(|l| l[2] == j) {
+        let (upper, lower) = (target_bone_length(middle), target_bone_length(end));
+        let (m, e) = two_bone_ik(frame[root], frame[middle], before + delta, upper, lower);
+        frame[middle] = m;
+        frame[end] = e;
+    } else {
+        frame[j] = before + delta;
+    }
+    let moved = frame[j] - before;
+    for d in descendants(j) {
+        frame[d] += moved;
+    }
+}
+
+/// Joints below `j` in the skeleton.
+fn descendants(j: usize) -> Vec<usize> {
+    (0..JOINTS)
+        .filter(|&d| {
+            let mut n = d;
+            while let Ok(p) = usize::try_from(PARENTS[n]) {
+                if p == j {
+                    return true;
+                }
+                n = p;
+            }
+            false
+        })
+        .collect()
 }
 
 /// The skeleton's bone lengths from the pelvis to `j`, summed (the farthest `j` can be from the
@@ -317,6 +469,28 @@ mod tests {
             far.check_reachable(),
             Err(ControlError::OutOfReach { frame: 0, .. })
         );
+    }
+
+    #[test]
+    fn targets_are_reached_and_fade_out() {
+        let rest = crate::kinematics::forward_kinematics_frame(
+            &[glam::Quat::IDENTITY; JOINTS],
+            Vec3::new(0.0, 0.95, 0.0),
+            &TARGET_OFFSETS,
+        );
+        let mut joints = vec![rest; 30];
+        let mut data = vec![f32::NAN; 30 * JOINTS * 3];
+        let goal = rest[joint::RIGHT_WRIST] + Vec3::new(0.1, 0.3, 0.2);
+        data[(15 * JOINTS + joint::RIGHT_WRIST) * 3..][..3].copy_from_slice(&goal.to_array());
+        let targets = ControlTargets::from_array(&[30, JOINTS, 3], &data).unwrap();
+        reach_targets(&mut joints, &targets);
+        assert!((joints[15][joint::RIGHT_WRIST] - goal).length() < 1e-4);
+        // The elbow moved with it and the forearm kept its length.
+        let forearm = joints[15][joint::RIGHT_WRIST] - joints[15][joint::RIGHT_ELBOW];
+        assert!((forearm.length() - target_bone_length(joint::RIGHT_WRIST)).abs() < 1e-4);
+        assert!(joints[10][joint::RIGHT_WRIST].y > rest[joint::RIGHT_WRIST].y);
+        assert_eq!(joints[0], rest);
+        assert_eq!(joints[29], rest);
     }
 
     #[test]

@@ -74,6 +74,25 @@ pub fn forward_kinematics(
         .collect()
 }
 
+/// Middle and end joint of a two-bone limb from `hip` (or a shoulder) reaching for `target`, the
+/// middle joint (knee, elbow) kept in the plane of its current position (`knee`); the end stops
+/// short of a target out of reach. Used by the foot lock of [`crate::cleanup`] and by spatial
+/// control ([`crate::control`]).
+pub fn two_bone_ik(hip: Vec3, knee: Vec3, target: Vec3, thigh: f32, shin: f32) -> (Vec3, Vec3) {
+    let d = target - hip;
+    let along = d.try_normalize().unwrap_or(Vec3::NEG_Y);
+    let dist = d
+        .length()
+        .clamp((thigh - shin).abs() + 1e-4, (thigh + shin) * 0.999);
+    let a = (thigh * thigh - shin * shin + dist * dist) / (2.0 * dist);
+    let h = (thigh * thigh - a * a).max(0.0).sqrt();
+    let k = knee - hip;
+    let bend = (k - along * k.dot(along))
+        .try_normalize()
+        .unwrap_or_else(|| along.any_orthonormal_vector());
+    (hip + along * a + bend * h, hip + along * dist)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

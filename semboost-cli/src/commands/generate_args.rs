@@ -50,6 +50,29 @@ pub struct GenerateArgs {
     pub checkpoint: Option<PathBuf>,
     #[command(flatten)]
     pub long: LongMotionArgs,
+    #[command(flatten)]
+    pub control: ControlArgs,
+}
+
+/// Spatial control of `generate` (one caption at a time, no long motions).
+#[derive(Args, Debug, Clone, Default)]
+pub struct ControlArgs {
+    /// Pelvis trajectory .npy in the world, metres: (T, 2) x/z or (T, 3) x/y/z; NaN rows are
+    /// free, so sparse waypoints are a trajectory with few rows set. T sets the length unless
+    /// --length or --seconds does.
+    #[arg(long, conflicts_with = "control")]
+    pub trajectory: Option<PathBuf>,
+    /// Joint targets .npy (T, 22, 3) in the world, metres, NaN = free (OmniControl's hint):
+    /// any joint at any frame.
+    #[arg(long)]
+    pub control: Option<PathBuf>,
+}
+
+impl ControlArgs {
+    /// The targets file, if any.
+    pub fn file(&self) -> Option<&std::path::Path> {
+        self.trajectory.as_deref().or(self.control.as_deref())
+    }
 }
 
 /// The long-motion flags of `generate`.

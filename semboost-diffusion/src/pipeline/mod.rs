@@ -1,6 +1,7 @@
 //! A checkpoint loaded for sampling, and everything it does, in one place: [`LoadedModel::load`]
 //! ([`load`](self::load)), text → motion ([`LoadedModel::generate`]), editing
-//! ([`LoadedModel::edit_motion`], [`LoadedModel::edit_features`]), long motions ([`LoadedModel::generate_long`]) and the model built
+//! ([`LoadedModel::edit_motion`], [`LoadedModel::edit_features`]), spatial control
+//! ([`LoadedModel::generate_controlled`]), long motions ([`LoadedModel::generate_long`]) and the model built
 //! into the binary ([`LoadedModel::shipped`], default feature `shipped-model`).
 //!
 //! Every door — the `semboost` CLI, `semboost serve` and a library user — samples through these
@@ -9,6 +10,7 @@
 //! what they keep and are never cleaned up). Files are written by `semboost-render`'s one
 //! exporter.
 
+mod control;
 mod edit;
 mod generate;
 mod load;
@@ -24,6 +26,7 @@ use semboost_motion::dataset::FeatureStats;
 
 use crate::checkpoint::{CachedFrozenEncoder, CheckpointMeta, ExperimentConfig, TextDenoiser};
 
+pub use control::{ControlledMotion, HEADING_LEG_M};
 pub use edit::{EditRequest, EditSource, EditedMotion};
 pub use generate::{frames_for_seconds, GeneratedMotion};
 #[cfg(feature = "shipped-model")]
