@@ -23,6 +23,17 @@ pub trait X0Constraint {
     /// # Shapes
     /// - `x0`: [`X0Constraint::dims`]; output the same
     fn impose(&self, x0: Tensor<3>) -> Result<Tensor<3>>;
+
+    /// Whether a DDIM step keeps the model's own noise estimate, so that the constraint's change
+    /// of x̂0 reaches x_{t−1} in full. MDM's inpainting (`ddim_sample` after
+    /// `p_mean_variance`) re-derives the noise from the constrained x̂0, which keeps only
+    /// √ᾱ_{t−1} − √(1 − ᾱ_{t−1})·√ᾱ_t/√(1 − ᾱ_t) of the change: almost nothing until the last
+    /// steps, so the body is denoised around the unconstrained root and the feet slide under the
+    /// imposed one. [`crate::Inpainting`] keeps MDM's rule (editing matches the reference); the
+    /// control projections propagate.
+    fn propagates(&self) -> bool {
+        false
+    }
 }
 
 impl X0Constraint for Inpainting {
@@ -63,5 +74,9 @@ impl X0Constraint for Constraints<'_> {
 
     fn impose(&self, x0: Tensor<3>) -> Result<Tensor<3>> {
         self.0.iter().try_fold(x0, |x, c| c.impose(x))
+    }
+
+    fn propagates(&self) -> bool {
+        self.0.iter().any(|c| c.propagates())
     }
 }

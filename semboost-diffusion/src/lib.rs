@@ -10,12 +10,14 @@
 //! [training loop](train). Everything works through the [`semboost_model::Denoiser`] trait, so MDM,
 //! DEFE-only, SAD-only and CAMD are interchangeable.
 
+mod canonical_pose;
 pub mod checkpoint;
 pub mod constraint;
 pub mod data;
 pub mod edit;
 pub mod ema;
 pub mod error;
+pub mod foot_lock;
 pub mod gaussian;
 pub mod guidance;
 mod host;

@@ -226,27 +226,33 @@ impl Sampler {
         rng: &mut SeededRng,
         constraint: Option<&dyn X0Constraint>,
     ) -> Result<Tensor<3>> {
-        let mut x0 = guided.predict_x0(x_t.clone(), self.spaced.timestep_map[i]);
-        if let Some(constraint) = constraint {
-            x0 = constraint.impose(x0)?;
+        let model_x0 = guided.predict_x0(x_t.clone(), self.spaced.timestep_map[i]);
+        let Some(constraint) = constraint else {
+            return Ok(self.update(x_t, model_x0, i, rng));
+        };
+        let x0 = constraint.impose(model_x0.clone())?;
+        match (self.config.kind, constraint.propagates()) {
+            (SamplerKind::Ddim, true) => {
+                Ok(self.ddim_step(x_t, self.clipped(x0), self.clipped(model_x0), i, rng))
+            }
+            _ => Ok(self.update(x_t, x0, i, rng)),
         }
-        Ok(self.update(x_t, x0, i, rng))
     }
 
     /// x_i → x_{i−1} from x̂0 (clamped when `clip_denoised`).
-    fn update(
-        &self,
-        x_t: Tensor<3>,
-        mut x0: Tensor<3>,
-        i: usize,
-        rng: &mut SeededRng,
-    ) -> Tensor<3> {
-        if self.config.clip_denoised {
-            x0 = x0.clamp(-1.0, 1.0);
-        }
+    fn update(&self, x_t: Tensor<3>, x0: Tensor<3>, i: usize, rng: &mut SeededRng) -> Tensor<3> {
+        let x0 = self.clipped(x0);
         match self.config.kind {
             SamplerKind::Ddpm => self.ddpm_step(x_t, x0, i, rng),
-            SamplerKind::Ddim => self.ddim_step(x_t, x0, i, rng),
+            SamplerKind::Ddim => self.ddim_step(x_t, x0.clone(), x0, i, rng),
+        }
+    }
+
+    fn clipped(&self, x0: Tensor<3>) -> Tensor<3> {
+        if self.config.clip_denoised {
+            x0.clamp(-1.0, 1.0)
+        } else {
+            x0
         }
     }
 
@@ -264,10 +270,21 @@ impl Sampler {
     }
 
     /// `ddim_sample`: x_{t−1} = √ᾱ_{t−1} x0 + √(1 − ᾱ_{t−1} − σ²) ε + σ z.
-    fn ddim_step(&self, x_t: Tensor<3>, x0: Tensor<3>, i: usize, rng: &mut SeededRng) -> Tensor<3> {
+    ///
+    /// ε comes from x_t and `eps_x0`: x0 itself, or, for a constraint that
+    /// [propagates](X0Constraint::propagates), the model's own x̂0 before it, so the constraint's
+    /// change of x̂0 reaches x_{t−1} in full.
+    fn ddim_step(
+        &self,
+        x_t: Tensor<3>,
+        x0: Tensor<3>,
+        eps_x0: Tensor<3>,
+        i: usize,
+        rng: &mut SeededRng,
+    ) -> Tensor<3> {
         let s = &self.spaced.schedule;
         let device = x_t.device();
-        let eps = eps_from_x0(s, x_t, x0.clone(), i);
+        let eps = eps_from_x0(s, x_t, eps_x0, i);
         let (ab, ab_prev) = (s.alphas_cumprod[i], s.alphas_cumprod_prev[i]);
         let sigma =
             self.config.eta * ((1.0 - ab_prev) / (1.0 - ab)).sqrt() * (1.0 - ab / ab_prev).sqrt();

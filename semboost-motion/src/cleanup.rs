@@ -127,14 +127,24 @@ pub fn clean_up(joints: &mut [[Vec3; JOINTS]], config: &CleanupConfig) -> Cleanu
         report.floor_offset_m = settle_on_floor(joints);
     }
     if config.lock_feet {
-        for leg in LEGS {
-            lock_foot(joints, leg, config.contact_height_m);
-        }
+        lock_feet(joints, config);
     }
     if config.fix_floor {
         report.max_lift_m = lift_onto_floor(joints);
     }
     report
+}
+
+/// Step 5 alone: holds each foot where it touched down and re-solves the legs by two-bone IK;
+/// the pelvis and everything above the hips stay where they are (spatial control runs it
+/// after putting the pelvis on its trajectory).
+pub fn lock_feet(joints: &mut [[Vec3; JOINTS]], config: &CleanupConfig) {
+    if joints.len() < 2 {
+        return;
+    }
+    for leg in LEGS {
+        lock_foot(joints, leg, config.contact_height_m);
+    }
 }
 
 /// Gaussian smoothing of every joint's path.

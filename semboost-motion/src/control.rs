@@ -22,6 +22,8 @@ pub const MAX_JOINT_SPEED_MPS: f32 = 25.0;
 /// Frames over which a keyframe's correction fades out on either side (0.5 s at 20 fps), so a
 /// hand pulled to a target at frame 60 moves there and back instead of jumping for one frame.
 pub const KEYFRAME_FADE_FRAMES: usize = 10;
+/// A target missed by more than this (m) is reported ([`ControlErrors::warning`]).
+pub const MISSED_TARGET_M: f64 = 0.02;
 /// Slack (m) on the reach of a limb from the pelvis (the skeleton's bone lengths summed), for
 /// bodies a little larger than the target skeleton.
 pub const REACH_SLACK_M: f32 = 0.1;
@@ -81,6 +83,24 @@ pub struct ControlErrors {
     pub mean_m: f64,
     /// Largest distance (m).
     pub max_m: f64,
+    /// Frame and joint of the largest distance.
+    pub worst: Option<(usize, usize)>,
+}
+
+impl ControlErrors {
+    /// A warning naming the worst target when it was missed by more than [`MISSED_TARGET_M`]
+    /// (a limb that cannot reach it from where the body stands).
+    pub fn warning(&self) -> Option<String> {
+        let (frame, j) = self.worst?;
+        (self.max_m > MISSED_TARGET_M).then(|| {
+            format!(
+                "{} at frame {frame} is {:.1} cm from its target: the body cannot reach it from where it stands (targets are met within {:.0} cm otherwise)",
+                JOINT_NAMES[j],
+                100.0 * self.max_m,
+                100.0 * MISSED_TARGET_M
+            )
+        })
+    }
 }
 
 /// Targets per frame and joint.
@@ -191,14 +211,17 @@ impl ControlTargets {
     /// compared: a ground trajectory measures x/z only). Frames past `joints` are not compared.
     pub fn errors(&self, joints: &[[Vec3; JOINTS]]) -> ControlErrors {
         let mut e = ControlErrors::default();
-        for (frame, targets) in joints.iter().zip(&self.targets) {
-            for (p, target) in frame.iter().zip(targets) {
-                let Some(t) = target else { continue };
-                let goal = Vec3::new(t.x, t.y.unwrap_or(p.y), t.z);
+        for (t, (frame, targets)) in joints.iter().zip(&self.targets).enumerate() {
+            for (j, (p, target)) in frame.iter().zip(targets).enumerate() {
+                let Some(goal) = target else { continue };
+                let goal = Vec3::new(goal.x, goal.y.unwrap_or(p.y), goal.z);
                 let d = (*p - goal).length() as f64;
                 e.count += 1;
                 e.mean_m += d;
-                e.max_m = e.max_m.max(d);
+                if e.worst.is_none() || d > e.max_m {
+                    e.max_m = d;
+                    e.worst = Some((t, j));
+                }
             }
         }
         if e.count > 0 {

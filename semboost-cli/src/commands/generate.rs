@@ -128,6 +128,9 @@ fn generate_controlled(
             1e3 * controlled.errors.max_m,
             1e3 * controlled.errors.mean_m
         );
+        if let Some(warning) = controlled.errors.warning() {
+            eprintln!("warning: {warning}");
+        }
         motions.push(controlled.motion);
     }
     Ok(motions)

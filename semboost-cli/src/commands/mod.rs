@@ -9,6 +9,7 @@ pub mod edit;
 pub mod encode;
 pub mod enhance;
 pub mod eval;
+pub mod eval_control;
 pub mod evaluator;
 pub mod features;
 pub mod forward;
@@ -60,6 +61,8 @@ pub enum Command {
     Evaluator(evaluator::EvaluatorArgs),
     /// Evaluate checkpoints on a dataset split: paper Table 1 (+ TS/HOS/LFS) as Markdown + JSON.
     Eval(eval::EvalArgs),
+    /// Score spatial control (trajectories, waypoints, keyframes) on a suite of held-out cases.
+    EvalControl(eval_control::EvalControlArgs),
     /// Generate motions from text with a checkpoint (the shipped demo model by default).
     Generate(generate_args::GenerateArgs),
     /// Edit a motion: regenerate what --keep-frames / --keep-joints leave free (in-betweening,
@@ -97,6 +100,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Train(args) => train::run(args),
         Command::Evaluator(args) => evaluator::run(args),
         Command::Eval(args) => eval::run(args),
+        Command::EvalControl(args) => eval_control::run(args),
         Command::Generate(args) => generate::run(args),
         Command::Edit(args) => edit::run(args),
         Command::Metrics(args) => metrics::run(args),

@@ -2,18 +2,23 @@
 //! pelvis trajectory (dense or sparse waypoints) and joint targets in the world, OmniControl's
 //! task.
 //!
-//! Method, chosen by measurement (models/TRAINING.md, "Spatial control"): at every denoising
-//! step x̂0's root velocities are projected onto the trajectory ([`RootPath`], the smallest
-//! change that meets every waypoint) and then each targeted joint's root-relative position and
-//! the pelvis height onto their targets ([`JointTargets`]); the model adapts the rest of the
-//! body on the next step and the last step meets every target. The motion is generated in the
+//! Method, chosen by measurement (docs/control.md): at every denoising step x̂0's root
+//! velocities are projected onto the trajectory ([`RootPath`], the smallest change that meets
+//! every waypoint, the joints' velocities moved with it), the feet are locked where they touch
+//! down ([`FootLock`], a realism step), and each targeted joint's root-relative position and the
+//! pelvis height are set on their targets ([`JointTargets`], two-bone IK for wrists and
+//! ankles); the DDIM update keeps the model's own noise estimate so the projections reach
+//! x_{t−1} ([`X0Constraint::propagates`]), the model adapts the rest of the body on the next
+//! step, and the last step meets every target. The motion is generated in the
 //! canonical frame with +Z turned towards the trajectory's first leg (the model walks forward
 //! best) and placed so that its first waypoint is where the trajectory says; with joint targets
 //! only, the canonical frame is the world (the motion starts at the origin facing +Z, as in
 //! OmniControl).
 //!
 //! The foot-contact cleanup runs without its planted-feet shift (which moves the body off the
-//! trajectory); its other steps move the pelvis by at most the smoothing.
+//! trajectory), with the feet locked after the targets are put back ([`clean_up_controlled`]).
+//! Without the cleanup (`LoadedModel::cleanup = None`) the targets still hold: the last
+//! denoising step met them in the features.
 
 use std::ops::ControlFlow;
 
@@ -28,6 +33,7 @@ use super::{GeneratedMotion, LoadedModel};
 use crate::constraint::{Constraints, X0Constraint};
 use crate::edit::edit_sample;
 use crate::error::{DiffusionError, Result};
+use crate::foot_lock::FootLock;
 use crate::inpaint::KeepMask;
 use crate::joint_targets::{JointTarget, JointTargets};
 use crate::root_path::{RootPath, RootTargets};
@@ -84,10 +90,9 @@ impl LoadedModel {
             placement.anchor,
             &self.stats,
         )?;
-        let constraints = Constraints::new([
-            &root_path as &dyn X0Constraint,
-            &joint_targets as &dyn X0Constraint,
-        ])?;
+        let foot_lock = FootLock::new(dims, frames, &self.stats, CleanupConfig::default())?;
+        let constraints =
+            Constraints::new([&root_path as &dyn X0Constraint, &foot_lock, &joint_targets])?;
         let schedule = self.config.diffusion.build()?;
         let sampler = Sampler::new(&schedule, sampler.clone())?;
         let condition = self.encode_texts(&[text])?;
@@ -104,14 +109,7 @@ impl LoadedModel {
         let mut joints = placement.place(&features, targets);
         self.check_in_box(text, &joints)?;
         if let Some(config) = &self.cleanup {
-            let config = CleanupConfig {
-                pin_feet: false,
-                ..config.clone()
-            };
-            semboost_motion::cleanup::clean_up(&mut joints, &config);
-            // The cleanup's smoothing and foot lock move targeted joints by millimetres to a
-            // few centimetres: put them back, faded like the projection.
-            reach_targets(&mut joints, targets);
+            clean_up_controlled(&mut joints, targets, config);
         }
         let errors = targets.errors(&joints);
         Ok(ControlledMotion {
@@ -122,6 +120,28 @@ impl LoadedModel {
             },
             errors,
         })
+    }
+}
+
+/// The foot-contact cleanup of a controlled motion: smoothing, bone lengths and floor without
+/// the planted-feet shift (it moves the pelvis off its trajectory), the targets put back (the
+/// smoothing moves them by millimetres), then the feet locked under the placed pelvis and the
+/// targets put back once more (a targeted foot may have been locked).
+fn clean_up_controlled(
+    joints: &mut [[Vec3; JOINTS]],
+    targets: &ControlTargets,
+    config: &CleanupConfig,
+) {
+    let first = CleanupConfig {
+        pin_feet: false,
+        lock_feet: false,
+        ..config.clone()
+    };
+    semboost_motion::cleanup::clean_up(joints, &first);
+    reach_targets(joints, targets);
+    if config.lock_feet {
+        semboost_motion::cleanup::lock_feet(joints, config);
+        reach_targets(joints, targets);
     }
 }
 

@@ -1,8 +1,10 @@
 //! The T2M evaluation metrics (Guo et al. 2022, *Generating Diverse and Natural 3D Human
 //! Motions from Text*, §5; the SemanticBoost paper's Table 1 uses the same protocol): FID,
 //! R-precision, MM-Dist, Diversity, MultiModality and replication statistics, computed from
-//! precomputed evaluator embeddings exactly as the reference `utils/metrics.py`.
+//! precomputed evaluator embeddings exactly as the reference `utils/metrics.py`; and the
+//! spatial-control metrics of OmniControl ([`control_metrics`]).
 
+mod control;
 mod distance;
 mod diversity;
 mod embeddings;
@@ -12,6 +14,10 @@ mod matching;
 mod stats;
 mod t2m;
 
+pub use control::{
+    control_metrics, mean_skating_ratio, skating_ratio, ControlMetrics, SKATING_HEIGHT_M,
+    SKATING_SPEED_MPS, SKATING_WINDOW, TRAJECTORY_FAIL_M,
+};
 pub use distance::euclidean_distance_matrix;
 pub use diversity::{diversity, multimodality, PairIndices, DIVERSITY_TIMES, MM_REPEATS, MM_TIMES};
 pub use embeddings::{Embeddings, RepeatedEmbeddings};
