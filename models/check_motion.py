@@ -4,7 +4,7 @@
 Usage:
     python3 models/check_motion.py [--checkpoint DIR] [--bin PATH] [--samples 3] [--out DIR]
         [--guidance 2.5] [--real DIR] [--train-captions DIR ...] [--actions a,b] [--json FILE]
-        [--strict] [--raw]
+        [--strict] [--raw] [--control TARGETS.npy]
 
 Every wording of WORDINGS (below; three per action) is generated in ONE `semboost generate` call
 (seed 0, 50 DDIM steps, the given guidance, the model's full window, --samples samples each) and
@@ -394,6 +394,8 @@ def generate(args, prompts, out):
         cmd += ["--checkpoint", args.checkpoint]
     if args.raw:
         cmd += ["--raw-joints"]
+    if args.control:
+        cmd += ["--control", args.control]
     print("running: " + " ".join(cmd), file=sys.stderr)
     log = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
     written = re.findall(r'^wrote (\S+) \(\d+ frames, "(.*)"\)$', log, flags=re.M)
@@ -545,6 +547,10 @@ def parse_args():
     ap.add_argument("--actions", default=None, help="comma-separated subset of the actions")
     ap.add_argument("--json", default=None, help="write every per-sample number here")
     ap.add_argument("--strict", action="store_true", help="exit 1 when anything fails")
+    ap.add_argument("--control", default=None,
+                    help="generate every wording on these targets ((T, 22, 3) .npy, NaN = free; "
+                         "`semboost eval-control --write-targets DIR`): is a controlled motion "
+                         "still the prompt's action? (issue #40)")
     ap.add_argument("--raw", action="store_true",
                     help="judge the model's raw joints (generate --raw-joints: no foot-contact cleanup)")
     return ap.parse_args()

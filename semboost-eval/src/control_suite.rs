@@ -98,6 +98,13 @@ impl ControlSuite {
             return Err(bad(format!("needs 1..={MAX_CASES} [[case]] tables")));
         }
         for case in &suite.case {
+            let plain = |c: char| c.is_ascii_alphanumeric() || c == '-' || c == '_';
+            if case.name.is_empty() || !case.name.chars().all(plain) {
+                return Err(bad(format!(
+                    "case name {:?} must be letters, digits, '-' or '_' (it names the case's files)",
+                    case.name
+                )));
+            }
             case.targets()
                 .and_then(|t| t.check_reachable().map_err(|e| e.to_string()))
                 .map_err(|m| bad(format!("case {:?}: {m}", case.name)))?;

@@ -1,7 +1,7 @@
 //! Spatial control targets (issue #40): where joints of a motion should be, in the world, at
-//! some frames — OmniControl's hint (`(T, 22, 3)` joint positions in metres, NaN = free), with
-//! a pelvis trajectory (`(T, 2)` x/z or `(T, 3)` x/y/z) as the common case. Sparse waypoints
-//! are a trajectory with few rows set.
+//! some frames — OmniControl's hint (`(T, 22, 3)` joint positions in metres, NaN = free; a NaN
+//! y beside finite x/z leaves the height free), with a pelvis trajectory (`(T, 2)` x/z or
+//! `(T, 3)` x/y/z) as the common case. Sparse waypoints are a trajectory with few rows set.
 //!
 //! Targets are checked against what a body can do before anything is generated: a pelvis faster
 //! than a sprinter between two of its targets, a joint farther from a pelvis target of the same
@@ -43,7 +43,7 @@ pub struct Target {
 pub enum ControlError {
     #[error("a trajectory is (T, 2) pelvis x/z or (T, 3) x/y/z and control targets are (T, 22, 3), in metres; got shape {0:?}")]
     Shape(Vec<usize>),
-    #[error("frame {frame}, joint {joint}: a target has all three coordinates or none (NaN), got {values:?}")]
+    #[error("frame {frame}, joint {joint}: a target has finite x and z (y may be NaN: height free) or is all NaN (free), got {values:?}")]
     PartialTarget {
         frame: usize,
         joint: &'static str,
@@ -173,6 +173,19 @@ impl ControlTargets {
                 .map(|t| std::array::from_fn(|j| target(t, j)))
                 .collect(),
         }
+    }
+
+    /// The targets as `--control` takes them: `(T, 22, 3)` values, NaN where free (a free
+    /// height is a NaN y beside finite x/z).
+    pub fn to_array(&self) -> Vec<f32> {
+        self.targets
+            .iter()
+            .flat_map(|f| f.iter())
+            .flat_map(|t| match t {
+                Some(t) => [t.x, t.y.unwrap_or(f32::NAN), t.z],
+                None => [f32::NAN; 3],
+            })
+            .collect()
     }
 
     /// Frames the targets span (the motion's length unless given otherwise).
@@ -421,19 +434,22 @@ pub fn reach_from_pelvis(j: usize) -> f32 {
     reach
 }
 
-/// A target from three values: all NaN is free, all finite is a target (`ground`: y is free).
+/// A target from three values: all NaN is free, finite x/z a target whose height is free when y
+/// is NaN (always, for a `ground` trajectory of x/z only).
 fn target(values: [f32; 3], ground: bool) -> Result<Option<Target>, [f32; 3]> {
     let [x, y, z] = values;
-    let set = |v: f32| v.is_finite();
-    match (set(x), set(y) || ground, set(z)) {
-        (true, true, true) => Ok(Some(Target {
-            x,
-            y: (!ground).then_some(y),
-            z,
-        })),
-        _ if values.iter().all(|v| v.is_nan()) => Ok(None),
-        _ => Err(values),
+    if values.iter().all(|v| v.is_nan()) {
+        return Ok(None);
     }
+    let free_height = ground || y.is_nan();
+    if !(x.is_finite() && z.is_finite() && (free_height || y.is_finite())) {
+        return Err(values);
+    }
+    Ok(Some(Target {
+        x,
+        y: (!free_height).then_some(y),
+        z,
+    }))
 }
 
 fn partial(frame: usize, j: usize, values: [f32; 3]) -> ControlError {
@@ -469,7 +485,7 @@ mod tests {
             Err(ControlError::Shape(_))
         );
         crate::assert_err!(
-            ControlTargets::from_array(&[1, 3], &[0.0, f32::NAN, 1.0]),
+            ControlTargets::from_array(&[1, 3], &[0.0, 1.0, f32::NAN]),
             Err(ControlError::PartialTarget { frame: 0, .. })
         );
         crate::assert_err!(

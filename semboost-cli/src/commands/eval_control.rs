@@ -29,6 +29,10 @@ pub struct EvalControlArgs {
     /// controlled and the uncontrolled motions).
     #[arg(long)]
     pub raw_joints: bool,
+    /// Also write each case's targets as `DIR/<case>.npy` ((T, 22, 3), NaN = free), for
+    /// `generate --control` and the yardstick (models/check_motion.py --control).
+    #[arg(long, value_name = "DIR")]
+    pub write_targets: Option<PathBuf>,
     /// Also write the report as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -46,6 +50,9 @@ pub fn run(args: EvalControlArgs) -> anyhow::Result<()> {
     }
     args.sampling.check()?;
     let suite = ControlSuite::read(&args.suite)?;
+    if let Some(dir) = &args.write_targets {
+        return write_targets(&suite, dir);
+    }
     let dir = semboost_diffusion::pipeline::checkpoint_or_default(args.checkpoint.as_deref())?;
     let mut model = LoadedModel::load(&dir, &crate::backend::device()?)?;
     if args.raw_joints {
@@ -60,6 +67,20 @@ pub fn run(args: EvalControlArgs) -> anyhow::Result<()> {
         let text = serde_json::to_string_pretty(&report)?;
         semboost_motion::io::atomic_write_bytes(json, text.as_bytes())?;
         println!("wrote {}", json.display());
+    }
+    Ok(())
+}
+
+/// Every case's targets as `dir/<case>.npy` (a new or empty directory).
+fn write_targets(suite: &ControlSuite, dir: &std::path::Path) -> anyhow::Result<()> {
+    semboost_motion::io::check_new_dataset_dir(dir)?;
+    std::fs::create_dir_all(dir)?;
+    for case in &suite.case {
+        let targets = case.targets().map_err(anyhow::Error::msg)?;
+        let path = dir.join(format!("{}.npy", case.name));
+        let shape = [targets.frames(), semboost_motion::skeleton::JOINTS, 3];
+        semboost_motion::io::npy::write_f32_with_nan(&path, &shape, &targets.to_array())?;
+        println!("wrote {} ({:?})", path.display(), case.prompt);
     }
     Ok(())
 }

@@ -94,7 +94,7 @@ pub fn run(args: GenerateArgs) -> anyhow::Result<()> {
 
 /// The `--trajectory` / `--control` file as targets.
 fn read_targets(path: &Path, args: &GenerateArgs) -> anyhow::Result<ControlTargets> {
-    let array = npy::read_array(path)?;
+    let array = npy::read_array_with_nan(path)?;
     let targets = ControlTargets::from_array(&array.shape, &array.data)
         .with_context(|| path.display().to_string())?;
     if args.control.trajectory.is_some() && targets.has_joint_targets() {

@@ -110,6 +110,32 @@ pub fn read_array(path: &Path) -> Result<NpyArray, NpyError> {
     parse_array(&bytes).map_err(|p| NpyError::new(path, p))
 }
 
+/// [`read_array`] keeping NaN (±Inf still refused): for arrays whose NaN means "free", the
+/// control targets of `generate --trajectory / --control` (issue #40).
+pub fn read_array_with_nan(path: &Path) -> Result<NpyArray, NpyError> {
+    check_file_size(path)?;
+    let bytes = std::fs::read(path).map_err(|e| NpyError::new(path, e.into()))?;
+    let mut array = NpyArray::default();
+    parse_array_into(&bytes, &mut array, Values::FiniteOrNan)
+        .map_err(|p| NpyError::new(path, p))?;
+    Ok(array)
+}
+
+/// [`write_f32`] keeping NaN (±Inf still refused), the writer of [`read_array_with_nan`]'s files.
+pub fn write_f32_with_nan(path: &Path, shape: &[usize], data: &[f32]) -> Result<(), NpyError> {
+    let err = |p| NpyError::new(path, p);
+    check_len(data.len(), shape).map_err(err)?;
+    check_values(data, shape, Values::FiniteOrNan).map_err(err)?;
+    write_typed(path, shape, data.iter().copied()).map_err(err)
+}
+
+/// Which values an array may hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Values {
+    Finite,
+    FiniteOrNan,
+}
+
 /// Like [`read_array`], for the bytes of a `.npy` file already in memory; `name` labels errors.
 pub fn read_array_from_bytes(bytes: &[u8], name: &str) -> Result<NpyArray, NpyError> {
     parse_array(bytes).map_err(|p| NpyError::new(name, p))
@@ -134,7 +160,8 @@ impl NpyReader {
         let filled = self
             .fill_from(path)
             .map_err(|e| NpyError::new(path, e.into()))?;
-        parse_array_into(&self.bytes[..filled], out).map_err(|p| NpyError::new(path, p))
+        parse_array_into(&self.bytes[..filled], out, Values::Finite)
+            .map_err(|p| NpyError::new(path, p))
     }
 
     /// Reads the whole file into the buffer (which only grows, so it is zeroed only once);
@@ -280,12 +307,12 @@ struct Header {
 
 fn parse_array(bytes: &[u8]) -> Result<NpyArray, NpyProblem> {
     let mut array = NpyArray::default();
-    parse_array_into(bytes, &mut array)?;
+    parse_array_into(bytes, &mut array, Values::Finite)?;
     Ok(array)
 }
 
 /// [`parse_array`] into `out`, reusing its buffers.
-fn parse_array_into(bytes: &[u8], out: &mut NpyArray) -> Result<(), NpyProblem> {
+fn parse_array_into(bytes: &[u8], out: &mut NpyArray, values: Values) -> Result<(), NpyProblem> {
     // numpy's own headers are parsed directly; anything unusual goes through npyz, which
     // also gives the precise error for malformed headers and unsupported dtypes.
     let header = match fast_header(bytes) {
@@ -314,8 +341,8 @@ fn parse_array_into(bytes: &[u8], out: &mut NpyArray) -> Result<(), NpyProblem> 
             extra: rest.len() - expected,
         });
     }
-    decode_into(rest, dtype, &shape, &mut out.data)?;
-    check_finite(&out.data, &shape)?;
+    decode_into(rest, dtype, &shape, &mut out.data, values)?;
+    check_values(&out.data, &shape, values)?;
     out.shape = shape;
     Ok(())
 }
@@ -326,6 +353,7 @@ fn decode_into(
     dtype: FloatType,
     shape: &[usize],
     out: &mut Vec<f32>,
+    values: Values,
 ) -> Result<(), NpyProblem> {
     out.clear();
     match (dtype.size, dtype.big_endian) {
@@ -354,7 +382,7 @@ fn decode_into(
                     }
                 })
                 .collect();
-            check_finite_f64(&wide, shape)?;
+            check_finite_f64(&wide, shape, values)?;
             out.extend(wide.into_iter().map(|v| v as f32));
         }
     }
@@ -478,6 +506,20 @@ pub(crate) fn unravel(mut flat: usize, shape: &[usize]) -> Vec<usize> {
     index
 }
 
+/// [`check_finite`], letting NaN through for [`Values::FiniteOrNan`].
+fn check_values(data: &[f32], shape: &[usize], values: Values) -> Result<(), NpyProblem> {
+    if values == Values::Finite {
+        return check_finite(data, shape);
+    }
+    match data.iter().position(|v| v.is_infinite()) {
+        None => Ok(()),
+        Some(i) => Err(NpyProblem::NonFinite {
+            index: unravel(i, shape),
+            value: data[i] as f64,
+        }),
+    }
+}
+
 fn check_finite(data: &[f32], shape: &[usize]) -> Result<(), NpyProblem> {
     // Branch-free pass on the bit patterns first (vectorises); locate the value only when
     // there is one. An all-ones exponent (Inf, NaN) plus one exponent step carries into the
@@ -499,11 +541,12 @@ fn check_finite(data: &[f32], shape: &[usize]) -> Result<(), NpyProblem> {
     }
 }
 
-fn check_finite_f64(data: &[f64], shape: &[usize]) -> Result<(), NpyProblem> {
+fn check_finite_f64(data: &[f64], shape: &[usize], values: Values) -> Result<(), NpyProblem> {
     // Finite float64 values beyond f32's range would become ±inf; reject them as non-finite too.
+    let nan_ok = values == Values::FiniteOrNan;
     match data
         .iter()
-        .position(|v| !(v.is_finite() && v.abs() <= f32::MAX as f64))
+        .position(|v| !((v.is_finite() && v.abs() <= f32::MAX as f64) || (nan_ok && v.is_nan())))
     {
         None => Ok(()),
         Some(i) => Err(NpyProblem::NonFinite {
