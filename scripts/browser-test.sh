@@ -104,6 +104,14 @@ head -c 6 "$work/file.gif" | grep -q 'GIF89a' \
   || { echo "browser-test: motion.gif is not a GIF" >&2; exit 1; }
 echo "browser-test: downloads parse (npy $(stat -c %s "$work/file.npy") B, bvh $(stat -c %s "$work/file.bvh") B, gif $(stat -c %s "$work/file.gif") B)"
 
+# 4. Waypoints from the path editor (issue #40): the page sends them as the request's
+# trajectory and the job finishes.
+chrome --dump-dom "$url?prompt=a+person+walks&seconds=3&steps=6&waypoints=0,0;1,0.5;1.5,1.5&autostart=1&frame=0" >"$work/path.html"
+if ! grep -q 'data-state="done"' "$work/path.html" || grep -q 'class="status error"' "$work/path.html"; then
+  echo "browser-test: the page with waypoints did not finish; its DOM:" >&2; head -c 3000 "$work/path.html" >&2; exit 1
+fi
+echo "browser-test: waypoints followed"
+
 # Optional: the README's picture of the whole page.
 if [ -n "$shot" ]; then
   chrome --window-size=1100,760 --screenshot="$work/page.png" \

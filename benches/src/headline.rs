@@ -1,6 +1,7 @@
 //! The headline timings of `semboost bench` (issue #9) in under a minute — denoiser forwards at
 //! the paper's size, one guided sampler step, whole 20- and 50-step generations, the shipped
-//! model's 6 s generation (`shipped_generate_6s_50`, issue #22), a 3-caption DoubleTake long
+//! model's 6 s generation (`shipped_generate_6s_50`, issue #22) and the same on a trajectory
+//! (`shipped_controlled_6s_50`, issue #40), a 3-caption DoubleTake long
 //! motion (`long_3x196_20`, issue #19), a training step at the paper's size and one of the
 //! shipped model's configuration (`train_step_demo`, batch 16, issue #21) and the backend's
 //! matmul rate — as a [`BenchReport`] (`{"backend", "threads", "results": [{"name", "ms",
@@ -50,6 +51,8 @@ const LONG_SEGMENTS: usize = 3;
 const LONG_NAME: &str = "long_3x196_20";
 /// Name of the shipped-model timing: what `semboost generate --text …` does after loading.
 const SHIPPED_NAME: &str = "shipped_generate_6s_50";
+/// The same generation on a dense trajectory (issue #40: the cost of spatial control).
+const SHIPPED_CONTROLLED_NAME: &str = "shipped_controlled_6s_50";
 /// Length of the shipped-model timing (issue #22: a 6 s motion in at most 1 s on 2 cores).
 const SHIPPED_SECONDS: f64 = 6.0;
 
@@ -143,9 +146,11 @@ pub fn run_headline(
             results.push(BenchResult::new(&name, ms, Some(steps as f64 * flops)));
         }
     }
-    if args.wants(SHIPPED_NAME) {
-        let ms = time_shipped_generate(args.reps.min(3), &device)?;
-        results.push(BenchResult::new(SHIPPED_NAME, ms, None));
+    for (name, controlled) in [(SHIPPED_NAME, false), (SHIPPED_CONTROLLED_NAME, true)] {
+        if args.wants(name) {
+            let ms = time_shipped_generate(args.reps.min(3), controlled, &device)?;
+            results.push(BenchResult::new(name, ms, None));
+        }
     }
     if args.wants(LONG_NAME) {
         let ms = time_long_motion(&camd_model, LONG_SEGMENTS, 20, args.reps.min(3), &device)?;
@@ -351,8 +356,10 @@ fn time_generate(model: &AnyDenoiser, steps: usize, reps: usize, device: &Device
 
 /// The shipped model (embedded checkpoint) generating one 6 s motion the way `semboost generate`
 /// does by default: text encoding, 50 guided DDIM steps, joint recovery and the foot-contact
-/// cleanup (loading the checkpoint is not timed).
-fn time_shipped_generate(reps: usize, device: &Device) -> Result<f64> {
+/// cleanup (loading the checkpoint is not timed). `controlled`: on a dense 6 s quarter-circle
+/// of pelvis targets (`generate --trajectory`: the root path, foot lock and joint projections
+/// at every step).
+fn time_shipped_generate(reps: usize, controlled: bool, device: &Device) -> Result<f64> {
     let dir = semboost_diffusion::pipeline::checkpoint_or_default(None)?;
     let model = semboost_diffusion::LoadedModel::load(&dir, device)?;
     let frames = semboost_diffusion::pipeline::frames_for_seconds(SHIPPED_SECONDS)?;
@@ -362,13 +369,28 @@ fn time_shipped_generate(reps: usize, device: &Device) -> Result<f64> {
         guidance_scale: Some(GUIDANCE),
         ..SamplerConfig::default()
     };
+    let path: Vec<Option<[f32; 2]>> = (0..frames)
+        .map(|t| {
+            let a = std::f32::consts::FRAC_PI_2 * t as f32 / frames as f32;
+            Some([4.0 * (1.0 - a.cos()), 4.0 * a.sin()])
+        })
+        .collect();
+    let targets = semboost_motion::control::ControlTargets::trajectory(&path);
     let mut failure = None;
+    let text = "a person walks forward";
     let ms = median_ms_cold(reps, || {
-        let generated = model.generate(&["a person walks forward"], frames, &sampler, &mut |_| {
-            ControlFlow::Continue(())
-        });
-        // `generate` includes the cleanup, as `semboost generate` writes it.
-        if let Err(e) = generated {
+        let mut quiet = |_| ControlFlow::Continue(());
+        // Both include the cleanup, as `semboost generate` writes it.
+        let outcome = if controlled {
+            model
+                .generate_controlled(text, &targets, &sampler, &mut quiet)
+                .map(|_| ())
+        } else {
+            model
+                .generate(&[text], frames, &sampler, &mut quiet)
+                .map(|_| ())
+        };
+        if let Err(e) = outcome {
             failure = Some(e);
         }
     });

@@ -7,6 +7,7 @@ use std::ops::ControlFlow;
 use semboost_diffusion::pipeline::GeneratedMotion;
 use semboost_diffusion::LoadedModel;
 use semboost_diffusion::{DiffusionError, DoubleTake, SampleProgress, SamplerConfig};
+use semboost_motion::control::ControlTargets;
 use semboost_motion::skeleton::FPS;
 
 /// A text-to-motion model a worker thread samples from.
@@ -37,6 +38,20 @@ pub trait MotionModel: Send + 'static {
         let _ = (segments, sampler, progress);
         Err(DiffusionError::InvalidInput(
             "this model makes no long motions".into(),
+        ))
+    }
+    /// One motion of `text` on world-space `targets` (see [`LoadedModel::generate_controlled`]).
+    /// Models that cannot say so.
+    fn generate_controlled(
+        &self,
+        text: &str,
+        targets: &ControlTargets,
+        sampler: &SamplerConfig,
+        progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+    ) -> Result<GeneratedMotion, DiffusionError> {
+        let _ = (text, targets, sampler, progress);
+        Err(DiffusionError::InvalidInput(
+            "this model takes no trajectories or joint targets".into(),
         ))
     }
 }
@@ -79,6 +94,16 @@ impl MotionModel for LoadedModel {
     ) -> Result<GeneratedMotion, DiffusionError> {
         LoadedModel::generate_long(self, segments, DoubleTake::default(), sampler, progress)
             .map(|long| long.motion)
+    }
+
+    fn generate_controlled(
+        &self,
+        text: &str,
+        targets: &ControlTargets,
+        sampler: &SamplerConfig,
+        progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
+    ) -> Result<GeneratedMotion, DiffusionError> {
+        LoadedModel::generate_controlled(self, text, targets, sampler, progress).map(|c| c.motion)
     }
 }
 

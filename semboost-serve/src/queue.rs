@@ -436,7 +436,25 @@ fn run_job(
             progress(p.done);
             ControlFlow::Continue(())
         };
-        if request.is_long() {
+        if let Some(targets) = &request.targets {
+            // One sample at a time, each with its own seed (as `semboost generate --trajectory`),
+            // the steps counted across them.
+            (0..request.samples)
+                .map(|k| {
+                    let seeded = semboost_diffusion::SamplerConfig {
+                        seed: sampler.seed + k as u64,
+                        ..sampler.clone()
+                    };
+                    let mut report = |p: SampleProgress| {
+                        report(SampleProgress {
+                            done: k * request.steps + p.done,
+                            ..p
+                        })
+                    };
+                    model.generate_controlled(&text, targets, &seeded, &mut report)
+                })
+                .collect()
+        } else if request.is_long() {
             model
                 .generate_long(&segments, &sampler, &mut report)
                 .map(|motion| vec![motion])

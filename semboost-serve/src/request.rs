@@ -3,7 +3,8 @@
 
 use semboost_diffusion::sampling::{check_guidance, default_frames, seconds_to_frames};
 use semboost_diffusion::{DoubleTake, LongPlan, SamplerConfig, SamplingSettings};
-use semboost_motion::skeleton::FPS;
+use semboost_motion::control::ControlTargets;
+use semboost_motion::skeleton::{FPS, JOINTS};
 use serde::Deserialize;
 
 use crate::error::ApiError;
@@ -31,6 +32,13 @@ pub struct GenerateRequest {
     pub seed: Option<u64>,
     /// Samples of the prompt, each with its own noise. Default 1.
     pub samples: Option<usize>,
+    /// A pelvis trajectory in the world, one `[x, z]` (metres) or `null` (free) per frame, as
+    /// `semboost generate --trajectory`; its length is the motion's unless `frames`/`seconds`
+    /// say otherwise.
+    pub trajectory: Option<Vec<Option<[f32; 2]>>>,
+    /// Joint targets, per frame a list of 22 `[x, y, z]` or `null` (free), as
+    /// `semboost generate --control`.
+    pub control: Option<Vec<Vec<Option<[f32; 3]>>>>,
 }
 
 /// What a model reports about itself, for validation.
@@ -54,6 +62,8 @@ pub struct ValidRequest {
     pub guidance: f32,
     pub seed: u64,
     pub samples: usize,
+    /// World-space targets (`trajectory` or `control`), checked and cut to `frames`.
+    pub targets: Option<ControlTargets>,
 }
 
 impl ValidRequest {
@@ -84,10 +94,13 @@ impl ValidRequest {
     }
 
     /// Denoising steps of the whole run: a long motion's second take refines the seams with
-    /// as many steps again.
+    /// as many steps again; controlled samples run one by one.
     pub fn steps_total(&self) -> usize {
         if self.is_long() {
             2 * self.steps
+        } else if self.targets.is_some() {
+            // Controlled samples are denoised one after another.
+            self.samples * self.steps
         } else {
             self.steps
         }
@@ -115,10 +128,23 @@ pub fn validate(
         )
     })?;
     let segments = segments(&request.text)?;
-    let frames = frames(request, model.max_frames)?;
+    let targets = targets(request)?;
+    if targets.is_some() && segments.len() > 1 {
+        return Err(ApiError::field(
+            "text",
+            "trajectory and control apply to one caption, not to a long motion ('|'-separated)",
+        ));
+    }
+    let frames = match (&targets, request.frames, request.seconds) {
+        (Some((_, t)), None, None) => *t,
+        _ => frames(request, model.max_frames)?,
+    };
+    check_frames(frames, model.max_frames, request)?;
+    let targets = targets.map(|(t, _)| t.with_frames(frames));
     let samples = samples(request.samples)?;
     let total_frames = long_motion_frames(&segments, frames, samples, model.max_frames)?;
     Ok(ValidRequest {
+        targets,
         segments,
         frames,
         total_frames,
@@ -204,24 +230,29 @@ fn segments(text: &str) -> Result<Vec<String>, ApiError> {
 
 fn frames(request: &GenerateRequest, window: usize) -> Result<usize, ApiError> {
     let cap = window.min(MAX_FRAMES);
-    let frames = match (request.frames, request.seconds) {
-        (Some(_), Some(_)) => {
-            return Err(ApiError::field(
-                "seconds",
-                "give frames or seconds, not both",
-            ))
-        }
-        (Some(n), None) => n,
+    match (request.frames, request.seconds) {
+        (Some(_), Some(_)) => Err(ApiError::field(
+            "seconds",
+            "give frames or seconds, not both",
+        )),
+        (Some(n), None) => Ok(n),
         (None, Some(s)) => seconds_to_frames(s).ok_or_else(|| {
             ApiError::field("seconds", format!("seconds must be a number > 0, got {s}"))
-        })?,
-        (None, None) => default_frames(cap),
-    };
+        }),
+        (None, None) => Ok(default_frames(cap)),
+    }
+}
+
+/// `frames` is within 1..=the window (the field named is the one that set it).
+fn check_frames(frames: usize, window: usize, request: &GenerateRequest) -> Result<(), ApiError> {
+    let cap = window.min(MAX_FRAMES);
     if frames == 0 || frames > cap {
-        let field = if request.frames.is_some() {
-            "frames"
-        } else {
-            "seconds"
+        let field = match (request.frames, request.seconds) {
+            (Some(_), _) => "frames",
+            (None, Some(_)) => "seconds",
+            _ if request.trajectory.is_some() => "trajectory",
+            _ if request.control.is_some() => "control",
+            _ => "seconds",
         };
         return Err(ApiError::field(
             field,
@@ -232,7 +263,62 @@ fn frames(request: &GenerateRequest, window: usize) -> Result<usize, ApiError> {
             ),
         ));
     }
-    Ok(frames)
+    Ok(())
+}
+
+/// The request's `trajectory` or `control` as checked targets, with their frame count.
+fn targets(request: &GenerateRequest) -> Result<Option<(ControlTargets, usize)>, ApiError> {
+    let (field, shape, values): (&'static str, Vec<usize>, Vec<f32>) = match (
+        &request.trajectory,
+        &request.control,
+    ) {
+        (None, None) => return Ok(None),
+        (Some(_), Some(_)) => {
+            return Err(ApiError::field(
+                "control",
+                "give trajectory or control, not both",
+            ))
+        }
+        (Some(rows), None) => {
+            let values = rows
+                .iter()
+                .flat_map(|p| p.unwrap_or([f32::NAN; 2]))
+                .collect();
+            ("trajectory", vec![rows.len(), 2], values)
+        }
+        (None, Some(rows)) => {
+            if let Some(t) = rows.iter().position(|r| r.len() != JOINTS) {
+                return Err(ApiError::field(
+                    "control",
+                    format!(
+                        "frame {t} lists {} joints; each frame lists {JOINTS} ([x, y, z] or null)",
+                        rows[t].len()
+                    ),
+                ));
+            }
+            let values = rows
+                .iter()
+                .flatten()
+                .flat_map(|p| p.unwrap_or([f32::NAN; 3]))
+                .collect();
+            ("control", vec![rows.len(), JOINTS, 3], values)
+        }
+    };
+    if shape[0] > MAX_FRAMES {
+        return Err(ApiError::field(
+            field,
+            format!(
+                "{} frames of targets; at most {MAX_FRAMES} are served",
+                shape[0]
+            ),
+        ));
+    }
+    let targets = ControlTargets::from_array(&shape, &values)
+        .map_err(|e| ApiError::field(field, e.to_string()))?;
+    targets
+        .check_reachable()
+        .map_err(|e| ApiError::field(field, e.to_string()))?;
+    Ok(Some((targets, shape[0])))
 }
 
 fn steps(steps: Option<usize>, diffusion_steps: usize) -> Result<usize, ApiError> {
@@ -306,6 +392,43 @@ mod tests {
         assert_eq!(
             ok.text(),
             "a person walks. | a person turns left. | a person sits"
+        );
+    }
+
+    #[test]
+    fn a_trajectory_sets_the_length_and_is_checked() {
+        let ok =
+            check(r#"{"text": "a person walks", "trajectory": [[0, 0], null, [0, 0.1]]}"#).unwrap();
+        assert_eq!(ok.frames, 3);
+        assert_eq!(ok.targets.as_ref().unwrap().count(), 2);
+        assert_eq!(ok.steps_total(), ok.steps);
+        let cut =
+            check(r#"{"text": "a", "trajectory": [[0, 0], [0, 0.01]], "frames": 40}"#).unwrap();
+        assert_eq!(cut.targets.unwrap().frames(), 40);
+        let fast = check(r#"{"text": "a person runs", "trajectory": [[0, 0], [0, 5]]}"#);
+        assert!(
+            fast.as_ref().unwrap_err().message.contains("m/s"),
+            "{fast:?}"
+        );
+        assert_eq!(
+            field_of(r#"{"text": "a", "trajectory": [[0, 0], [0, 5]]}"#),
+            Some("trajectory")
+        );
+        assert_eq!(
+            field_of(r#"{"text": "a", "control": [[null]]}"#),
+            Some("control")
+        );
+        assert_eq!(
+            field_of(r#"{"text": "a", "trajectory": [[0, 0]], "control": []}"#),
+            Some("control")
+        );
+        assert_eq!(
+            field_of(r#"{"text": "a.|b.", "trajectory": [[0, 0]]}"#),
+            Some("text")
+        );
+        assert_eq!(
+            field_of(r#"{"text": "a", "trajectory": [null, null]}"#),
+            Some("trajectory")
         );
     }
 

@@ -112,3 +112,52 @@ fn a_story_is_served_as_one_long_motion() {
     assert_eq!(refused.status, 400);
     assert!(refused.json()["field"] == "frames", "{:?}", refused.json());
 }
+
+/// `trajectory` (issue #40): the motion follows the drawn path in the world, the waypoints
+/// of a sparse one at their frames.
+#[test]
+fn a_trajectory_is_followed() {
+    let addr = start(vec![demo()]);
+    let frames = 60;
+    let path: Vec<String> = (0..frames)
+        .map(|t| {
+            if t % 20 == 0 || t == frames - 1 {
+                format!("[{}, {}]", 1.0 + 0.02 * t as f32, -0.5 + 0.01 * t as f32)
+            } else {
+                "null".into()
+            }
+        })
+        .collect();
+    let body = format!(
+        r#"{{"text": "a person walks", "steps": 6, "samples": 2, "trajectory": [{}]}}"#,
+        path.join(",")
+    );
+    let status = wait_finished(addr, submit(addr, &body));
+    assert_eq!(status["state"], "done", "{status}");
+    assert_eq!(status["steps_total"], 12);
+    let joints = call(
+        addr,
+        "GET",
+        status["results"][1]["joints"].as_str().unwrap(),
+        None,
+    )
+    .json();
+    assert_eq!(joints["frames"], frames);
+    for t in [0usize, 20, 40, 59] {
+        let pelvis = &joints["joints"][t][0];
+        let (x, z) = (pelvis[0].as_f64().unwrap(), pelvis[2].as_f64().unwrap());
+        let want = (1.0 + 0.02 * t as f64, -0.5 + 0.01 * t as f64);
+        assert!(
+            (x - want.0).abs() < 1e-3 && (z - want.1).abs() < 1e-3,
+            "frame {t}: ({x}, {z})"
+        );
+    }
+    let refused = call(
+        addr,
+        "POST",
+        "/api/generate",
+        Some(r#"{"text": "a person runs", "trajectory": [[0, 0], [0, 9]]}"#),
+    );
+    assert_eq!(refused.status, 400);
+    assert_eq!(refused.json()["field"], "trajectory");
+}
