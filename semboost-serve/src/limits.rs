@@ -15,8 +15,9 @@ pub const MAX_SAMPLES: usize = 4;
 pub const MAX_QUEUE: usize = 32;
 /// Finished jobs kept for download; the oldest finished one is forgotten beyond this.
 pub const MAX_KEPT_JOBS: usize = 64;
-/// Largest request body, in bytes.
-pub const MAX_BODY_BYTES: usize = 16 * 1024;
+/// Largest request body, in bytes: a full `control` of 196 frames × 22 joints written as JSON
+/// numbers is ~100 KB (a prompt alone is under 1 KB).
+pub const MAX_BODY_BYTES: usize = 256 * 1024;
 /// Longest `?wait=` of a status poll, in seconds.
 pub const MAX_WAIT_S: f64 = 30.0;
 
