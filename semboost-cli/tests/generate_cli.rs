@@ -229,3 +229,71 @@ fn statistics_that_blow_the_motion_up_are_an_error_naming_them() {
     assert!(err.contains("std.npy") && err.contains("m box"), "{err}");
     assert!(!Path::new(&out_path).exists());
 }
+
+/// `--trajectory` (issue #40): sparse waypoints as NaN rows are met in the world; a file of the
+/// wrong shape, an impossible path or a trajectory with several captions is refused naming it,
+/// before anything is written.
+#[test]
+fn a_trajectory_places_the_motion_and_bad_ones_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("path.npy");
+    let mut rows = vec![f32::NAN; 40 * 2];
+    for (t, [x, z]) in [(0, [2.0, -1.0]), (20, [2.6, -0.2]), (39, [3.0, 0.8])] {
+        rows[2 * t..2 * t + 2].copy_from_slice(&[x, z]);
+    }
+    semboost_motion::io::npy::write_f32_with_nan(&file, &[40, 2], &rows).unwrap();
+    let out_npy = path(tmp.path(), "m.npy");
+    let out = generate(&[
+        "--text",
+        "a person walks",
+        "--trajectory",
+        file.to_str().unwrap(),
+        "--out",
+        &out_npy,
+    ]);
+    ok(&out);
+    assert!(
+        stderr(&out).contains("control: 3 targets met"),
+        "{}",
+        stderr(&out)
+    );
+    let joints = semboost_motion::io::npy::read_array(Path::new(&out_npy)).unwrap();
+    assert_eq!(joints.shape, [40, 22, 3]);
+    for (t, [x, z]) in [(0, [2.0, -1.0]), (20, [2.6, -0.2]), (39, [3.0, 0.8])] {
+        let p = &joints.data[t * 66..t * 66 + 3];
+        assert!(
+            (p[0] - x).abs() < 1e-3 && (p[2] - z).abs() < 1e-3,
+            "frame {t}: {p:?}"
+        );
+    }
+
+    let wide = tmp.path().join("wide.npy");
+    semboost_motion::io::npy::write_f32(&wide, &[40, 4], &[0.0; 160]).unwrap();
+    let fast = tmp.path().join("fast.npy");
+    let mut sprint = vec![f32::NAN; 40 * 2];
+    sprint[..2].copy_from_slice(&[0.0, 0.0]);
+    sprint[2..4].copy_from_slice(&[0.0, 3.0]);
+    semboost_motion::io::npy::write_f32_with_nan(&fast, &[40, 2], &sprint).unwrap();
+    let refused = path(tmp.path(), "refused.npy");
+    for (extra, expect) in [
+        (vec!["--trajectory", wide.to_str().unwrap()], "wide.npy"),
+        (
+            vec!["--trajectory", fast.to_str().unwrap()],
+            "60.0 m/s between its targets at frames 0 and 1",
+        ),
+        (
+            vec!["--text", "a.|b.", "--trajectory", file.to_str().unwrap()],
+            "apply to one caption at a time",
+        ),
+    ] {
+        let mut args = vec!["--out", refused.as_str()];
+        if !extra.contains(&"--text") {
+            args.extend(["--text", "a person walks"]);
+        }
+        args.extend(extra.iter().copied());
+        let out = generate(&args);
+        assert!(!out.status.success(), "{extra:?} was accepted");
+        assert!(stderr(&out).contains(expect), "{extra:?}: {}", stderr(&out));
+        assert!(!Path::new(&refused).exists());
+    }
+}

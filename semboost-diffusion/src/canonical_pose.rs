@@ -4,6 +4,7 @@
 //! inverse that writes a moved pose into the same columns (the root's x/z stay the velocities').
 
 use glam::{DVec3, Vec3};
+use semboost_motion::dataset::FeatureStats;
 use semboost_motion::features::layout_263 as layout;
 use semboost_motion::skeleton::JOINTS;
 
@@ -25,6 +26,15 @@ pub(crate) struct Poses {
 }
 
 impl PoseColumns {
+    /// Rows `width` wide, normalised with `stats`.
+    pub fn new(width: usize, stats: &FeatureStats) -> Self {
+        Self {
+            width,
+            mean: stats.mean.clone(),
+            std: stats.std.clone(),
+        }
+    }
+
     fn denorm(&self, values: &[f32], at: usize) -> f64 {
         let c = at % self.width;
         (values[at] * self.std[c] + self.mean[c]) as f64

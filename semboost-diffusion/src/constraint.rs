@@ -8,9 +8,10 @@
 //! step's x_t agrees with it and the model adapts the free part, and the last step returns x̂0
 //! itself, so a projection's targets hold exactly in the sample.
 
-use burn::tensor::Tensor;
+use burn::tensor::{Tensor, TensorData};
 
 use crate::error::{DiffusionError, Result};
+use crate::host::read_back;
 use crate::inpaint::Inpainting;
 
 /// A projection of x̂0, applied after every model call.
@@ -79,4 +80,14 @@ impl X0Constraint for Constraints<'_> {
     fn propagates(&self) -> bool {
         self.0.iter().any(|c| c.propagates())
     }
+}
+
+/// A host-side projection's frame: x̂0's values (row-major `(B, N, F)`) read back, changed in
+/// place by `change`, and sent back to x̂0's device.
+pub(crate) fn on_host(x0: Tensor<3>, change: impl FnOnce(&mut [f32])) -> Result<Tensor<3>> {
+    let device = x0.device();
+    let dims = x0.dims();
+    let mut values = read_back(x0)?;
+    change(&mut values);
+    Ok(Tensor::from_data(TensorData::new(values, dims), &device))
 }

@@ -9,14 +9,13 @@
 //! where it is) applied to x̂0 shows the model planted feet under the imposed root, and it
 //! builds the steps around them.
 
-use burn::tensor::{Tensor, TensorData};
+use burn::tensor::Tensor;
 use semboost_motion::cleanup::{lock_feet, CleanupConfig};
 use semboost_motion::dataset::FeatureStats;
 
 use crate::canonical_pose::PoseColumns;
-use crate::constraint::X0Constraint;
+use crate::constraint::{on_host, X0Constraint};
 use crate::error::{DiffusionError, Result};
-use crate::host::read_back;
 
 /// The foot lock on normalised samples of one motion.
 #[derive(Clone, Debug)]
@@ -45,11 +44,7 @@ impl FootLock {
         Ok(Self {
             dims,
             rows,
-            columns: PoseColumns {
-                width: dims[2],
-                mean: stats.mean.clone(),
-                std: stats.std.clone(),
-            },
+            columns: PoseColumns::new(dims[2], stats),
             config,
         })
     }
@@ -65,12 +60,10 @@ impl X0Constraint for FootLock {
     }
 
     fn impose(&self, x0: Tensor<3>) -> Result<Tensor<3>> {
-        let device = x0.device();
-        let dims = x0.dims();
-        let mut values = read_back(x0)?;
-        let mut poses = self.columns.read(&values, self.rows);
-        lock_feet(&mut poses.poses, &self.config);
-        self.columns.write(&mut values, &poses);
-        Ok(Tensor::from_data(TensorData::new(values, dims), &device))
+        on_host(x0, |values| {
+            let mut poses = self.columns.read(values, self.rows);
+            lock_feet(&mut poses.poses, &self.config);
+            self.columns.write(values, &poses);
+        })
     }
 }

@@ -10,7 +10,7 @@
 //! meets the target exactly. Gradient guidance through the recovery reaches a target only
 //! approximately and costs a backward pass per step.
 
-use burn::tensor::{Tensor, TensorData};
+use burn::tensor::Tensor;
 use glam::DVec3;
 use semboost_motion::control::{reach_targets, ControlTargets, Target};
 use semboost_motion::dataset::FeatureStats;
@@ -18,9 +18,8 @@ use semboost_motion::features::layout_263 as layout;
 use semboost_motion::skeleton::JOINTS;
 
 use crate::canonical_pose::PoseColumns;
-use crate::constraint::X0Constraint;
+use crate::constraint::{on_host, X0Constraint};
 use crate::error::{DiffusionError, Result};
-use crate::host::read_back;
 
 /// A target in the canonical frame: joint `joint` at `row`, at `position` (x, z relative to
 /// the anchor's root when the targets are relative; y absolute, `None` = free).
@@ -67,11 +66,7 @@ impl JointTargets {
             rows,
             targets,
             anchor,
-            columns: PoseColumns {
-                width: dims[2],
-                mean: stats.mean.clone(),
-                std: stats.std.clone(),
-            },
+            columns: PoseColumns::new(dims[2], stats),
         })
     }
 }
@@ -86,23 +81,21 @@ impl X0Constraint for JointTargets {
     }
 
     fn impose(&self, x0: Tensor<3>) -> Result<Tensor<3>> {
-        let device = x0.device();
-        let dims = x0.dims();
-        let mut values = read_back(x0)?;
-        let mut poses = self.columns.read(&values, self.rows);
-        let origin = self.anchor.map_or(DVec3::ZERO, |a| poses.position[a]);
-        let targets = ControlTargets::from_fn(self.rows, |t, j| {
-            self.targets
-                .iter()
-                .find(|k| k.row == t && k.joint == j)
-                .map(|k| Target {
-                    x: (k.x + origin.x) as f32,
-                    y: k.y.map(|y| y as f32),
-                    z: (k.z + origin.z) as f32,
-                })
-        });
-        reach_targets(&mut poses.poses, &targets);
-        self.columns.write(&mut values, &poses);
-        Ok(Tensor::from_data(TensorData::new(values, dims), &device))
+        on_host(x0, |values| {
+            let mut poses = self.columns.read(values, self.rows);
+            let origin = self.anchor.map_or(DVec3::ZERO, |a| poses.position[a]);
+            let targets = ControlTargets::from_fn(self.rows, |t, j| {
+                self.targets
+                    .iter()
+                    .find(|k| k.row == t && k.joint == j)
+                    .map(|k| Target {
+                        x: (k.x + origin.x) as f32,
+                        y: k.y.map(|y| y as f32),
+                        z: (k.z + origin.z) as f32,
+                    })
+            });
+            reach_targets(&mut poses.poses, &targets);
+            self.columns.write(values, &poses);
+        })
     }
 }

@@ -20,14 +20,13 @@
 //! positions; rotations preserve length) that closes it. Headings first (positions depend on
 //! them), each target in order, so earlier targets stay met.
 
-use burn::tensor::{Tensor, TensorData};
+use burn::tensor::Tensor;
 use glam::{DQuat, DVec3};
 use semboost_motion::dataset::FeatureStats;
 use semboost_motion::features::layout_263 as layout;
 
-use crate::constraint::X0Constraint;
+use crate::constraint::{on_host, X0Constraint};
 use crate::error::{DiffusionError, Result};
-use crate::host::read_back;
 
 /// Where the root should be, per motion frame `0..=rows` (frame `rows` is the one the last row's
 /// velocity reaches: a joints clip of T frames has T − 1 feature rows). Canonical frame of the
@@ -151,10 +150,8 @@ pub struct RootPath {
     rows: usize,
     free: Vec<bool>,
     targets: RootTargets,
-    mean: [f32; 3],
-    std: [f32; 3],
-    full_mean: Vec<f32>,
-    full_std: Vec<f32>,
+    mean: Vec<f32>,
+    std: Vec<f32>,
 }
 
 impl RootPath {
@@ -169,7 +166,7 @@ impl RootPath {
         let rows = free.len();
         let frames_ok =
             targets.heading.len() == targets.position.len() && targets.heading.len() <= rows + 1;
-        if dims[0] != 1 || rows > dims[1] || !frames_ok || stats.mean.len() < layout::ROOT_Y.end {
+        if dims[0] != 1 || rows > dims[1] || !frames_ok || stats.mean.len() != dims[2] {
             return Err(DiffusionError::shape(
                 "root path",
                 format!(
@@ -179,17 +176,13 @@ impl RootPath {
                 &[dims[0], rows, targets.heading.len(), targets.position.len()],
             ));
         }
-        let cols = layout::ROOT_ROT_VEL.start..layout::ROOT_LIN_VEL.end;
-        let pick = |v: &[f32]| -> [f32; 3] { std::array::from_fn(|i| v[cols.start + i]) };
         Ok(Self {
             dims,
             rows,
             free,
             targets,
-            mean: pick(&stats.mean),
-            std: pick(&stats.std),
-            full_mean: stats.mean.clone(),
-            full_std: stats.std.clone(),
+            mean: stats.mean.clone(),
+            std: stats.std.clone(),
         })
     }
 }
@@ -204,24 +197,21 @@ impl X0Constraint for RootPath {
     }
 
     fn impose(&self, x0: Tensor<3>) -> Result<Tensor<3>> {
-        let device = x0.device();
-        let dims = x0.dims();
-        let mut values = read_back(x0)?;
-        let width = dims[2];
-        let mut vel: RootVelocities = (0..self.rows)
-            .map(|r| {
-                std::array::from_fn(|c| (values[r * width + c] * self.std[c] + self.mean[c]) as f64)
-            })
-            .collect();
-        let before = vel.clone();
-        project(&mut vel, &self.free, &self.targets);
-        for (r, v) in vel.iter().enumerate() {
-            for c in 0..3 {
-                values[r * width + c] = (v[c] as f32 - self.mean[c]) / self.std[c];
+        let width = self.dims[2];
+        on_host(x0, |values| {
+            let (mean, std) = (&self.mean, &self.std);
+            let mut vel: RootVelocities = (0..self.rows)
+                .map(|r| std::array::from_fn(|c| (values[r * width + c] * std[c] + mean[c]) as f64))
+                .collect();
+            let before = vel.clone();
+            project(&mut vel, &self.free, &self.targets);
+            for (r, v) in vel.iter().enumerate() {
+                for c in 0..3 {
+                    values[r * width + c] = (v[c] as f32 - mean[c]) / std[c];
+                }
             }
-        }
-        self.move_joints_with_root(&mut values, width, &before, &vel);
-        Ok(Tensor::from_data(TensorData::new(values, dims), &device))
+            self.move_joints_with_root(values, width, &before, &vel);
+        })
     }
 }
 
@@ -254,8 +244,8 @@ impl RootPath {
                 for (i, v) in [(0, local.x), (2, local.z)] {
                     let c = start + 3 * j + i;
                     let k = r * width + c;
-                    let raw = values[k] * self.full_std[c] + self.full_mean[c] + v as f32;
-                    values[k] = (raw - self.full_mean[c]) / self.full_std[c];
+                    let raw = values[k] * self.std[c] + self.mean[c] + v as f32;
+                    values[k] = (raw - self.mean[c]) / self.std[c];
                 }
             }
         }

@@ -3,33 +3,18 @@
 //! The paths here are this test's own (the held-out suite of `semboost eval control` is
 //! configs/eval/control_suite.toml).
 
-use std::ops::ControlFlow;
-use std::path::Path;
-use std::sync::OnceLock;
+mod common;
 
-use semboost_diffusion::LoadedModel;
-use semboost_diffusion::{Respacing, SamplerConfig, SamplerKind};
+use std::ops::ControlFlow;
+
+use common::demo::{ddim, model};
 use semboost_motion::control::ControlTargets;
 use semboost_motion::skeleton::{joint, JOINTS};
 
-const DEMO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/demo");
 const FRAMES: usize = 100;
 
-fn model() -> &'static LoadedModel {
-    static MODEL: OnceLock<LoadedModel> = OnceLock::new();
-    MODEL.get_or_init(|| {
-        LoadedModel::load(Path::new(DEMO), &semboost_model::test_device()).expect("demo model")
-    })
-}
-
-fn sampler(seed: u64) -> SamplerConfig {
-    SamplerConfig {
-        kind: SamplerKind::Ddim,
-        respacing: Respacing::Steps(20),
-        guidance_scale: Some(2.5),
-        seed,
-        ..SamplerConfig::default()
-    }
+fn sampler(seed: u64) -> semboost_diffusion::SamplerConfig {
+    ddim(20, seed)
 }
 
 /// A quarter circle of radius 2 m starting at (1, −1) heading +X, walked at 1.1 m/s.

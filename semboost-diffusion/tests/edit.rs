@@ -2,17 +2,17 @@
 //! back within 1e-4 (features), the rest is regenerated, a seed reproduces the edit, bad
 //! requests are refused before any sampling.
 
+mod common;
+
 use std::ops::ControlFlow;
-use std::path::Path;
 use std::sync::OnceLock;
 
+use common::demo::{ddim, model};
 use semboost_diffusion::pipeline::GeneratedMotion;
-use semboost_diffusion::LoadedModel;
-use semboost_diffusion::{KeepMask, Respacing, SamplerConfig, SamplerKind};
+use semboost_diffusion::{KeepMask, SamplerConfig};
 use semboost_motion::features::Features;
 use semboost_motion::features::JointSet;
 
-const DEMO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/demo");
 /// Kept features must come back to within this (issue #19): only the Mean/Std round trip in
 /// f32 separates them from the input.
 const KEPT_TOLERANCE: f32 = 1e-4;
@@ -21,21 +21,8 @@ const ROOT_JUMP_M: f32 = 0.05;
 const FRAMES: usize = 100;
 const STEPS: usize = 20;
 
-fn model() -> &'static LoadedModel {
-    static MODEL: OnceLock<LoadedModel> = OnceLock::new();
-    MODEL.get_or_init(|| {
-        LoadedModel::load(Path::new(DEMO), &semboost_model::test_device()).expect("demo model")
-    })
-}
-
 fn sampler(seed: u64) -> SamplerConfig {
-    SamplerConfig {
-        kind: SamplerKind::Ddim,
-        respacing: Respacing::Steps(STEPS),
-        guidance_scale: Some(2.5),
-        seed,
-        ..SamplerConfig::default()
-    }
+    ddim(STEPS, seed)
 }
 
 /// The motion every edit starts from: a walk of 100 frames.

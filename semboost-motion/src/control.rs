@@ -10,6 +10,7 @@
 use glam::Vec3;
 
 use crate::kinematics::two_bone_ik;
+use crate::limits::MAX_ABS_COORD_M;
 use crate::skeleton::{
     joint, target_bone_length, FPS, JOINTS, JOINT_NAMES, PARENTS, TARGET_OFFSETS,
 };
@@ -51,6 +52,12 @@ pub enum ControlError {
     },
     #[error("no target is set: every row is NaN")]
     Empty,
+    #[error("frame {frame}, joint {joint}: {value} m is beyond the ±{MAX_ABS_COORD_M} m a motion may span (a target in another unit?)")]
+    OutOfBounds {
+        frame: usize,
+        joint: &'static str,
+        value: f32,
+    },
     #[error("{joint} would move {speed:.1} m/s between its targets at frames {from} and {to}; a body manages at most {limit} m/s")]
     TooFast {
         joint: &'static str,
@@ -115,6 +122,22 @@ impl ControlTargets {
     pub fn from_array(shape: &[usize], data: &[f32]) -> Result<Self, ControlError> {
         if data.len() != shape.iter().product::<usize>() {
             return Err(ControlError::Shape(shape.to_vec()));
+        }
+        if !matches!(shape.len(), 2 | 3) {
+            return Err(ControlError::Shape(shape.to_vec()));
+        }
+        let width: usize = shape[1..].iter().product();
+        if let Some(i) = data.iter().position(|v| v.abs() > MAX_ABS_COORD_M) {
+            let joint = if shape.len() == 3 {
+                (i % width) / 3
+            } else {
+                joint::PELVIS
+            };
+            return Err(ControlError::OutOfBounds {
+                frame: i / width.max(1),
+                joint: JOINT_NAMES[joint],
+                value: data[i],
+            });
         }
         let targets = match *shape {
             [frames, 2] | [frames, 3] if frames > 0 => {

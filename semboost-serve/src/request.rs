@@ -268,42 +268,40 @@ fn check_frames(frames: usize, window: usize, request: &GenerateRequest) -> Resu
 
 /// The request's `trajectory` or `control` as checked targets, with their frame count.
 fn targets(request: &GenerateRequest) -> Result<Option<(ControlTargets, usize)>, ApiError> {
-    let (field, shape, values): (&'static str, Vec<usize>, Vec<f32>) = match (
-        &request.trajectory,
-        &request.control,
-    ) {
-        (None, None) => return Ok(None),
-        (Some(_), Some(_)) => {
-            return Err(ApiError::field(
-                "control",
-                "give trajectory or control, not both",
-            ))
-        }
-        (Some(rows), None) => {
-            let values = rows
-                .iter()
-                .flat_map(|p| p.unwrap_or([f32::NAN; 2]))
-                .collect();
-            ("trajectory", vec![rows.len(), 2], values)
-        }
-        (None, Some(rows)) => {
-            if let Some(t) = rows.iter().position(|r| r.len() != JOINTS) {
+    let (field, shape, values): (&'static str, Vec<usize>, Vec<f32>) =
+        match (&request.trajectory, &request.control) {
+            (None, None) => return Ok(None),
+            (Some(_), Some(_)) => {
                 return Err(ApiError::field(
                     "control",
-                    format!(
+                    "give trajectory or control, not both",
+                ))
+            }
+            (Some(rows), None) => {
+                let values = rows
+                    .iter()
+                    .flat_map(|p| p.unwrap_or([f32::NAN; 2]))
+                    .collect();
+                ("trajectory", vec![rows.len(), 2], values)
+            }
+            (None, Some(rows)) => {
+                if let Some(t) = rows.iter().position(|r| r.len() != JOINTS) {
+                    return Err(ApiError::field(
+                        "control",
+                        format!(
                         "frame {t} lists {} joints; each frame lists {JOINTS} ([x, y, z] or null)",
                         rows[t].len()
                     ),
-                ));
+                    ));
+                }
+                let values = rows
+                    .iter()
+                    .flatten()
+                    .flat_map(|p| p.unwrap_or([f32::NAN; 3]))
+                    .collect();
+                ("control", vec![rows.len(), JOINTS, 3], values)
             }
-            let values = rows
-                .iter()
-                .flatten()
-                .flat_map(|p| p.unwrap_or([f32::NAN; 3]))
-                .collect();
-            ("control", vec![rows.len(), JOINTS, 3], values)
-        }
-    };
+        };
     if shape[0] > MAX_FRAMES {
         return Err(ApiError::field(
             field,

@@ -1,6 +1,8 @@
 //! Tiny denoisers for the tests, so they do not depend on the real networks.
 #![allow(dead_code)]
 
+pub mod demo;
+
 use burn::config::Config;
 use burn::module::{Module, Param};
 use burn::nn::{Linear, LinearConfig};
