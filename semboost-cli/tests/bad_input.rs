@@ -933,6 +933,83 @@ fn bad_cases() -> Vec<Case> {
             message: "--txt",
             untouched: &[],
         },
+        // --- spatial control (issue #40) ---------------------------------------------------
+        Case {
+            name: "--trajectory of the wrong shape",
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--trajectory",
+                "path.npy",
+                "--out",
+                "keep.npy",
+            ]),
+            make: |d| raw_npy(&d.join("path.npy"), &[10, 4], &[0.0; 40]),
+            code: 1,
+            message: "path.npy: a trajectory is (T, 2) pelvis x/z or (T, 3) x/y/z",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "--control with a target missing its z",
+            args: args(&[
+                "generate",
+                "--text",
+                "a person walks",
+                "--control",
+                "c.npy",
+                "--out",
+                "keep.npy",
+            ]),
+            make: |d| {
+                let mut v = vec![f32::NAN; 2 * 22 * 3];
+                v[0] = 0.5;
+                raw_npy(&d.join("c.npy"), &[2, 22, 3], &v)
+            },
+            code: 1,
+            message: "frame 0, joint pelvis: a target has finite x and z",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "--trajectory faster than a sprinter",
+            args: args(&[
+                "generate",
+                "--text",
+                "a person runs",
+                "--trajectory",
+                "p.npy",
+                "--out",
+                "keep.npy",
+            ]),
+            make: |d| {
+                raw_npy(
+                    &d.join("p.npy"),
+                    &[3, 2],
+                    &[0.0, 0.0, f32::NAN, f32::NAN, 0.0, 9.0],
+                )
+            },
+            code: 1,
+            message: "between its targets at frames 0 and 2",
+            untouched: &["keep.npy"],
+        },
+        Case {
+            name: "edit keep range beyond the input's frames",
+            args: args(&[
+                "edit",
+                "--input",
+                "j.npy",
+                "--keep-frames",
+                "0-50",
+                "--text",
+                "a person waves",
+                "--out",
+                "keep.npy",
+            ]),
+            make: |d| raw_npy(&d.join("j.npy"), &[20, 22, 3], &[0.1; 20 * 66]),
+            code: 1,
+            message: "keep range 0-50 is empty or outside the input's frames 0-20",
+            untouched: &["keep.npy"],
+        },
     ]
 }
 

@@ -70,6 +70,27 @@ pub struct EditedMotion {
     pub regenerated_share: f64,
 }
 
+impl EditSource {
+    /// Frames of the motion (joint frames, or feature rows).
+    pub fn frames(&self) -> usize {
+        match self {
+            EditSource::Joints { joints, .. } => joints.len(),
+            EditSource::Features(f) => f.frames(),
+        }
+    }
+}
+
+/// Every keep range is non-empty and inside `0..frames`.
+fn check_keep_ranges(ranges: &[Range<usize>], frames: usize) -> Result<()> {
+    match ranges.iter().find(|r| r.start >= r.end || r.end > frames) {
+        Some(r) => Err(DiffusionError::input(format!(
+            "keep range {}-{} is empty or outside the input's frames 0-{frames} (ranges are start-end with end excluded)",
+            r.start, r.end
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// An [`EditSource`] as the model sees it and as the result is placed.
 struct Prepared {
     features: Features,
@@ -115,10 +136,11 @@ impl LoadedModel {
         progress: &mut dyn FnMut(SampleProgress) -> ControlFlow<()>,
     ) -> Result<EditedMotion> {
         validate_captions(&[request.text]).map_err(|e| DiffusionError::Data(Box::new(e)))?;
+        check_keep_ranges(request.keep_frames, source.frames())?;
         let prepared = self.prepare(source)?;
         let frames = prepared.source.len();
         let rows = prepared.features.frames();
-        let keep = self.keep_mask(&prepared.features, request, frames)?;
+        let keep = self.keep_mask(&prepared.features, request)?;
         let root_path = self.edit_root_path(&prepared.features, &keep, request, frames)?;
         let sampled = self.edit_rows(
             &prepared.features,
@@ -252,23 +274,8 @@ impl LoadedModel {
 
     /// The feature mask of `request`: kept frames (as rows), kept joints' columns and, with kept
     /// joints but a free pelvis, the root path's columns.
-    fn keep_mask(
-        &self,
-        features: &Features,
-        request: &EditRequest<'_>,
-        frames: usize,
-    ) -> Result<KeepMask> {
+    fn keep_mask(&self, features: &Features, request: &EditRequest<'_>) -> Result<KeepMask> {
         let (rows, width) = (features.frames(), features.dim);
-        if let Some(r) = request
-            .keep_frames
-            .iter()
-            .find(|r| r.start >= r.end || r.end > frames)
-        {
-            return Err(DiffusionError::input(format!(
-                "keep range {}-{} is empty or outside the input's frames 0-{frames} (ranges are start-end with end excluded)",
-                r.start, r.end
-            )));
-        }
         let as_rows: Vec<Range<usize>> = request
             .keep_frames
             .iter()
