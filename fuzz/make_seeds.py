@@ -46,6 +46,19 @@ def npy_seeds():
     put("npy", "structured.npy", npy_bytes(np.zeros(2, dtype=[("a", "<f4"), ("b", "<i2")])))
 
 
+def control_seeds():
+    """Control targets (issue #40): sparse waypoints, a dense x/y/z path, joint targets with a
+    free height."""
+    waypoints = np.full((6, 2), np.nan, "<f4")
+    waypoints[0], waypoints[5] = [0, 0], [0.5, 0.3]
+    put("control", "waypoints.npy", npy_bytes(waypoints))
+    line = np.stack([np.linspace(0, 1, 5), np.full(5, 0.9), np.zeros(5)], 1).astype("<f4")
+    put("control", "dense3.npy", npy_bytes(line))
+    joints = np.full((3, 22, 3), np.nan, "<f4")
+    joints[0, 0], joints[2, 21], joints[1, 8] = [0, 0.95, 0], [-0.3, 1.5, 0.2], [0.1, np.nan, 0.2]
+    put("control", "joints.npy", npy_bytes(joints))
+
+
 def bvh_seeds(repo):
     # The Blender file of testdata/ with 3 of its 80 frames: the whole 22-joint hierarchy, so the
     # importer runs, in 5 kB.
@@ -203,6 +216,7 @@ def tokenizer_seeds():
 if __name__ == "__main__":
     repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     npy_seeds()
+    control_seeds()
     bvh_seeds(repo)
     caption_seeds()
     safetensors_seeds()
