@@ -26,6 +26,7 @@ use std::path::Path;
 use glam::Vec3;
 use semboost_diffusion::{LoadedModel, SampleProgress, SamplerConfig};
 use semboost_motion::control::{ControlTargets, Target};
+use semboost_motion::limits::MAX_GENERATED_FRAMES;
 use semboost_motion::skeleton::{joint, FPS, JOINTS};
 use serde::Deserialize;
 
@@ -116,8 +117,30 @@ impl ControlSuite {
 impl ControlCase {
     /// The case's targets over its frames.
     pub fn targets(&self) -> Result<ControlTargets, String> {
-        if self.frames == 0 {
-            return Err("frames must be ≥ 1".into());
+        if self.frames == 0 || self.frames > MAX_GENERATED_FRAMES {
+            return Err(format!(
+                "frames {} is outside 1..={MAX_GENERATED_FRAMES}",
+                self.frames
+            ));
+        }
+        let numbers = self
+            .waypoints
+            .iter()
+            .flatten()
+            .chain(self.keyframes.iter().flatten());
+        let path = self.path.iter().flat_map(|p| {
+            [
+                p.start[0],
+                p.start[1],
+                p.heading_deg,
+                p.speed_mps,
+                p.radius_m,
+                p.turn_deg,
+                p.first_m,
+            ]
+        });
+        if let Some(v) = numbers.copied().chain(path).find(|v| !v.is_finite()) {
+            return Err(format!("{v} is not a finite number"));
         }
         let mut pelvis: Vec<Option<[f32; 2]>> = match &self.path {
             Some(p) => (0..self.frames).map(|t| Some(p.at(t))).collect(),

@@ -90,4 +90,12 @@ fn bad_suites_name_the_case() {
         "[[case]]\nname = \"x\"\nprompt = \"p\"\nframes = 5\ncolour = 1\n",
         "unknown field",
     );
+    check(
+        "[[case]]\nname = \"huge\"\nprompt = \"p\"\nframes = 1000000000000\nwaypoints = [[0, 0.0, 0.0]]\n",
+        "frames 1000000000000 is outside 1..=12000",
+    );
+    check(
+        "[[case]]\nname = \"nan\"\nprompt = \"p\"\nframes = 5\nwaypoints = [[0, nan, 0.0]]\n",
+        "NaN is not a finite number",
+    );
 }
