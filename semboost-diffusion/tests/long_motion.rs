@@ -2,19 +2,18 @@
 //! does what its caption says, the seams are smooth, a seed reproduces the motion, bad layouts
 //! are refused before any work.
 
+mod common;
 #[path = "common/motion_measure.rs"]
 mod measure;
 
 use std::ops::ControlFlow;
-use std::path::Path;
 use std::sync::OnceLock;
 
+use common::demo::{ddim as sampler, model};
 use measure::{max_joint_step, quantile, travel_and_yaw};
 use semboost_diffusion::long_motion::LongMotion;
-use semboost_diffusion::LoadedModel;
-use semboost_diffusion::{DiffusionError, DoubleTake, Respacing, SamplerConfig, SamplerKind};
+use semboost_diffusion::{DiffusionError, DoubleTake};
 
-const DEMO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/demo");
 /// The story of the issue: walk, turn, walk back (what the demo model can do; it cannot turn
 /// around). Lengths as SemanticBoost's demo (`--length "120|100|120"`).
 const STORY: [(&str, usize); 3] = [
@@ -28,23 +27,6 @@ const SEAM_RADIUS: usize = 5;
 const SEAM_SPEED_RATIO: f32 = 1.5;
 /// Largest change of the root's per-frame step between consecutive frames at a seam (m).
 const ROOT_JUMP_M: f32 = 0.05;
-
-fn model() -> &'static LoadedModel {
-    static MODEL: OnceLock<LoadedModel> = OnceLock::new();
-    MODEL.get_or_init(|| {
-        LoadedModel::load(Path::new(DEMO), &semboost_model::test_device()).expect("demo model")
-    })
-}
-
-fn sampler(steps: usize, seed: u64) -> SamplerConfig {
-    SamplerConfig {
-        kind: SamplerKind::Ddim,
-        respacing: Respacing::Steps(steps),
-        guidance_scale: Some(2.5),
-        seed,
-        ..SamplerConfig::default()
-    }
-}
 
 fn generate(segments: &[(&str, usize)], steps: usize, seed: u64) -> LongMotion {
     model()
